@@ -1,0 +1,140 @@
+//! Time integration: the systems integrators see, their statistics and failures, and the
+//! methods (Engine `BackwardEuler_i`, CVODE-equivalent BDF, later DIRK/ARK/ERK).
+//!
+//! Integrators see an [`OdeSystem`] and a `Box<dyn LinearSolver>`; they never name a
+//! concrete solver, model or file.
+
+pub mod nonlinear;
+
+use crate::linalg::{DenseMat, Jacobian, SystemStructure};
+use serde::Serialize;
+use thiserror::Error;
+
+/// Storage for J = ∂f/∂x: values in the fixed CSR pattern, plus a dense copy only when a
+/// solver asked for one.
+#[derive(Clone, Debug)]
+pub struct JacobianStorage {
+    pub values: Vec<f64>,
+    pub dense: Option<DenseMat>,
+}
+
+impl JacobianStorage {
+    pub fn new(structure: &SystemStructure, dense: bool) -> Self {
+        let n = structure.n();
+        JacobianStorage {
+            values: vec![0.0; structure.pattern.nnz()],
+            dense: dense.then(|| DenseMat::zeros(n, n)),
+        }
+    }
+
+    pub fn view<'a>(&'a self, structure: &'a SystemStructure) -> Jacobian<'a> {
+        Jacobian { pattern: &structure.pattern, values: &self.values, dense: self.dense.as_ref() }
+    }
+
+    /// Copy the CSR values into the dense matrix, if there is one.
+    pub fn scatter_to_dense(&mut self, structure: &SystemStructure) {
+        if let Some(d) = self.dense.as_mut() {
+            d.fill(0.0);
+            for (k, (i, j)) in structure.pattern.entries().enumerate() {
+                d.set(i, j, self.values[k]);
+            }
+        }
+    }
+}
+
+/// A right-hand side that could not be evaluated.
+#[derive(Clone, Debug, Error, PartialEq)]
+pub enum RhsError {
+    /// A non-finite derivative: recoverable (the integrator cuts the step), as CVODE treats
+    /// a recoverable RHS error.
+    #[error("right-hand side of '{object}' is not finite at t = {t}")]
+    NonFinite { object: String, t: f64 },
+}
+
+/// What an integrator integrates: `dx/dt = f(t, x)` with a Jacobian in a fixed pattern.
+pub trait OdeSystem {
+    fn n_states(&self) -> usize;
+
+    /// The fixed pattern of J and the SimObject topology.
+    fn structure(&self) -> &SystemStructure;
+
+    fn rhs(&mut self, t: f64, x: &[f64], dxdt: &mut [f64]) -> Result<(), RhsError>;
+
+    /// True when [`OdeSystem::jacobian`] is exact (every block analytical). An integrator
+    /// that has its own difference quotients (CVODE's) uses those otherwise.
+    fn jacobian_is_analytical(&self) -> bool;
+
+    /// J at (t, x) into `jac.values` (and `jac.dense` if present). Blocks that are not
+    /// analytical are filled by finite differences over their own object.
+    fn jacobian(&mut self, t: f64, x: &[f64], jac: &mut JacobianStorage) -> Result<(), RhsError>;
+
+    /// Evaluations of object functions that [`OdeSystem::jacobian`] spent on finite
+    /// differences so far, in units of full right-hand-side evaluations.
+    fn jacobian_fd_rhs_evals(&self) -> u64 {
+        0
+    }
+}
+
+/// Counters every method fills (zero where a counter does not apply). The field names are
+/// the `--stats` JSON keys.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct IntegratorStats {
+    pub steps: u64,
+    /// Right-hand-side evaluations, including those spent on difference quotients.
+    pub rhs_evals: u64,
+    /// The part of `rhs_evals` spent on difference-quotient Jacobians and J·v products.
+    pub rhs_evals_jac: u64,
+    pub jac_evals: u64,
+    pub lin_setups: u64,
+    pub newton_iters: u64,
+    pub newton_conv_fails: u64,
+    pub err_test_fails: u64,
+    pub lin_iters: u64,
+    pub lin_conv_fails: u64,
+    pub prec_solves: u64,
+    pub jtimes_evals: u64,
+    pub last_order: u32,
+    pub last_step: f64,
+}
+
+/// Why an integration stopped early, in CVODE's terms.
+#[derive(Clone, Debug, Error, PartialEq)]
+pub enum FailReason {
+    #[error("too much work: {max_steps} steps taken before reaching tout")]
+    TooMuchWork { max_steps: u64 },
+    #[error("the error test failed repeatedly ({fails} times) with h = {h:e}")]
+    ErrorTestFailures { fails: u32, h: f64 },
+    #[error("the nonlinear solver failed to converge repeatedly ({fails} times) with h = {h:e}")]
+    ConvergenceFailures { fails: u32, h: f64 },
+    #[error("the step size h = {h:e} fell below the minimum {h_min:e}")]
+    StepBelowMinimum { h: f64, h_min: f64 },
+    #[error("the right-hand side is not finite and the failure is unrecoverable: {0}")]
+    RhsNonFinite(RhsError),
+    #[error("linear solver failure: {0}")]
+    LinearSolver(String),
+}
+
+/// A failed integration: where it got to, why, and the statistics so far.
+#[derive(Clone, Debug, Error, PartialEq)]
+#[error("integration failed at t = {t}: {reason}")]
+pub struct IntegrationError {
+    pub t: f64,
+    pub reason: FailReason,
+    pub stats: IntegratorStats,
+}
+
+/// A time integrator driven by the engine: advance to an output time and report the
+/// state there (stepping onto it, or interpolating, as the method does).
+pub trait Integrator {
+    /// The method's keyword, for statistics.
+    fn method(&self) -> &'static str;
+
+    /// The time the internal state has reached.
+    fn t(&self) -> f64;
+
+    /// Advance so that the solution at `tout` (≤ the stop time given at construction) is
+    /// known, and write it into `y`.
+    fn advance(&mut self, sys: &mut dyn OdeSystem, tout: f64, y: &mut [f64]) -> Result<(), IntegrationError>;
+
+    fn stats(&self) -> IntegratorStats;
+}

@@ -1,0 +1,64 @@
+//! Nonlinear iterations for implicit stages, written as SUNDIALS' `SUNNonlinearSolver`:
+//! the solver knows nothing about ODEs. The integrator (Backward Euler, BDF, DIRK) implements
+//! [`NonlinearSystem`] — residual, linear setup, linear solve and convergence test — and the
+//! solver drives it.
+
+pub mod newton;
+
+pub use newton::{Newton, NewtonParams};
+
+use std::fmt;
+
+/// A failure inside a callback of the nonlinear system.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SysFail {
+    /// Retry is possible (with a fresh Jacobian or a smaller step).
+    Recoverable(String),
+    /// Give up the integration.
+    Fatal(String),
+}
+
+impl fmt::Display for SysFail {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            SysFail::Recoverable(m) => write!(f, "{m}"),
+            SysFail::Fatal(m) => write!(f, "{m}"),
+        }
+    }
+}
+
+/// Outcome of one convergence test.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ConvTest {
+    Converged,
+    Continue,
+    /// The iteration is diverging or too slow: stop now (recoverable).
+    Diverged,
+}
+
+/// The nonlinear system `F(ycor) = 0` posed by an implicit method, in terms of the
+/// correction `ycor` to the predicted solution.
+pub trait NonlinearSystem {
+    /// `r ← F(ycor)`.
+    fn residual(&mut self, ycor: &[f64], r: &mut [f64]) -> Result<(), SysFail>;
+
+    /// Prepare the linear solver (re-form and factorize `I − γJ`), refreshing J when
+    /// `jbad` or the method's own rules say so. Returns whether J is now current (`jcur`).
+    fn lsetup(&mut self, jbad: bool) -> Result<bool, SysFail>;
+
+    /// Solve `M δ = b` in place with the prepared linear solver.
+    fn lsolve(&mut self, b: &mut [f64]) -> Result<(), SysFail>;
+
+    /// Test convergence after iteration `m` (0-based) with update `delta`.
+    fn conv_test(&mut self, m: usize, ycor: &[f64], delta: &[f64]) -> ConvTest;
+}
+
+/// The nonlinear solver failed.
+#[derive(Clone, Debug, PartialEq)]
+pub enum NlsError {
+    /// Did not converge; the integrator may retry with a smaller step.
+    ConvergenceFailure,
+    /// A callback failed recoverably (e.g. a non-finite residual or a singular matrix).
+    Recoverable(String),
+    Fatal(String),
+}

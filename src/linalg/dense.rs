@@ -1,0 +1,266 @@
+//! Dense column-major storage and the `dense` solver: partial-pivoting LU (faer).
+
+use super::{
+    Jacobian, LinearSolver, LinearSolverError, LinearSolverStats, SolverDescription,
+};
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::lu::partial_pivoting::{factor, solve};
+use faer::{Mat, MatMut, MatRef, Par};
+
+/// An n×m matrix stored column by column: entry (i, j) at `data[i + j * nrows]`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DenseMat {
+    nrows: usize,
+    ncols: usize,
+    data: Vec<f64>,
+}
+
+impl DenseMat {
+    pub fn zeros(nrows: usize, ncols: usize) -> Self {
+        DenseMat { nrows, ncols, data: vec![0.0; nrows * ncols] }
+    }
+    pub fn from_fn(nrows: usize, ncols: usize, f: impl Fn(usize, usize) -> f64) -> Self {
+        let mut m = Self::zeros(nrows, ncols);
+        for j in 0..ncols {
+            for i in 0..nrows {
+                m.data[i + j * nrows] = f(i, j);
+            }
+        }
+        m
+    }
+    pub fn nrows(&self) -> usize {
+        self.nrows
+    }
+    pub fn ncols(&self) -> usize {
+        self.ncols
+    }
+    #[inline]
+    pub fn get(&self, i: usize, j: usize) -> f64 {
+        self.data[i + j * self.nrows]
+    }
+    #[inline]
+    pub fn set(&mut self, i: usize, j: usize, v: f64) {
+        self.data[i + j * self.nrows] = v;
+    }
+    #[inline]
+    pub fn add(&mut self, i: usize, j: usize, v: f64) {
+        self.data[i + j * self.nrows] += v;
+    }
+    pub fn fill(&mut self, v: f64) {
+        self.data.fill(v);
+    }
+    pub fn as_slice(&self) -> &[f64] {
+        &self.data
+    }
+    pub fn as_mut_slice(&mut self) -> &mut [f64] {
+        &mut self.data
+    }
+    /// Column j.
+    pub fn col(&self, j: usize) -> &[f64] {
+        &self.data[j * self.nrows..(j + 1) * self.nrows]
+    }
+    pub fn col_mut(&mut self, j: usize) -> &mut [f64] {
+        &mut self.data[j * self.nrows..(j + 1) * self.nrows]
+    }
+    /// `y ← A x`.
+    pub fn mul_vec(&self, x: &[f64], y: &mut [f64]) {
+        y.fill(0.0);
+        for (j, &xj) in x.iter().enumerate() {
+            for (yi, a) in y.iter_mut().zip(self.col(j)) {
+                *yi += a * xj;
+            }
+        }
+    }
+    pub fn as_faer(&self) -> MatRef<'_, f64> {
+        MatRef::from_column_major_slice(&self.data, self.nrows, self.ncols)
+    }
+    pub fn as_faer_mut(&mut self) -> MatMut<'_, f64> {
+        MatMut::from_column_major_slice_mut(&mut self.data, self.nrows, self.ncols)
+    }
+}
+
+/// A partial-pivoting LU factorization `P A = L U` of a square matrix, with its scratch
+/// allocated once: refactorizing and solving allocate nothing.
+pub struct DenseLu {
+    n: usize,
+    lu: Mat<f64>,
+    perm: Vec<usize>,
+    perm_inv: Vec<usize>,
+    factor_mem: MemBuffer,
+    solve_mem: MemBuffer,
+}
+
+impl DenseLu {
+    pub fn new(n: usize) -> Self {
+        let factor_req =
+            factor::lu_in_place_scratch::<usize, f64>(n, n, Par::Seq, Default::default());
+        let solve_req = solve::solve_in_place_scratch::<usize, f64>(n, 1, Par::Seq);
+        DenseLu {
+            n,
+            lu: Mat::zeros(n, n),
+            perm: vec![0; n],
+            perm_inv: vec![0; n],
+            factor_mem: MemBuffer::new(factor_req),
+            solve_mem: MemBuffer::new(solve_req),
+        }
+    }
+
+    pub fn n(&self) -> usize {
+        self.n
+    }
+
+    /// The matrix to factorize; fill it, then call [`DenseLu::factorize_in_place`].
+    pub fn matrix_mut(&mut self) -> MatMut<'_, f64> {
+        self.lu.as_mut()
+    }
+
+    /// Factorize the matrix previously written through [`DenseLu::matrix_mut`]. A pivot
+    /// that is zero, non-finite or below `n·ε·max|U|` is reported as singular.
+    pub fn factorize_in_place(&mut self, solver: &'static str) -> Result<(), LinearSolverError> {
+        let n = self.n;
+        let mut scale = 0.0f64;
+        for j in 0..n {
+            for i in 0..n {
+                let v = self.lu[(i, j)];
+                if !v.is_finite() {
+                    return Err(LinearSolverError::NotFinite { solver });
+                }
+                scale = scale.max(v.abs());
+            }
+        }
+        factor::lu_in_place(
+            self.lu.as_mut(),
+            &mut self.perm,
+            &mut self.perm_inv,
+            Par::Seq,
+            MemStack::new(&mut self.factor_mem),
+            Default::default(),
+        );
+        let tiny = scale * f64::EPSILON * n as f64;
+        for i in 0..n {
+            let p = self.lu[(i, i)];
+            if !(p.abs() > tiny) {
+                return Err(LinearSolverError::Singular { solver, row: i, pivot: p });
+            }
+        }
+        Ok(())
+    }
+
+    pub fn solve_in_place(&mut self, b: &mut [f64]) {
+        let n = self.n;
+        let lu = self.lu.as_ref();
+        // SAFETY-free: faer's permutation type is checked on construction.
+        let perm = faer::perm::PermRef::new_checked(&self.perm, &self.perm_inv, n);
+        solve::solve_in_place(
+            lu,
+            lu,
+            perm,
+            MatMut::from_column_major_slice_mut(b, n, 1),
+            Par::Seq,
+            MemStack::new(&mut self.solve_mem),
+        );
+    }
+}
+
+/// `dense`: forms `I − γJ` from the dense Jacobian and factorizes it with partial pivoting.
+pub struct DenseSolver {
+    lu: DenseLu,
+    stats: LinearSolverStats,
+}
+
+impl DenseSolver {
+    pub fn new(n: usize) -> Self {
+        DenseSolver { lu: DenseLu::new(n), stats: LinearSolverStats::default() }
+    }
+}
+
+impl LinearSolver for DenseSolver {
+    fn describe(&self) -> SolverDescription {
+        SolverDescription { name: "dense".into(), ..Default::default() }
+    }
+
+    fn needs_dense_jacobian(&self) -> bool {
+        true
+    }
+
+    fn factorize(&mut self, gamma: f64, jac: &Jacobian<'_>) -> Result<(), LinearSolverError> {
+        let n = self.lu.n();
+        let mut m = self.lu.matrix_mut();
+        match jac.dense {
+            Some(d) => {
+                for j in 0..n {
+                    for i in 0..n {
+                        m[(i, j)] = -gamma * d.get(i, j);
+                    }
+                }
+            }
+            // Also usable on the CSR values alone (e.g. inside the component solver).
+            None => {
+                m.fill(0.0);
+                let p = jac.pattern;
+                for i in 0..n {
+                    for k in p.row_range(i) {
+                        m[(i, p.col_idx()[k])] = -gamma * jac.values[k];
+                    }
+                }
+            }
+        }
+        for i in 0..n {
+            m[(i, i)] += 1.0;
+        }
+        self.stats.factorizations += 1;
+        self.lu.factorize_in_place("dense")
+    }
+
+    fn solve_in_place(&mut self, b: &mut [f64]) -> Result<(), LinearSolverError> {
+        self.stats.solves += 1;
+        self.lu.solve_in_place(b);
+        Ok(())
+    }
+
+    fn stats(&self) -> LinearSolverStats {
+        self.stats
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::linalg::CsrPattern;
+
+    #[test]
+    fn dense_solver_inverts_i_minus_gamma_j() {
+        let n = 7;
+        let j = DenseMat::from_fn(n, n, |i, k| ((i * 7 + k * 3) % 5) as f64 - 2.0 + if i == k { 9.0 } else { 0.0 });
+        let pattern = CsrPattern::dense(n, n);
+        let values: Vec<f64> = pattern.entries().map(|(i, k)| j.get(i, k)).collect();
+        let x: Vec<f64> = (0..n).map(|i| (i as f64).sin() + 1.0).collect();
+        let gamma = 0.3;
+        // b = (I − γJ) x
+        let mut jx = vec![0.0; n];
+        j.mul_vec(&x, &mut jx);
+        let b: Vec<f64> = (0..n).map(|i| x[i] - gamma * jx[i]).collect();
+        for dense in [Some(&j), None] {
+            let mut s = DenseSolver::new(n);
+            s.factorize(gamma, &Jacobian { pattern: &pattern, values: &values, dense }).unwrap();
+            let mut y = b.clone();
+            s.solve_in_place(&mut y).unwrap();
+            for i in 0..n {
+                assert!((y[i] - x[i]).abs() < 1e-12 * x[i].abs().max(1.0));
+            }
+        }
+    }
+
+    #[test]
+    fn singular_matrix_is_reported() {
+        let mut lu = DenseLu::new(2);
+        {
+            let mut m = lu.matrix_mut();
+            m[(0, 0)] = 1.0;
+            m[(0, 1)] = 2.0;
+            m[(1, 0)] = 2.0;
+            m[(1, 1)] = 4.0;
+        }
+        assert!(matches!(lu.factorize_in_place("dense"), Err(LinearSolverError::Singular { .. })));
+    }
+}

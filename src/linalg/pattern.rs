@@ -1,0 +1,176 @@
+//! Compressed-row sparsity patterns.
+//!
+//! ```text
+//!   [ x . x ]      row_ptr = [0, 2, 3, 5]
+//!   [ . x . ]      col_idx = [0, 2 | 1 | 0, 2]
+//!   [ x . x ]      row i's entries: col_idx[row_ptr[i]..row_ptr[i+1]], sorted, unique
+//! ```
+
+use std::ops::Range;
+
+#[derive(Clone, Debug, PartialEq, Eq, Default)]
+pub struct CsrPattern {
+    nrows: usize,
+    ncols: usize,
+    row_ptr: Vec<usize>,
+    col_idx: Vec<usize>,
+}
+
+impl CsrPattern {
+    /// From raw arrays; panics when they are inconsistent (a programming error).
+    pub fn new(nrows: usize, ncols: usize, row_ptr: Vec<usize>, col_idx: Vec<usize>) -> Self {
+        assert_eq!(row_ptr.len(), nrows + 1, "row_ptr length");
+        assert_eq!(*row_ptr.last().unwrap(), col_idx.len(), "row_ptr end");
+        for i in 0..nrows {
+            let r = &col_idx[row_ptr[i]..row_ptr[i + 1]];
+            assert!(r.windows(2).all(|w| w[0] < w[1]), "row {i} not sorted/unique");
+            assert!(r.iter().all(|&j| j < ncols), "row {i} column out of range");
+        }
+        CsrPattern { nrows, ncols, row_ptr, col_idx }
+    }
+
+    /// From (row, col) entries in any order, duplicates allowed.
+    pub fn from_entries(
+        nrows: usize,
+        ncols: usize,
+        entries: impl IntoIterator<Item = (usize, usize)>,
+    ) -> Self {
+        let mut rows: Vec<Vec<usize>> = vec![Vec::new(); nrows];
+        for (i, j) in entries {
+            assert!(i < nrows && j < ncols, "entry ({i},{j}) out of range");
+            rows[i].push(j);
+        }
+        let mut row_ptr = Vec::with_capacity(nrows + 1);
+        let mut col_idx = Vec::new();
+        row_ptr.push(0);
+        for mut r in rows {
+            r.sort_unstable();
+            r.dedup();
+            col_idx.extend_from_slice(&r);
+            row_ptr.push(col_idx.len());
+        }
+        CsrPattern { nrows, ncols, row_ptr, col_idx }
+    }
+
+    pub fn dense(nrows: usize, ncols: usize) -> Self {
+        let row_ptr = (0..=nrows).map(|i| i * ncols).collect();
+        let col_idx = (0..nrows).flat_map(|_| 0..ncols).collect();
+        CsrPattern { nrows, ncols, row_ptr, col_idx }
+    }
+
+    pub fn empty(nrows: usize, ncols: usize) -> Self {
+        CsrPattern { nrows, ncols, row_ptr: vec![0; nrows + 1], col_idx: Vec::new() }
+    }
+
+    pub fn identity(n: usize) -> Self {
+        CsrPattern { nrows: n, ncols: n, row_ptr: (0..=n).collect(), col_idx: (0..n).collect() }
+    }
+
+    pub fn nrows(&self) -> usize {
+        self.nrows
+    }
+    pub fn ncols(&self) -> usize {
+        self.ncols
+    }
+    pub fn nnz(&self) -> usize {
+        self.col_idx.len()
+    }
+    pub fn row_ptr(&self) -> &[usize] {
+        &self.row_ptr
+    }
+    pub fn col_idx(&self) -> &[usize] {
+        &self.col_idx
+    }
+    pub fn row(&self, i: usize) -> &[usize] {
+        &self.col_idx[self.row_ptr[i]..self.row_ptr[i + 1]]
+    }
+    pub fn row_range(&self, i: usize) -> Range<usize> {
+        self.row_ptr[i]..self.row_ptr[i + 1]
+    }
+
+    /// Index of entry (i, j) in the value array, if structurally present.
+    pub fn find(&self, i: usize, j: usize) -> Option<usize> {
+        let r = self.row_range(i);
+        self.col_idx[r.clone()].binary_search(&j).ok().map(|k| r.start + k)
+    }
+
+    /// All (row, col) entries in CSR order.
+    pub fn entries(&self) -> impl Iterator<Item = (usize, usize)> + '_ {
+        (0..self.nrows).flat_map(move |i| self.row(i).iter().map(move |&j| (i, j)))
+    }
+
+    /// The union with the diagonal (square patterns).
+    pub fn with_diagonal(&self) -> Self {
+        let n = self.nrows.min(self.ncols);
+        CsrPattern::from_entries(self.nrows, self.ncols, self.entries().chain((0..n).map(|i| (i, i))))
+    }
+
+    pub fn transpose(&self) -> Self {
+        CsrPattern::from_entries(self.ncols, self.nrows, self.entries().map(|(i, j)| (j, i)))
+    }
+
+    /// The union of the pattern and its transpose (the graph a symmetric ordering works on).
+    pub fn symmetrized(&self) -> Self {
+        CsrPattern::from_entries(self.nrows, self.ncols, self.entries().flat_map(|(i, j)| [(i, j), (j, i)]))
+    }
+
+    /// (lower, upper) half-bandwidths: max (i − j) and max (j − i) over the entries.
+    pub fn bandwidths(&self) -> (usize, usize) {
+        let (mut lo, mut up) = (0, 0);
+        for (i, j) in self.entries() {
+            if i > j {
+                lo = lo.max(i - j);
+            } else {
+                up = up.max(j - i);
+            }
+        }
+        (lo, up)
+    }
+
+    /// The pattern of `P A Pᵀ` where `perm[new] = old`.
+    pub fn permuted(&self, perm: &[usize]) -> Self {
+        let mut iperm = vec![0; perm.len()];
+        for (new, &old) in perm.iter().enumerate() {
+            iperm[old] = new;
+        }
+        CsrPattern::from_entries(self.nrows, self.ncols, self.entries().map(|(i, j)| (iperm[i], iperm[j])))
+    }
+
+    /// Restriction to rows and columns `range` (square sub-block), re-indexed from 0.
+    pub fn sub_block(&self, rows: Range<usize>, cols: Range<usize>) -> Self {
+        let mut e = Vec::new();
+        for i in rows.clone() {
+            for &j in self.row(i) {
+                if cols.contains(&j) {
+                    e.push((i - rows.start, j - cols.start));
+                }
+            }
+        }
+        CsrPattern::from_entries(rows.len(), cols.len(), e)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn entries_roundtrip_and_bandwidth() {
+        let p = CsrPattern::from_entries(4, 4, [(0, 0), (3, 0), (1, 2), (1, 2), (2, 2)]);
+        assert_eq!(p.nnz(), 4);
+        assert_eq!(p.row(1), &[2]);
+        assert_eq!(p.bandwidths(), (3, 1));
+        assert_eq!(p.find(3, 0), Some(3));
+        assert_eq!(p.find(3, 1), None);
+        let d = p.with_diagonal();
+        assert_eq!(d.nnz(), 6);
+        assert_eq!(p.transpose().transpose(), p);
+    }
+
+    #[test]
+    fn permutation_reverses_a_chain() {
+        let p = CsrPattern::from_entries(3, 3, [(0, 1), (1, 2)]);
+        let q = p.permuted(&[2, 1, 0]);
+        assert_eq!(q.entries().collect::<Vec<_>>(), vec![(1, 0), (2, 1)]);
+    }
+}
