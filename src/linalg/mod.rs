@@ -16,6 +16,7 @@
 //! [`SystemStructure`].
 
 pub mod dense;
+pub mod krylov;
 pub mod pattern;
 
 pub use dense::{DenseLu, DenseMat};

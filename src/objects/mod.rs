@@ -97,9 +97,13 @@ pub trait SimObject {
         self.states().iter().map(|s| s.width).sum()
     }
 
-    /// The object's own initial state (`<InitialCondition>` overrides it per state group).
-    fn initial_state(&self, x0: &mut [f64]) {
+    /// Write the default initial value of state group `group` into `x0` (that group's
+    /// slice). Returns false when the object has no default for it, so that an
+    /// `<InitialCondition>` is required (the model reports its absence).
+    fn default_initial_state(&self, group: usize, x0: &mut [f64]) -> bool {
+        let _ = group;
         x0.fill(0.0);
+        true
     }
 
     /// `dxdt ← f(t, x, u)`.

@@ -1,0 +1,29 @@
+//! Krylov methods on abstract operators: one GMRES (SUNDIALS' SPGMR: scaled, preconditioned,
+//! modified Gram–Schmidt, restarted) that serves both the Engine's `iterative_gmres` and the
+//! SUNDIALS-side `SPGMR`, and BiCGSTAB for the Engine's `iterative`.
+
+// pub mod spgmr; (implementation in progress)
+
+
+
+use super::LinearSolverError;
+
+/// `y ← A x` for a square operator (possibly matrix-free).
+pub trait LinOp {
+    fn apply(&mut self, x: &[f64], y: &mut [f64]) -> Result<(), LinearSolverError>;
+}
+
+/// `z ← P⁻¹ r` for a preconditioner P ≈ A.
+pub trait Precond {
+    fn apply(&mut self, r: &[f64], z: &mut [f64]) -> Result<(), LinearSolverError>;
+}
+
+/// Where the preconditioner is applied (SUNDIALS' `SUN_PREC_*`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum PrecSide {
+    #[default]
+    None,
+    Left,
+    Right,
+    Both,
+}
