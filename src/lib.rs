@@ -9,4 +9,7 @@
 pub mod config;
 pub mod integrate;
 pub mod linalg;
+pub mod model;
 pub mod objects;
+pub mod observe;
+pub mod simulation;

@@ -1,6 +1,22 @@
 //! FhSim XML → validated [`SimConfig`]. Builds no objects and touches no linear algebra;
 //! every error carries the line and column it is about.
+//!
+//! Layers: `xml` (quick-xml events → a positioned element tree), `parse` (the FhSim
+//! elements), `validate` (backend rules and the Jacobian/linear-solver table), `extra`
+//! (`<SundialsExtra>` keys), `times` (the `TOutput` grammar), `diag` (message helpers).
 
+pub mod butcher_names;
+mod diag;
+mod extra;
+mod parse;
+mod times;
 mod types;
+mod validate;
+mod xml;
 
+pub use parse::parse_str;
+pub use times::parse_time_list;
 pub use types::*;
+
+#[cfg(test)]
+mod tests;

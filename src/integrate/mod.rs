@@ -4,6 +4,8 @@
 //! Integrators see an [`OdeSystem`] and a `Box<dyn LinearSolver>`; they never name a
 //! concrete solver, model or file.
 
+pub mod backward_euler;
+pub mod engine;
 pub mod nonlinear;
 
 use crate::linalg::{DenseMat, Jacobian, SystemStructure};
@@ -21,10 +23,7 @@ pub struct JacobianStorage {
 impl JacobianStorage {
     pub fn new(structure: &SystemStructure, dense: bool) -> Self {
         let n = structure.n();
-        JacobianStorage {
-            values: vec![0.0; structure.pattern.nnz()],
-            dense: dense.then(|| DenseMat::zeros(n, n)),
-        }
+        JacobianStorage { values: vec![0.0; structure.pattern.nnz()], dense: dense.then(|| DenseMat::zeros(n, n)) }
     }
 
     pub fn view<'a>(&'a self, structure: &'a SystemStructure) -> Jacobian<'a> {

@@ -1,8 +1,6 @@
 //! Dense column-major storage and the `dense` solver: partial-pivoting LU (faer).
 
-use super::{
-    Jacobian, LinearSolver, LinearSolverError, LinearSolverStats, SolverDescription,
-};
+use super::{Jacobian, LinearSolver, LinearSolverError, LinearSolverStats, SolverDescription};
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::lu::partial_pivoting::{factor, solve};
 use faer::{Mat, MatMut, MatRef, Par};
@@ -92,8 +90,7 @@ pub struct DenseLu {
 
 impl DenseLu {
     pub fn new(n: usize) -> Self {
-        let factor_req =
-            factor::lu_in_place_scratch::<usize, f64>(n, n, Par::Seq, Default::default());
+        let factor_req = factor::lu_in_place_scratch::<usize, f64>(n, n, Par::Seq, Default::default());
         let solve_req = solve::solve_in_place_scratch::<usize, f64>(n, 1, Par::Seq);
         DenseLu {
             n,
@@ -139,7 +136,7 @@ impl DenseLu {
         let tiny = scale * f64::EPSILON * n as f64;
         for i in 0..n {
             let p = self.lu[(i, i)];
-            if !(p.abs() > tiny) {
+            if p.is_nan() || p.abs() <= tiny {
                 return Err(LinearSolverError::Singular { solver, row: i, pivot: p });
             }
         }

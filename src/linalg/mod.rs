@@ -16,6 +16,9 @@
 //! [`SystemStructure`].
 
 pub mod dense;
+pub mod factory;
+pub mod ilut;
+pub mod iterative;
 pub mod krylov;
 pub mod pattern;
 

@@ -30,11 +30,7 @@ impl CsrPattern {
     }
 
     /// From (row, col) entries in any order, duplicates allowed.
-    pub fn from_entries(
-        nrows: usize,
-        ncols: usize,
-        entries: impl IntoIterator<Item = (usize, usize)>,
-    ) -> Self {
+    pub fn from_entries(nrows: usize, ncols: usize, entries: impl IntoIterator<Item = (usize, usize)>) -> Self {
         let mut rows: Vec<Vec<usize>> = vec![Vec::new(); nrows];
         for (i, j) in entries {
             assert!(i < nrows && j < ncols, "entry ({i},{j}) out of range");

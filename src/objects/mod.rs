@@ -8,7 +8,14 @@
 //!
 //! Objects know nothing about solvers, files or other objects: the model wires them.
 
+pub mod cable;
+mod link;
+mod lumped;
+pub mod mass;
+pub mod net_panel;
 pub mod params;
+pub mod spring;
+pub mod testing;
 
 use crate::linalg::CsrPattern;
 
@@ -157,5 +164,26 @@ pub trait SimObject {
     }
     fn out_jac_u(&self, output: usize, input: usize, e: &Eval<'_>, values: &mut [f64]) {
         let _ = (output, input, e, values);
+    }
+}
+
+/// The SimObject types this build knows, as written in `SimObject="…"`.
+pub const TYPES: &[&str] =
+    &[mass::Mass::TYPE_NAME, spring::Spring::TYPE_NAME, cable::Cable::TYPE_NAME, net_panel::NetPanel::TYPE_NAME];
+
+/// Build an object from its `<Lib>` element.
+pub fn build(cfg: &crate::config::ObjectConfig) -> Result<Box<dyn SimObject>, Vec<crate::config::InputError>> {
+    fn boxed<T: SimObject + 'static>(o: T) -> Box<dyn SimObject> {
+        Box::new(o)
+    }
+    match cfg.sim_object.as_str() {
+        mass::Mass::TYPE_NAME => mass::Mass::build(cfg).map(boxed),
+        spring::Spring::TYPE_NAME => spring::Spring::build(cfg).map(boxed),
+        cable::Cable::TYPE_NAME => cable::Cable::build(cfg).map(boxed),
+        net_panel::NetPanel::TYPE_NAME => net_panel::NetPanel::build(cfg).map(boxed),
+        _ => Err(vec![crate::config::InputError::new(
+            cfg.sim_object_span,
+            format!("unknown SimObject '{}'; valid: {}", cfg.sim_object, TYPES.join(", ")),
+        )]),
     }
 }

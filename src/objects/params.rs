@@ -61,13 +61,38 @@ impl<'a> ParamReader<'a> {
         }
     }
 
+    /// Where parameter `name`'s value is written (the `<Lib` tag when it is absent).
+    fn value_span(&self, name: &str) -> Span {
+        self.cfg.params.iter().find(|a| a.name == name).map_or(self.cfg.span, |a| a.value_span)
+    }
+
     /// A positive number.
     pub fn positive(&mut self, name: &'static str, v: f64) -> f64 {
         if v <= 0.0 {
-            let span = self.cfg.params.iter().find(|a| a.name == name).map_or(self.cfg.span, |a| a.value_span);
+            let span = self.value_span(name);
             self.error(span, format!("parameter '{name}' must be > 0, got {v}"));
         }
         v
+    }
+
+    /// A number ≥ 0.
+    pub fn non_negative(&mut self, name: &'static str, v: f64) -> f64 {
+        if v < 0.0 {
+            let span = self.value_span(name);
+            self.error(span, format!("parameter '{name}' must be ≥ 0, got {v}"));
+        }
+        v
+    }
+
+    /// A whole number ≥ `min` that must be given (`min` is returned after an error).
+    pub fn usize_required(&mut self, name: &'static str, min: usize) -> usize {
+        if !self.cfg.params.iter().any(|a| a.name == name) {
+            self.asked.push(name);
+            let span = self.cfg.span;
+            self.error(span, format!("missing required parameter '{name}'"));
+            return min;
+        }
+        self.usize_or(name, min, min)
     }
 
     pub fn usize_or(&mut self, name: &'static str, default: usize, min: usize) -> usize {

@@ -2,9 +2,11 @@
 //! modified Gram–Schmidt, restarted) that serves both the Engine's `iterative_gmres` and the
 //! SUNDIALS-side `SPGMR`, and BiCGSTAB for the Engine's `iterative`.
 
-// pub mod spgmr; (implementation in progress)
-
-
+pub mod bicgstab;
+pub mod spgmr;
+#[cfg(test)]
+pub(crate) mod testing;
+mod vecops;
 
 use super::LinearSolverError;
 

@@ -1,0 +1,204 @@
+//! The command line: argument parsing, file I/O, timing, progress and exit codes
+//! (0 success, 1 solver failure, 2 bad input or configuration). No numerics here.
+
+mod stats;
+
+use anyhow::Context;
+use clap::{Parser, Subcommand};
+use fhsim::config::{self, InputError, ObserverKind, SimConfig};
+use fhsim::integrate::engine::{self, RunError};
+use fhsim::observe::{CsvObserver, ObserverSet};
+use fhsim::simulation::Simulation;
+use std::io::{BufWriter, IsTerminal};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+use std::time::{Duration, Instant};
+
+#[derive(Parser)]
+#[command(name = "fhsim", version, about = "Time-domain simulation of marine systems from FhSim XML input")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a simulation and write its observers' output.
+    Run {
+        /// The input file (FhSim XML).
+        file: PathBuf,
+        /// Directory for the output files (default: the current directory).
+        #[arg(short = 'o', long = "output-dir")]
+        output_dir: Option<PathBuf>,
+        /// Write run statistics as JSON to this file.
+        #[arg(long)]
+        stats: Option<PathBuf>,
+        /// No progress bar, no warnings.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Parse, assemble and validate an input file and print the resolved configuration.
+    Check {
+        file: PathBuf,
+        /// Print the configuration as JSON (the configuration keys of `run --stats`).
+        #[arg(long)]
+        json: bool,
+    },
+}
+
+/// A failure with its exit code.
+enum Failure {
+    /// Bad input or configuration (exit 2), already printed.
+    Input,
+    /// The solver failed (exit 1), already printed.
+    Solver,
+    /// Anything else (exit 2): printed by `main`.
+    Other(anyhow::Error),
+}
+
+impl From<anyhow::Error> for Failure {
+    fn from(e: anyhow::Error) -> Self {
+        Failure::Other(e)
+    }
+}
+
+pub fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Run { file, output_dir, stats, quiet } => run(&file, output_dir.as_deref(), stats.as_deref(), quiet),
+        Command::Check { file, json } => check(&file, json),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(Failure::Solver) => ExitCode::from(1),
+        Err(Failure::Input) => ExitCode::from(2),
+        Err(Failure::Other(e)) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn print_input_errors(file: &Path, errors: &[InputError]) {
+    for e in errors {
+        eprintln!("error: {}:{}:{}: {}", file.display(), e.span.line, e.span.col, e.message);
+    }
+}
+
+/// Read, parse and validate; build the simulation. Errors are printed here.
+fn load(file: &Path, quiet: bool) -> Result<(SimConfig, Simulation, Duration), Failure> {
+    let start = Instant::now();
+    let text = std::fs::read_to_string(file).with_context(|| format!("cannot read {}", file.display()))?;
+    let cfg = config::parse_str(&text).map_err(|errors| {
+        print_input_errors(file, &errors);
+        Failure::Input
+    })?;
+    if !quiet {
+        for w in &cfg.warnings {
+            eprintln!("warning: {}:{}:{}: {}", file.display(), w.span.line, w.span.col, w.message);
+        }
+    }
+    let sim = Simulation::new(&cfg).map_err(|errors| {
+        print_input_errors(file, &errors);
+        Failure::Input
+    })?;
+    Ok((cfg, sim, start.elapsed()))
+}
+
+fn check(file: &Path, json: bool) -> Result<(), Failure> {
+    let (_cfg, sim, _) = load(file, json)?;
+    if json {
+        println!("{}", serde_json::to_string_pretty(&sim.info).context("serializing the configuration")?);
+    } else {
+        let i = &sim.info;
+        println!("{}: ok", file.display());
+        println!("  method          {} ({})", i.method, i.backend);
+        println!("  states          {}", i.n_states);
+        println!(
+            "  jacobian        {} entries, bandwidth {}/{} (lower/upper), storage {}",
+            i.jacobian_nnz, i.bandwidth_lower, i.bandwidth_upper, i.jacobian_type
+        );
+        println!("  components      {}", i.n_components);
+        match (&i.auto_rule, &i.auto_reason) {
+            (Some(_), Some(reason)) => println!("  linear solver   {} (auto, {reason})", i.linear_solver),
+            _ => println!("  linear solver   {}", i.linear_solver),
+        }
+        if let Some(p) = &i.preconditioner {
+            println!("  preconditioner  {p}");
+        }
+    }
+    Ok(())
+}
+
+/// 101 evenly spaced times (the default output schedule).
+fn default_times(t0: f64, t1: f64) -> Vec<f64> {
+    (0..=100).map(|k| if k == 100 { t1 } else { t0 + (t1 - t0) * k as f64 / 100.0 }).collect()
+}
+
+fn run(file: &Path, output_dir: Option<&Path>, stats_path: Option<&Path>, quiet: bool) -> Result<(), Failure> {
+    let (cfg, mut sim, setup) = load(file, quiet)?;
+    let dir = output_dir.map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from("."));
+    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+
+    let mut observers = ObserverSet::new();
+    let names = sim.model.state_names().to_vec();
+    if cfg.observers.is_empty() {
+        let stem = file.file_stem().map_or("out".into(), |s| s.to_string_lossy().into_owned());
+        let path = dir.join(format!("{stem}.csv"));
+        let f = std::fs::File::create(&path).with_context(|| format!("cannot create {}", path.display()))?;
+        let cols = (0..names.len()).collect();
+        observers.add(
+            Box::new(CsvObserver::new(path.display().to_string(), BufWriter::new(f), cols, &names)),
+            default_times(sim.t0, sim.t_end),
+        );
+    }
+    for o in &cfg.observers {
+        let ObserverKind::Csv { file: name } = &o.kind;
+        let cols = sim.model.select_states(&o.states).map_err(|errors| {
+            print_input_errors(file, &errors);
+            Failure::Input
+        })?;
+        let path = dir.join(name);
+        let f = std::fs::File::create(&path).with_context(|| format!("cannot create {}", path.display()))?;
+        let times = o.times.clone().unwrap_or_else(|| default_times(sim.t0, sim.t_end));
+        observers.add(Box::new(CsvObserver::new(path.display().to_string(), BufWriter::new(f), cols, &names)), times);
+    }
+
+    let show_bar = !quiet && std::io::stderr().is_terminal();
+    let bar = indicatif::ProgressBar::hidden();
+    bar.set_length(1000);
+    let (t0, t_end) = (sim.t0, sim.t_end);
+    let started = Instant::now();
+    let mut progress = |t: f64| {
+        if show_bar && bar.is_hidden() && started.elapsed() > Duration::from_secs(1) {
+            bar.set_draw_target(indicatif::ProgressDrawTarget::stderr());
+        }
+        bar.set_position((1000.0 * (t - t0) / (t_end - t0).max(f64::MIN_POSITIVE)) as u64);
+    };
+    let x0 = sim.model.initial_state().to_vec();
+    let Simulation { model, integrator, info, .. } = &mut sim;
+    let result = engine::run(model, integrator.as_mut(), t0, &x0, t_end, &mut observers, &mut progress);
+    let wall = started.elapsed();
+    bar.finish_and_clear();
+
+    let (outcome, failure) = match result {
+        Ok(out) => (stats::Outcome::from_run(&out), None),
+        Err(RunError::Integration(e)) => {
+            eprintln!("error: {}: {e}", file.display());
+            eprintln!("{}", stats::summary_line(&e.stats));
+            (stats::Outcome::from_failure(&e, model.state_names().len()), Some(Failure::Solver))
+        }
+        Err(RunError::Observer(e)) => return Err(Failure::Other(anyhow::Error::new(e))),
+    };
+    if let Some(p) = stats_path {
+        let json = stats::to_json(info, &outcome, setup, wall);
+        std::fs::write(p, json).with_context(|| format!("cannot write {}", p.display()))?;
+    }
+    if !quiet && failure.is_none() {
+        eprintln!("{}", stats::summary_line(&outcome.stats));
+    }
+    match failure {
+        Some(f) => Err(f),
+        None => Ok(()),
+    }
+}

@@ -1,0 +1,70 @@
+//! The `--stats` JSON: the same keys for every method (zero or null where they do not apply).
+
+use fhsim::integrate::engine::RunOutcome;
+use fhsim::integrate::{IntegrationError, IntegratorStats};
+use fhsim::simulation::RunInfo;
+use serde_json::{json, Value};
+use std::time::Duration;
+
+pub struct Outcome {
+    pub t_final: f64,
+    pub final_state: Option<Vec<f64>>,
+    pub stats: IntegratorStats,
+    pub failure: Option<String>,
+}
+
+impl Outcome {
+    pub fn from_run(r: &RunOutcome) -> Self {
+        Outcome { t_final: r.t_final, final_state: Some(r.final_state.clone()), stats: r.stats, failure: None }
+    }
+    pub fn from_failure(e: &IntegrationError, _n: usize) -> Self {
+        Outcome { t_final: e.t, final_state: None, stats: e.stats, failure: Some(e.reason.to_string()) }
+    }
+}
+
+pub fn summary_line(s: &IntegratorStats) -> String {
+    format!(
+        "steps {}  rhs {}  jac {}  lin setups {}  newton iters {}  conv fails {}  err test fails {}",
+        s.steps, s.rhs_evals, s.jac_evals, s.lin_setups, s.newton_iters, s.newton_conv_fails, s.err_test_fails
+    )
+}
+
+pub fn to_json(info: &RunInfo, out: &Outcome, setup: Duration, wall: Duration) -> String {
+    let s = &out.stats;
+    let v: Value = json!({
+        "method": info.method,
+        "backend": info.backend,
+        "jacobian_type": info.jacobian_type,
+        "linear_solver": info.linear_solver,
+        "auto_rule": info.auto_rule,
+        "auto_reason": info.auto_reason,
+        "preconditioner": info.preconditioner,
+        "n_states": info.n_states,
+        "jacobian_nnz": info.jacobian_nnz,
+        "bandwidth_upper": info.bandwidth_upper,
+        "bandwidth_lower": info.bandwidth_lower,
+        "n_components": info.n_components,
+        "steps": s.steps,
+        "rhs_evals": s.rhs_evals,
+        "rhs_evals_jac": s.rhs_evals_jac,
+        "jac_evals": s.jac_evals,
+        "lin_setups": s.lin_setups,
+        "newton_iters": s.newton_iters,
+        "newton_conv_fails": s.newton_conv_fails,
+        "err_test_fails": s.err_test_fails,
+        "lin_iters": s.lin_iters,
+        "lin_conv_fails": s.lin_conv_fails,
+        "prec_solves": s.prec_solves,
+        "jtimes_evals": s.jtimes_evals,
+        "last_order": s.last_order,
+        "last_step": s.last_step,
+        "t_final": out.t_final,
+        "failure": out.failure,
+        "state_names": info.state_names,
+        "final_state": out.final_state,
+        "setup_s": setup.as_secs_f64(),
+        "wall_s": wall.as_secs_f64(),
+        "warnings": info.warnings,
+    });
+    serde_json::to_string_pretty(&v).expect("JSON of plain values")
+}

@@ -1,0 +1,231 @@
+//! `<SundialsExtra>`: the CVODE/ARKODE Set-function names FhSim passes through, with the
+//! values each accepts (ranges from the CVODE and ARKODE user guides, SUNDIALS 7.x).
+
+use super::butcher_names::{ARK_PAIRS, DIRK_TABLES, ERK_TABLES};
+use super::diag::{did_you_mean, Ctx};
+use super::types::{ExtraValue, Method, SundialsExtraEntry};
+use super::xml::{XAttr, XElement};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Family {
+    Cvode,
+    Arkode,
+    /// Both packages (the fixed-point solver is a shared SUNNonlinearSolver).
+    Both,
+}
+
+#[derive(Clone, Copy, Debug)]
+enum Kind {
+    /// An integer in `min..=max`.
+    Int(i64, i64),
+    /// A real > 0.
+    PositiveReal,
+    /// `ARKodeSetOrder`: 1 up to the highest order among the method's built-in tables.
+    Order,
+    /// `ARKodeSetTableNum`: Butcher table name(s).
+    Table,
+}
+
+const POS: Kind = Kind::Int(1, i64::MAX);
+
+const KEYS: &[(&str, Family, Kind)] = &[
+    // CVODE (cvode.h): CVodeSetMaxOrd accepts 1..=5 for BDF.
+    ("CVodeSetMaxOrd", Family::Cvode, Kind::Int(1, 5)),
+    ("CVodeSetMaxNumSteps", Family::Cvode, POS),
+    ("CVodeSetInitStep", Family::Cvode, Kind::PositiveReal),
+    ("CVodeSetMinStep", Family::Cvode, Kind::PositiveReal),
+    ("CVodeSetMaxStep", Family::Cvode, Kind::PositiveReal),
+    ("CVodeSetMaxNonlinIters", Family::Cvode, POS),
+    ("CVodeSetNonlinConvCoef", Family::Cvode, Kind::PositiveReal),
+    ("CVodeSetMaxErrTestFails", Family::Cvode, POS),
+    ("CVodeSetMaxConvFails", Family::Cvode, POS),
+    ("CVodeSetMaxStepsBetweenJac", Family::Cvode, POS),
+    ("CVodeSetLSetupFrequency", Family::Cvode, POS),
+    ("CVodeSetDeltaGammaMaxLSetup", Family::Cvode, Kind::PositiveReal),
+    ("CVodeSetEpsLin", Family::Cvode, Kind::PositiveReal),
+    // SUNNonlinSol_FixedPoint(y, m): the Anderson acceleration depth m >= 0.
+    ("SUNNonlinSol_FixedPoint", Family::Both, Kind::Int(0, i64::MAX)),
+    // ARKODE (arkode.h).
+    ("ARKodeSetTableNum", Family::Arkode, Kind::Table),
+    ("ARKodeSetOrder", Family::Arkode, Kind::Order),
+    ("ARKodeSetFixedStep", Family::Arkode, Kind::PositiveReal),
+    ("ARKodeSetInitStep", Family::Arkode, Kind::PositiveReal),
+    ("ARKodeSetMinStep", Family::Arkode, Kind::PositiveReal),
+    ("ARKodeSetMaxStep", Family::Arkode, Kind::PositiveReal),
+    ("ARKodeSetMaxNumSteps", Family::Arkode, POS),
+    ("ARKodeSetMaxErrTestFails", Family::Arkode, POS),
+    ("ARKodeSetMaxNonlinIters", Family::Arkode, POS),
+    ("ARKodeSetMaxConvFails", Family::Arkode, POS),
+    ("ARKodeSetLSetupFrequency", Family::Arkode, POS),
+    ("ARKodeSetJacEvalFrequency", Family::Arkode, POS),
+    // ARKodeSetPredictorMethod: methods 0..=4 (trivial, maximum order, variable order,
+    // cutoff order, bootstrap; 5 was removed in SUNDIALS 6).
+    ("ARKodeSetPredictorMethod", Family::Arkode, Kind::Int(0, 4)),
+    ("ARKodeSetNonlinConvCoef", Family::Arkode, Kind::PositiveReal),
+    ("ARKodeSetNonlinCRDown", Family::Arkode, Kind::PositiveReal),
+    ("ARKodeSetNonlinRDiv", Family::Arkode, Kind::PositiveReal),
+    ("ARKodeSetDeltaGammaMax", Family::Arkode, Kind::PositiveReal),
+    ("ARKodeSetEpsLin", Family::Arkode, Kind::PositiveReal),
+    ("ARKodeSetSafetyFactor", Family::Arkode, Kind::PositiveReal),
+    ("ARKodeSetErrorBias", Family::Arkode, Kind::PositiveReal),
+    ("ARKodeSetMaxGrowth", Family::Arkode, Kind::PositiveReal),
+    ("ARKodeSetMinReduction", Family::Arkode, Kind::PositiveReal),
+    ("ARKodeSetMaxFirstGrowth", Family::Arkode, Kind::PositiveReal),
+    ("ARKodeSetMaxEFailGrowth", Family::Arkode, Kind::PositiveReal),
+    ("ARKodeSetMaxCFailGrowth", Family::Arkode, Kind::PositiveReal),
+];
+
+fn family_of(method: Method) -> Option<Family> {
+    match method {
+        Method::Bdf => Some(Family::Cvode),
+        Method::Dirk | Method::Ark | Method::Erk => Some(Family::Arkode),
+        Method::BackwardEulerI => None,
+    }
+}
+
+fn family_name(f: Family) -> &'static str {
+    match f {
+        Family::Cvode => "CVODE",
+        Family::Arkode => "ARKODE",
+        Family::Both => "SUNDIALS",
+    }
+}
+
+/// The keys valid for a method (all SUNDIALS keys when the method is unknown).
+fn valid_keys(family: Option<Family>) -> Vec<&'static str> {
+    KEYS.iter()
+        .filter(|(_, f, _)| family.is_none_or(|fam| *f == fam || *f == Family::Both))
+        .map(|(k, _, _)| *k)
+        .collect()
+}
+
+const PREFIX: &str = "ARKODE_";
+
+fn strip_prefix(name: &str) -> &str {
+    name.strip_prefix(PREFIX).unwrap_or(name)
+}
+
+/// Parses the entries of `<SundialsExtra>`. `method` is `None` when `Method` was invalid;
+/// keys are then checked against every SUNDIALS key. The Engine case is rejected by the
+/// caller before this is reached.
+pub(crate) fn sundials_extra(cx: &mut Ctx<'_>, el: &XElement, method: Option<Method>) -> Vec<SundialsExtraEntry> {
+    cx.check_children(el, &[]);
+    let family = method.and_then(family_of);
+    let valid = valid_keys(family);
+    let mut entries = Vec::new();
+    for a in &el.attrs {
+        let key = a.attr.name.as_str();
+        let Some(&(_, key_family, kind)) = KEYS.iter().find(|(k, _, _)| *k == key) else {
+            let message = format!(
+                "unknown <SundialsExtra> key '{key}'{}; valid keys: {}{}",
+                method.map_or(String::new(), |m| format!(" for Method=\"{}\"", m.keyword())),
+                valid.join(", "),
+                did_you_mean(key, &valid)
+            );
+            cx.err(a.attr.span, message);
+            continue;
+        };
+        if let (Some(m), Some(fam)) = (method, family) {
+            if key_family != fam && key_family != Family::Both {
+                let message = format!(
+                    "<SundialsExtra> key '{key}' is {} setting, but Method=\"{}\" runs on {}; valid keys: {}",
+                    match key_family {
+                        Family::Arkode => "an ARKODE",
+                        _ => "a CVODE",
+                    },
+                    m.keyword(),
+                    family_name(fam),
+                    valid.join(", ")
+                );
+                cx.err(a.attr.span, message);
+                continue;
+            }
+        }
+        let value = match kind {
+            Kind::Int(min, max) => cx.int_in("SundialsExtra", a, min, max).map(ExtraValue::Int),
+            Kind::PositiveReal => cx.positive_real("SundialsExtra", a).map(ExtraValue::Real),
+            Kind::Order => {
+                let max = method.map_or(9, max_order);
+                cx.int_in("SundialsExtra", a, 1, max).map(ExtraValue::Int)
+            }
+            Kind::Table => table_num(cx, a, method).map(ExtraValue::Names),
+        };
+        if let Some(value) = value {
+            entries.push(SundialsExtraEntry { key: key.to_string(), value, span: a.attr.span });
+        }
+    }
+    entries
+}
+
+fn article(kind: &str) -> &'static str {
+    if kind.starts_with('E') {
+        "an"
+    } else {
+        "a"
+    }
+}
+
+/// The highest order among the built-in tables a method can use.
+fn max_order(method: Method) -> i64 {
+    let dirk = DIRK_TABLES.iter().map(|t| t.order).max().unwrap_or(1);
+    let erk = ERK_TABLES.iter().map(|t| t.order).max().unwrap_or(1);
+    let ark = ARK_PAIRS.iter().map(|t| t.order).max().unwrap_or(1);
+    i64::from(match method {
+        Method::Dirk => dirk,
+        Method::Erk => erk,
+        Method::Ark => ark,
+        Method::Bdf | Method::BackwardEulerI => 5,
+    })
+}
+
+/// `ARKodeSetTableNum`: a DIRK table (DIRK), an ERK table (ERK), or for ARK a pair name or
+/// `"DIRKNAME,ERKNAME"`. Stored without the `ARKODE_` prefix; an ARK pair name is stored as
+/// its two table names.
+fn table_num(cx: &mut Ctx<'_>, a: &XAttr, method: Option<Method>) -> Option<Vec<String>> {
+    let dirk: Vec<&str> = DIRK_TABLES.iter().map(|t| t.name).collect();
+    let erk: Vec<&str> = ERK_TABLES.iter().map(|t| t.name).collect();
+    let value = a.attr.value.trim();
+    let one = |cx: &mut Ctx<'_>, name: &str, valid: &[&str], other: &[&str], kind: &str| {
+        let n = strip_prefix(name.trim());
+        if valid.contains(&n) {
+            return Some(n.to_string());
+        }
+        let why = if other.contains(&n) {
+            format!("'{n}' is not {} {kind} table; valid {kind} tables: {}", article(kind), valid.join(", "))
+        } else {
+            format!(
+                "unknown {kind} table '{}'; valid {kind} tables: {}{}",
+                name.trim(),
+                valid.join(", "),
+                did_you_mean(n, valid)
+            )
+        };
+        cx.bad_value("SundialsExtra", a, why);
+        None
+    };
+    match method {
+        Some(Method::Dirk) => one(cx, value, &dirk, &erk, "DIRK").map(|n| vec![n]),
+        Some(Method::Erk) => one(cx, value, &erk, &dirk, "ERK").map(|n| vec![n]),
+        Some(Method::Ark) => {
+            if let Some((im, ex)) = value.split_once(',') {
+                let im = one(cx, im, &dirk, &erk, "DIRK");
+                let ex = one(cx, ex, &erk, &dirk, "ERK");
+                return Some(vec![im?, ex?]);
+            }
+            let n = strip_prefix(value);
+            if let Some(p) = ARK_PAIRS.iter().find(|p| p.name == n) {
+                return Some(vec![p.dirk.to_string(), p.erk.to_string()]);
+            }
+            let pairs: Vec<&str> = ARK_PAIRS.iter().map(|p| p.name).collect();
+            let why = format!(
+                "unknown ARK pair '{value}'; valid pairs: {}, or \"DIRKNAME,ERKNAME\"{}",
+                pairs.join(", "),
+                did_you_mean(n, &pairs)
+            );
+            cx.bad_value("SundialsExtra", a, why);
+            None
+        }
+        // Method unknown (already reported) or not ARKODE (rejected by the caller).
+        _ => None,
+    }
+}

@@ -1,0 +1,81 @@
+//! The one place that turns a solver choice into a solver. Takes linear-algebra terms only
+//! (no XML, no model): the caller maps its configuration onto [`SolverChoice`].
+
+use super::dense::DenseSolver;
+use super::{LinearSolver, StructureError, SystemStructure};
+use thiserror::Error;
+
+/// An Engine linear solver as chosen by the user (or `Auto`).
+#[derive(Clone, Debug, PartialEq)]
+pub enum SolverChoice {
+    Auto,
+    Dense,
+    Band {
+        lower: Option<usize>,
+        upper: Option<usize>,
+    },
+    Sparse {
+        ordering: SparseOrderingChoice,
+    },
+    Iterative {
+        max_iter: Option<usize>,
+        tol: Option<f64>,
+        fill_factor: Option<f64>,
+        drop_tol: Option<f64>,
+    },
+    IterativeGmres {
+        max_iter: Option<usize>,
+        tol: Option<f64>,
+        restart: Option<usize>,
+        fill_factor: Option<f64>,
+        drop_tol: Option<f64>,
+    },
+    BlockTridiagonal,
+    NearTridiagonal,
+    Component,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum SparseOrderingChoice {
+    #[default]
+    NestedDissection,
+    Colamd,
+    Natural,
+}
+
+#[derive(Debug, Error)]
+pub enum BuildError {
+    #[error(transparent)]
+    Structure(#[from] StructureError),
+    #[error("linear solver '{0}' is not supported yet")]
+    NotSupported(String),
+}
+
+/// A built solver and, for `Auto`, which rule chose it.
+pub struct BuiltSolver {
+    pub solver: Box<dyn LinearSolver>,
+    pub auto_rule: Option<u8>,
+    pub auto_reason: Option<String>,
+}
+
+impl std::fmt::Debug for BuiltSolver {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("BuiltSolver")
+            .field("solver", &self.solver.describe().name)
+            .field("auto_rule", &self.auto_rule)
+            .finish()
+    }
+}
+
+/// Build the Engine solver for `structure`.
+pub fn build_engine_solver(choice: &SolverChoice, structure: &SystemStructure) -> Result<BuiltSolver, BuildError> {
+    let solver: Box<dyn LinearSolver> = match choice {
+        SolverChoice::Dense => Box::new(DenseSolver::new(structure.n())),
+        SolverChoice::Auto => {
+            // Until the selector lands, rule 1/9 only.
+            return Err(BuildError::NotSupported("auto".into()));
+        }
+        other => return Err(BuildError::NotSupported(format!("{other:?}"))),
+    };
+    Ok(BuiltSolver { solver, auto_rule: None, auto_reason: None })
+}

@@ -1,0 +1,302 @@
+//! The global Jacobian from the objects' blocks and the port links.
+//!
+//! For an output port y of object S and a stateful object A, the sensitivity
+//! `D_y[A] = ∂y/∂x_A` follows the port chain:
+//!
+//! ```text
+//!   D_y[A] = [A = S]·∂y/∂x_S + Σ_p ∂y/∂u_p · Σ_{src → p} D_src[A]      (feed-through outputs)
+//!   J[B, A] = [A = B]·∂f_B/∂x_B + Σ_p ∂f_B/∂u_p · Σ_{src → p} D_src[A]
+//! ```
+//!
+//! At assembly every product is expanded symbolically into index triples over one flat
+//! value arena (object blocks, then sensitivities), so that an evaluation is: the objects
+//! fill their blocks (analytically, or by differences over that block alone), then a list
+//! of copies and multiply-adds runs into the sensitivities and the CSR values of J. No
+//! dense N×N matrix exists unless a solver asks for one.
+
+use super::fd::FdPlan;
+use crate::linalg::CsrPattern;
+use std::collections::{BTreeMap, BTreeSet};
+
+/// Which derivative of an object a block holds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BlockKind {
+    /// ∂f/∂x.
+    Fx,
+    /// ∂f/∂u_input.
+    Fu(usize),
+    /// ∂y_output/∂x.
+    Yx(usize),
+    /// ∂y_output/∂u_input.
+    Yu(usize, usize),
+}
+
+/// One object-supplied derivative block stored in the arena.
+#[derive(Clone, Debug)]
+pub struct ObjectBlock {
+    pub object: usize,
+    pub kind: BlockKind,
+    pub pattern: CsrPattern,
+    pub offset: usize,
+    pub analytical: bool,
+    /// Column grouping for forward differences (only when not analytical).
+    pub fd: Option<FdPlan>,
+}
+
+/// `arena[out] += arena[a] * arena[b]` / `arena[out] += arena[a]`.
+#[derive(Clone, Copy, Debug)]
+pub enum Op {
+    Add { out: u32, a: u32 },
+    MulAdd { out: u32, a: u32, b: u32 },
+}
+
+/// The symbolic result of assembly.
+#[derive(Clone, Debug)]
+pub struct JacobianPlan {
+    pub blocks: Vec<ObjectBlock>,
+    /// Arena length: object blocks first, then sensitivities (`sens_start..`).
+    pub arena_len: usize,
+    pub sens_start: usize,
+    /// Runs in order; fills the sensitivity part of the arena.
+    pub sens_ops: Vec<Op>,
+    /// `out` indexes the CSR values of J (solver pattern); `a`, `b` the arena.
+    pub jac_ops: Vec<Op>,
+    /// J's structurally non-zero entries (without the forced diagonal).
+    pub exact_pattern: CsrPattern,
+    /// Exact pattern plus the diagonal: the pattern solvers see.
+    pub solver_pattern: CsrPattern,
+    /// Pairs of stateful objects (indices into the stateful list) coupled in J.
+    pub couplings: Vec<(usize, usize)>,
+}
+
+/// What the plan builder needs to know about the model.
+pub struct PlanInput<'a> {
+    pub n: usize,
+    /// Per object: state offset (None for stateless) and count.
+    pub state_offset: &'a [Option<usize>],
+    pub n_states: &'a [usize],
+    pub input_widths: &'a [Vec<usize>],
+    pub output_widths: &'a [Vec<usize>],
+    /// Per object, per input: the output ports summed into it.
+    pub sources: &'a [Vec<Vec<(usize, usize)>>],
+    pub feedthrough: &'a [Vec<bool>],
+    pub port_order: &'a [(usize, usize)],
+    /// Per object: the four pattern providers, each returning None for "dense".
+    pub patterns: &'a dyn Fn(usize, BlockKind) -> Option<CsrPattern>,
+    pub analytical: &'a dyn Fn(usize, BlockKind) -> bool,
+    /// Index among stateful objects, per object.
+    pub stateful_index: &'a [Option<usize>],
+}
+
+type Entries = BTreeMap<(usize, usize), Vec<(u32, Option<u32>)>>;
+
+/// A sparse block being built: entry → list of (a, b) arena index products (b None: a copy).
+struct Pending {
+    rows: usize,
+    cols: usize,
+    entries: Entries,
+}
+
+impl Pending {
+    fn new(rows: usize, cols: usize) -> Self {
+        Pending { rows, cols, entries: BTreeMap::new() }
+    }
+}
+
+impl JacobianPlan {
+    pub fn build(m: &PlanInput<'_>) -> JacobianPlan {
+        let mut blocks = Vec::new();
+        let mut arena_len = 0usize;
+        let mut block_of: BTreeMap<(usize, BlockKindKey), usize> = BTreeMap::new();
+        let mut add_block =
+            |object: usize, kind: BlockKind, rows: usize, cols: usize, blocks: &mut Vec<ObjectBlock>| {
+                let pattern = (m.patterns)(object, kind).unwrap_or_else(|| CsrPattern::dense(rows, cols));
+                assert_eq!(
+                    (pattern.nrows(), pattern.ncols()),
+                    (rows, cols),
+                    "block pattern shape of object {object} {kind:?}"
+                );
+                let analytical = (m.analytical)(object, kind);
+                let fd = (!analytical).then(|| FdPlan::new(&pattern));
+                let offset = arena_len;
+                arena_len += pattern.nnz();
+                block_of.insert((object, key(kind)), blocks.len());
+                blocks.push(ObjectBlock { object, kind, pattern, offset, analytical, fd });
+            };
+
+        // Object blocks that can contribute: ∂f/∂x and ∂f/∂u for stateful objects, ∂y/∂x
+        // and ∂y/∂u for the output ports some input reads.
+        let nobj = m.n_states.len();
+        for o in 0..nobj {
+            if m.state_offset[o].is_some() {
+                add_block(o, BlockKind::Fx, m.n_states[o], m.n_states[o], &mut blocks);
+                for (p, &w) in m.input_widths[o].iter().enumerate() {
+                    if !m.sources[o][p].is_empty() {
+                        add_block(o, BlockKind::Fu(p), m.n_states[o], w, &mut blocks);
+                    }
+                }
+            }
+        }
+        for &(s, out) in m.port_order {
+            let w = m.output_widths[s][out];
+            if m.state_offset[s].is_some() {
+                add_block(s, BlockKind::Yx(out), w, m.n_states[s], &mut blocks);
+            }
+            if m.feedthrough[s][out] {
+                for (p, &wp) in m.input_widths[s].iter().enumerate() {
+                    if !m.sources[s][p].is_empty() {
+                        add_block(s, BlockKind::Yu(out, p), w, wp, &mut blocks);
+                    }
+                }
+            }
+        }
+        let sens_start = arena_len;
+
+        // Sensitivities in port order: (object, port) → stateful object A → (pattern, offset).
+        let mut sens: BTreeMap<(usize, usize), BTreeMap<usize, (CsrPattern, usize)>> = BTreeMap::new();
+        let mut sens_ops = Vec::new();
+        for &(s, out) in m.port_order {
+            let w = m.output_widths[s][out];
+            let mut pend: BTreeMap<usize, Pending> = BTreeMap::new();
+            if m.state_offset[s].is_some() {
+                let b = &blocks[block_of[&(s, key(BlockKind::Yx(out)))]];
+                let pe = pend.entry(s).or_insert_with(|| Pending::new(w, m.n_states[s]));
+                for (k, (i, j)) in b.pattern.entries().enumerate() {
+                    pe.entries.entry((i, j)).or_default().push(((b.offset + k) as u32, None));
+                }
+            }
+            if m.feedthrough[s][out] {
+                for (p, srcs) in m.sources[s].iter().enumerate() {
+                    if srcs.is_empty() {
+                        continue;
+                    }
+                    let yu = &blocks[block_of[&(s, key(BlockKind::Yu(out, p)))]];
+                    for src in srcs {
+                        for (&a, (dp, doff)) in &sens[src] {
+                            let pe = pend.entry(a).or_insert_with(|| Pending::new(w, dp.ncols()));
+                            multiply_symbolic(&yu.pattern, yu.offset, dp, *doff, &mut pe.entries);
+                        }
+                    }
+                }
+            }
+            let mut this = BTreeMap::new();
+            for (a, pe) in pend {
+                let pattern = CsrPattern::from_entries(pe.rows, pe.cols, pe.entries.keys().copied());
+                let offset = arena_len;
+                arena_len += pattern.nnz();
+                emit(&pattern, offset, &pe.entries, &mut sens_ops);
+                this.insert(a, (pattern, offset));
+            }
+            sens.insert((s, out), this);
+        }
+
+        // The global J.
+        let mut jac: Entries = BTreeMap::new();
+        let mut couplings = BTreeSet::new();
+        for o in 0..nobj {
+            let Some(off_b) = m.state_offset[o] else { continue };
+            let fx = &blocks[block_of[&(o, key(BlockKind::Fx))]];
+            for (k, (i, j)) in fx.pattern.entries().enumerate() {
+                jac.entry((off_b + i, off_b + j)).or_default().push(((fx.offset + k) as u32, None));
+            }
+            for (p, srcs) in m.sources[o].iter().enumerate() {
+                if srcs.is_empty() {
+                    continue;
+                }
+                let fu = &blocks[block_of[&(o, key(BlockKind::Fu(p)))]];
+                for src in srcs {
+                    for (&a, (dp, doff)) in &sens[src] {
+                        let off_a = m.state_offset[a].expect("sensitivities are w.r.t. stateful objects");
+                        let mut local: Entries = BTreeMap::new();
+                        multiply_symbolic(&fu.pattern, fu.offset, dp, *doff, &mut local);
+                        if !local.is_empty() && a != o {
+                            let (ia, ib) = (m.stateful_index[a].unwrap(), m.stateful_index[o].unwrap());
+                            couplings.insert((ia.min(ib), ia.max(ib)));
+                        }
+                        for ((i, j), terms) in local {
+                            jac.entry((off_b + i, off_a + j)).or_default().extend(terms);
+                        }
+                    }
+                }
+            }
+        }
+        let exact_pattern = CsrPattern::from_entries(m.n, m.n, jac.keys().copied());
+        let solver_pattern = exact_pattern.with_diagonal();
+        let mut jac_ops = Vec::new();
+        emit(&solver_pattern, 0, &jac, &mut jac_ops);
+
+        JacobianPlan {
+            blocks,
+            arena_len,
+            sens_start,
+            sens_ops,
+            jac_ops,
+            exact_pattern,
+            solver_pattern,
+            couplings: couplings.into_iter().collect(),
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+enum BlockKindKey {
+    Fx,
+    Fu(usize),
+    Yx(usize),
+    Yu(usize, usize),
+}
+
+fn key(k: BlockKind) -> BlockKindKey {
+    match k {
+        BlockKind::Fx => BlockKindKey::Fx,
+        BlockKind::Fu(p) => BlockKindKey::Fu(p),
+        BlockKind::Yx(o) => BlockKindKey::Yx(o),
+        BlockKind::Yu(o, p) => BlockKindKey::Yu(o, p),
+    }
+}
+
+/// Entries of `A·B` (patterns with arena offsets) as lists of (a, b) index products.
+fn multiply_symbolic(a: &CsrPattern, a_off: usize, b: &CsrPattern, b_off: usize, out: &mut Entries) {
+    for i in 0..a.nrows() {
+        for ka in a.row_range(i) {
+            let k = a.col_idx()[ka];
+            for kb in b.row_range(k) {
+                let j = b.col_idx()[kb];
+                out.entry((i, j)).or_default().push(((a_off + ka) as u32, Some((b_off + kb) as u32)));
+            }
+        }
+    }
+}
+
+fn emit(pattern: &CsrPattern, offset: usize, entries: &Entries, ops: &mut Vec<Op>) {
+    for ((i, j), terms) in entries {
+        let out = (offset + pattern.find(*i, *j).expect("entry in its own pattern")) as u32;
+        for &(a, b) in terms {
+            ops.push(match b {
+                None => Op::Add { out, a },
+                Some(b) => Op::MulAdd { out, a, b },
+            });
+        }
+    }
+}
+
+/// Run a list of ops: `out` indexes `target`, operands index `arena`.
+pub fn run_ops(ops: &[Op], arena: &[f64], target: &mut [f64]) {
+    for op in ops {
+        match *op {
+            Op::Add { out, a } => target[out as usize] += arena[a as usize],
+            Op::MulAdd { out, a, b } => target[out as usize] += arena[a as usize] * arena[b as usize],
+        }
+    }
+}
+
+/// Sensitivity ops read and write the same arena (writes only past `sens_start`, reads of
+/// sensitivities only of ports ordered earlier).
+pub fn run_ops_in_place(ops: &[Op], arena: &mut [f64]) {
+    for op in ops {
+        match *op {
+            Op::Add { out, a } => arena[out as usize] += arena[a as usize],
+            Op::MulAdd { out, a, b } => arena[out as usize] += arena[a as usize] * arena[b as usize],
+        }
+    }
+}

@@ -1,0 +1,651 @@
+//! A model: SimObjects wired by connections, laid out into one state vector, with its
+//! right-hand side and Jacobian.
+//!
+//! The model owns the objects and every buffer an evaluation needs, sized at assembly:
+//! evaluating f or J allocates nothing.
+
+pub mod fd;
+pub mod jacobian;
+pub mod verify;
+pub mod wiring;
+
+use crate::config::{InputError, JacobianPolicy, SimConfig, Span, StateSelection, Tolerances};
+use crate::integrate::{JacobianStorage, OdeSystem, RhsError};
+use crate::linalg::{CsrPattern, ObjectRange, SystemStructure};
+use crate::objects::{Eval, Inputs, SimObject};
+use jacobian::{BlockKind, JacobianPlan, PlanInput};
+use petgraph::graphmap::UnGraphMap;
+use wiring::{InputSource, Lookup};
+
+/// Everything assembly needs besides the objects.
+pub struct ModelSpec<'a> {
+    pub config: &'a SimConfig,
+    /// Spans of the objects' `<Lib>` elements, in object order.
+    pub object_spans: Vec<Span>,
+    pub policy: JacobianPolicy,
+}
+
+pub struct Model {
+    objects: Vec<Box<dyn SimObject>>,
+    n: usize,
+    state_offset: Vec<Option<usize>>,
+    /// Object indices of the stateful objects, in state order.
+    stateful: Vec<usize>,
+    /// Per object: input port offsets relative to the object's input slice.
+    input_offsets: Vec<Vec<usize>>,
+    input_base: Vec<usize>,
+    input_buf: Vec<f64>,
+    /// Per object, per input: where its value comes from (output buffer offsets).
+    input_plan: Vec<Vec<PlannedSource>>,
+    /// Output ports to evaluate, in dependency order: (object, port, buffer offset).
+    port_steps: Vec<(usize, usize, usize)>,
+    output_buf: Vec<f64>,
+    plan: JacobianPlan,
+    arena: Vec<f64>,
+    fd: FdScratch,
+    structure: SystemStructure,
+    state_names: Vec<String>,
+    x0: Vec<f64>,
+    fd_rhs_evals: u64,
+    fd_rhs_per_jac: u64,
+}
+
+#[derive(Clone, Debug)]
+enum PlannedSource {
+    Sum { dst: std::ops::Range<usize>, srcs: Vec<usize> },
+    Constant { dst: std::ops::Range<usize>, values: Vec<f64> },
+}
+
+pub(crate) struct FdScratch {
+    vp: Vec<f64>,
+    f0: Vec<f64>,
+    f1: Vec<f64>,
+    f2: Vec<f64>,
+    u: Vec<f64>,
+    x: Vec<f64>,
+}
+
+impl Model {
+    /// Wire the objects, lay out the states, resolve initial conditions and compute the
+    /// Jacobian's pattern and plans. All errors are collected.
+    pub fn assemble(objects: Vec<Box<dyn SimObject>>, spec: &ModelSpec<'_>) -> Result<Model, Vec<InputError>> {
+        let wiring = wiring::resolve(&objects, &spec.object_spans, &spec.config.connections)?;
+        let nobj = objects.len();
+
+        // State layout in object order.
+        let mut state_offset = vec![None; nobj];
+        let mut stateful = Vec::new();
+        let mut stateful_index = vec![None; nobj];
+        let mut n = 0;
+        let mut state_names = Vec::new();
+        for (i, o) in objects.iter().enumerate() {
+            let ns = o.n_states();
+            if ns > 0 {
+                state_offset[i] = Some(n);
+                stateful_index[i] = Some(stateful.len());
+                stateful.push(i);
+                for g in o.states() {
+                    if g.width == 1 {
+                        state_names.push(format!("{}.{}", o.name(), g.name));
+                    } else {
+                        for k in 0..g.width {
+                            state_names.push(format!("{}.{}[{k}]", o.name(), g.name));
+                        }
+                    }
+                }
+                n += ns;
+            }
+        }
+
+        // Input buffers and gather plans; output buffer for the ports that are read.
+        let mut input_offsets = Vec::with_capacity(nobj);
+        let mut input_base = Vec::with_capacity(nobj);
+        let mut in_len = 0;
+        for o in &objects {
+            let mut offs = vec![0];
+            for p in o.inputs() {
+                offs.push(offs.last().unwrap() + p.width);
+            }
+            input_base.push(in_len);
+            in_len += *offs.last().unwrap();
+            input_offsets.push(offs);
+        }
+        let mut out_offset = std::collections::HashMap::new();
+        let mut port_steps = Vec::new();
+        let mut out_len = 0;
+        for &(s, p) in &wiring.port_order {
+            out_offset.insert((s, p), out_len);
+            port_steps.push((s, p, out_len));
+            out_len += objects[s].outputs()[p].width;
+        }
+        let mut input_plan = Vec::with_capacity(nobj);
+        for (i, o) in objects.iter().enumerate() {
+            let mut ports = Vec::new();
+            for (p, src) in wiring.sources[i].iter().enumerate() {
+                let dst = input_base[i] + input_offsets[i][p]..input_base[i] + input_offsets[i][p + 1];
+                debug_assert_eq!(dst.len(), o.inputs()[p].width);
+                ports.push(match src {
+                    InputSource::Sum(terms) => {
+                        PlannedSource::Sum { dst, srcs: terms.iter().map(|t| out_offset[t]).collect() }
+                    }
+                    InputSource::Constant(v) => PlannedSource::Constant { dst, values: v.clone() },
+                });
+            }
+            input_plan.push(ports);
+        }
+
+        // Jacobian plan.
+        let policy = spec.policy;
+        let n_states: Vec<usize> = objects.iter().map(|o| o.n_states()).collect();
+        let input_widths: Vec<Vec<usize>> =
+            objects.iter().map(|o| o.inputs().iter().map(|p| p.width).collect()).collect();
+        let output_widths: Vec<Vec<usize>> =
+            objects.iter().map(|o| o.outputs().iter().map(|p| p.width).collect()).collect();
+        let sources: Vec<Vec<Vec<(usize, usize)>>> = wiring
+            .sources
+            .iter()
+            .map(|ports| {
+                ports
+                    .iter()
+                    .map(|s| match s {
+                        InputSource::Sum(t) => t.clone(),
+                        InputSource::Constant(_) => Vec::new(),
+                    })
+                    .collect()
+            })
+            .collect();
+        let feedthrough: Vec<Vec<bool>> =
+            objects.iter().map(|o| (0..o.outputs().len()).map(|p| o.output_feedthrough(p)).collect()).collect();
+        let patterns = |o: usize, k: BlockKind| -> Option<CsrPattern> {
+            let obj = &objects[o];
+            match k {
+                BlockKind::Fx => obj.jac_x_pattern(),
+                BlockKind::Fu(p) => obj.jac_u_pattern(p),
+                BlockKind::Yx(out) => obj.out_jac_x_pattern(out),
+                BlockKind::Yu(out, p) => obj.out_jac_u_pattern(out, p),
+            }
+        };
+        let analytical = |o: usize, k: BlockKind| -> bool {
+            if policy == JacobianPolicy::Fd {
+                return false;
+            }
+            let a = objects[o].analytical();
+            match k {
+                BlockKind::Fx => a.jac_x,
+                BlockKind::Fu(_) => a.jac_u,
+                BlockKind::Yx(_) => a.out_jac_x,
+                BlockKind::Yu(..) => a.out_jac_u,
+            }
+        };
+        let plan = JacobianPlan::build(&PlanInput {
+            n,
+            state_offset: &state_offset,
+            n_states: &n_states,
+            input_widths: &input_widths,
+            output_widths: &output_widths,
+            sources: &sources,
+            feedthrough: &feedthrough,
+            port_order: &wiring.port_order,
+            patterns: &patterns,
+            analytical: &analytical,
+            stateful_index: &stateful_index,
+        });
+
+        let mut errors = Vec::new();
+        if policy == JacobianPolicy::Analytical {
+            let mut lacking: Vec<(usize, Vec<&'static str>)> = Vec::new();
+            for b in plan.blocks.iter().filter(|b| !b.analytical) {
+                let what = match b.kind {
+                    BlockKind::Fx => "∂f/∂x",
+                    BlockKind::Fu(_) => "∂f/∂u",
+                    BlockKind::Yx(_) => "∂y/∂x",
+                    BlockKind::Yu(..) => "∂y/∂u",
+                };
+                match lacking.iter_mut().find(|(o, _)| *o == b.object) {
+                    Some((_, w)) if !w.contains(&what) => w.push(what),
+                    Some(_) => {}
+                    None => lacking.push((b.object, vec![what])),
+                }
+            }
+            for (o, what) in lacking {
+                errors.push(InputError::new(
+                    spec.object_spans[o],
+                    format!(
+                        "<Jacobian Policy=\"analytical\">: '{}' ({}) has no analytical {}; use Policy=\"auto\" to fill it by differences",
+                        objects[o].name(),
+                        objects[o].type_name(),
+                        what.join(", ")
+                    ),
+                ));
+            }
+        }
+
+        // Initial state: object defaults, overridden by <InitialCondition>.
+        let x0 = initial_state(&objects, &state_offset, spec, &mut errors);
+        if !errors.is_empty() {
+            return Err(errors);
+        }
+
+        let ranges = stateful
+            .iter()
+            .map(|&o| ObjectRange {
+                name: objects[o].name().to_string(),
+                offset: state_offset[o].unwrap(),
+                len: n_states[o],
+            })
+            .collect();
+        let structure = SystemStructure {
+            pattern: plan.solver_pattern.clone(),
+            objects: ranges,
+            couplings: plan.couplings.clone(),
+        };
+
+        let max_arg = n_states.iter().chain(input_widths.iter().flatten()).copied().max().unwrap_or(0);
+        let max_fun = n_states.iter().chain(output_widths.iter().flatten()).copied().max().unwrap_or(0);
+        let max_in = input_offsets.iter().map(|o| *o.last().unwrap()).max().unwrap_or(0);
+        let fd = FdScratch {
+            vp: vec![0.0; max_arg],
+            f0: vec![0.0; max_fun],
+            f1: vec![0.0; max_fun],
+            f2: vec![0.0; max_fun],
+            u: vec![0.0; max_in],
+            x: vec![0.0; n_states.iter().copied().max().unwrap_or(0)],
+        };
+        let mut per_object = vec![0u64; nobj];
+        for b in &plan.blocks {
+            if let Some(f) = &b.fd {
+                per_object[b.object] += f.n_groups() as u64;
+            }
+        }
+        let fd_rhs_per_jac = per_object.into_iter().max().unwrap_or(0);
+        let arena = vec![0.0; plan.arena_len];
+
+        Ok(Model {
+            objects,
+            n,
+            state_offset,
+            stateful,
+            input_offsets,
+            input_base,
+            input_buf: vec![0.0; in_len],
+            input_plan,
+            port_steps,
+            output_buf: vec![0.0; out_len],
+            plan,
+            arena,
+            fd,
+            structure,
+            state_names,
+            x0,
+            fd_rhs_evals: 0,
+            fd_rhs_per_jac,
+        })
+    }
+
+    pub fn n_states(&self) -> usize {
+        self.n
+    }
+    pub fn objects(&self) -> &[Box<dyn SimObject>] {
+        &self.objects
+    }
+    /// `Obj.State` or `Obj.State[i]` for every state, in state order.
+    pub fn state_names(&self) -> &[String] {
+        &self.state_names
+    }
+    pub fn initial_state(&self) -> &[f64] {
+        &self.x0
+    }
+    pub fn structure(&self) -> &SystemStructure {
+        &self.structure
+    }
+    /// J's structurally non-zero entries (the solver pattern adds the diagonal).
+    pub fn exact_pattern(&self) -> &CsrPattern {
+        &self.plan.exact_pattern
+    }
+    pub fn jacobian_is_fully_analytical(&self) -> bool {
+        self.plan.blocks.iter().all(|b| b.analytical)
+    }
+    /// The coupling graph of the stateful objects (nodes: indices into `structure().objects`).
+    pub fn coupling_graph(&self) -> UnGraphMap<usize, ()> {
+        let mut g = UnGraphMap::new();
+        for i in 0..self.stateful.len() {
+            g.add_node(i);
+        }
+        for &(a, b) in &self.plan.couplings {
+            g.add_edge(a, b, ());
+        }
+        g
+    }
+
+    /// Number of connected components of the coupling graph.
+    pub fn n_components(&self) -> usize {
+        petgraph::algo::connected_components(&self.coupling_graph())
+    }
+
+    /// Global state indices and column names for an observer's selection.
+    pub fn select_states(&self, sel: &StateSelection) -> Result<Vec<usize>, Vec<InputError>> {
+        match sel {
+            StateSelection::All => Ok((0..self.n).collect()),
+            StateSelection::List(refs) => {
+                let lookup = Lookup::new(&self.objects);
+                let mut idx = Vec::new();
+                let mut errors = Vec::new();
+                for r in refs {
+                    let o = match lookup.object(r) {
+                        Ok(o) => o,
+                        Err(e) => {
+                            errors.push(e);
+                            continue;
+                        }
+                    };
+                    let Some(off) = self.state_offset[o] else {
+                        errors.push(InputError::new(r.span, format!("'{}' has no states to observe", r.object)));
+                        continue;
+                    };
+                    if r.port.is_empty() {
+                        idx.extend(off..off + self.objects[o].n_states());
+                        continue;
+                    }
+                    match lookup.state(r) {
+                        Ok((_, g)) => {
+                            let start: usize = self.objects[o].states()[..g].iter().map(|s| s.width).sum();
+                            let w = self.objects[o].states()[g].width;
+                            idx.extend(off + start..off + start + w);
+                        }
+                        Err(e) => errors.push(e),
+                    }
+                }
+                if errors.is_empty() {
+                    Ok(idx)
+                } else {
+                    Err(errors)
+                }
+            }
+        }
+    }
+
+    /// The per-state absolute tolerances.
+    pub fn abs_tol_vector(&self, tol: &Tolerances) -> Result<Vec<f64>, Vec<InputError>> {
+        let mut v = vec![tol.abs_tol; self.n];
+        let lookup = Lookup::new(&self.objects);
+        let mut errors = Vec::new();
+        for e in &tol.per_state {
+            match lookup.state(&e.state) {
+                Ok((o, g)) => {
+                    let off = self.state_offset[o].unwrap();
+                    let start: usize = self.objects[o].states()[..g].iter().map(|s| s.width).sum();
+                    let w = self.objects[o].states()[g].width;
+                    v[off + start..off + start + w].fill(e.value);
+                }
+                Err(err) => errors.push(err),
+            }
+        }
+        if errors.is_empty() {
+            Ok(v)
+        } else {
+            Err(errors)
+        }
+    }
+
+    fn gather_inputs(&mut self, obj: usize) {
+        for src in &self.input_plan[obj] {
+            match src {
+                PlannedSource::Sum { dst, srcs } => {
+                    let w = dst.len();
+                    let d = &mut self.input_buf[dst.clone()];
+                    d.fill(0.0);
+                    for &s in srcs {
+                        for (a, b) in d.iter_mut().zip(&self.output_buf[s..s + w]) {
+                            *a += b;
+                        }
+                    }
+                }
+                PlannedSource::Constant { dst, values } => self.input_buf[dst.clone()].copy_from_slice(values),
+            }
+        }
+    }
+
+    fn object_x<'a>(&self, x: &'a [f64], obj: usize) -> &'a [f64] {
+        match self.state_offset[obj] {
+            Some(off) => &x[off..off + self.objects[obj].n_states()],
+            None => &[],
+        }
+    }
+
+    /// Evaluate every output port that some input reads, then gather every object's inputs.
+    fn evaluate_ports(&mut self, t: f64, x: &[f64]) {
+        for k in 0..self.port_steps.len() {
+            let (s, p, off) = self.port_steps[k];
+            if self.objects[s].output_feedthrough(p) {
+                self.gather_inputs(s);
+            }
+            let w = self.objects[s].outputs()[p].width;
+            let base = self.input_base[s];
+            let len = *self.input_offsets[s].last().unwrap();
+            let e = Eval {
+                t,
+                x: self.object_x(x, s),
+                u: Inputs::new(&self.input_buf[base..base + len], &self.input_offsets[s]),
+            };
+            self.objects[s].output(p, &e, &mut self.output_buf[off..off + w]);
+        }
+        for o in 0..self.objects.len() {
+            self.gather_inputs(o);
+        }
+    }
+
+    fn eval_of<'a>(&'a self, t: f64, x: &'a [f64], obj: usize) -> Eval<'a> {
+        let base = self.input_base[obj];
+        let len = *self.input_offsets[obj].last().unwrap();
+        Eval {
+            t,
+            x: self.object_x(x, obj),
+            u: Inputs::new(&self.input_buf[base..base + len], &self.input_offsets[obj]),
+        }
+    }
+
+    /// Fill the object blocks of the arena at the current inputs (after `evaluate_ports`).
+    fn fill_object_blocks(&mut self, t: f64, x: &[f64]) {
+        let Model { objects, plan, arena, fd, input_base, input_offsets, input_buf, state_offset, .. } = self;
+        for b in &plan.blocks {
+            let obj = objects[b.object].as_ref();
+            let xs: &[f64] = match state_offset[b.object] {
+                Some(off) => &x[off..off + obj.n_states()],
+                None => &[],
+            };
+            let base = input_base[b.object];
+            let offs = &input_offsets[b.object];
+            let u_all = &input_buf[base..base + *offs.last().unwrap()];
+            let values = &mut arena[b.offset..b.offset + b.pattern.nnz()];
+            if b.analytical {
+                analytical_block(obj, b.kind, &Eval { t, x: xs, u: Inputs::new(u_all, offs) }, values);
+            } else {
+                let plan_fd = b.fd.as_ref().expect("a block without analytical values has a difference plan");
+                fd_block(obj, b.kind, t, xs, u_all, offs, plan_fd, false, values, fd);
+            }
+        }
+    }
+
+    /// Inputs of object `obj` at the last evaluation: (all values, port offsets).
+    pub(crate) fn inputs_of(&self, obj: usize) -> (&[f64], &[usize]) {
+        let base = self.input_base[obj];
+        let offs = &self.input_offsets[obj];
+        (&self.input_buf[base..base + *offs.last().unwrap()], offs)
+    }
+}
+
+/// An object's analytical derivative block.
+pub(crate) fn analytical_block(obj: &dyn SimObject, kind: BlockKind, e: &Eval<'_>, values: &mut [f64]) {
+    match kind {
+        BlockKind::Fx => obj.jac_x(e, values),
+        BlockKind::Fu(p) => obj.jac_u(p, e, values),
+        BlockKind::Yx(o) => obj.out_jac_x(o, e, values),
+        BlockKind::Yu(o, p) => obj.out_jac_u(o, p, e, values),
+    }
+}
+
+/// An object's derivative block by differences of its own function, inputs held fixed.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn fd_block(
+    obj: &dyn SimObject,
+    kind: BlockKind,
+    t: f64,
+    xs: &[f64],
+    u_all: &[f64],
+    offs: &[usize],
+    plan: &fd::FdPlan,
+    central: bool,
+    values: &mut [f64],
+    s: &mut FdScratch,
+) {
+    let nx = xs.len();
+    let FdScratch { vp, f0, f1, f2, u, x: xbuf } = s;
+    let call = |e: &Eval<'_>, out: &mut [f64]| match kind {
+        BlockKind::Fx | BlockKind::Fu(_) => obj.ode(e, out),
+        BlockKind::Yx(o) | BlockKind::Yu(o, _) => obj.output(o, e, out),
+    };
+    let rows = match kind {
+        BlockKind::Fx | BlockKind::Fu(_) => nx,
+        BlockKind::Yx(o) | BlockKind::Yu(o, _) => obj.outputs()[o].width,
+    };
+    match kind {
+        BlockKind::Fx | BlockKind::Yx(_) => {
+            let mut f = |v: &[f64], out: &mut [f64]| call(&Eval { t, x: v, u: Inputs::new(u_all, offs) }, out);
+            f(xs, &mut f0[..rows]);
+            plan.fill(xs, &f0[..rows], &mut vp[..nx], &mut f1[..rows], &mut f2[..rows], central, values, &mut f);
+        }
+        BlockKind::Fu(p) | BlockKind::Yu(_, p) => {
+            let r = offs[p]..offs[p + 1];
+            let ubuf = &mut u[..u_all.len()];
+            ubuf.copy_from_slice(u_all);
+            xbuf[..nx].copy_from_slice(xs);
+            let xb = &xbuf[..nx];
+            let mut f = |v: &[f64], out: &mut [f64]| {
+                ubuf[r.clone()].copy_from_slice(v);
+                call(&Eval { t, x: xb, u: Inputs::new(ubuf, offs) }, out)
+            };
+            let port0 = &u_all[r.clone()];
+            f(port0, &mut f0[..rows]);
+            plan.fill(
+                port0,
+                &f0[..rows],
+                &mut vp[..r.len()],
+                &mut f1[..rows],
+                &mut f2[..rows],
+                central,
+                values,
+                &mut f,
+            );
+        }
+    }
+}
+
+fn initial_state(
+    objects: &[Box<dyn SimObject>],
+    state_offset: &[Option<usize>],
+    spec: &ModelSpec<'_>,
+    errors: &mut Vec<InputError>,
+) -> Vec<f64> {
+    let n: usize = objects.iter().map(|o| o.n_states()).sum();
+    let mut x0 = vec![0.0; n];
+    let mut given: Vec<Vec<bool>> = objects.iter().map(|o| vec![false; o.states().len()]).collect();
+    let lookup = Lookup::new(objects);
+    for ic in &spec.config.initial_conditions {
+        match lookup.state(&ic.state) {
+            Ok((o, g)) => {
+                let w = objects[o].states()[g].width;
+                if ic.values.len() != w {
+                    errors.push(InputError::new(
+                        ic.value_span,
+                        format!(
+                            "width mismatch: state {}.{} has width {w}, the initial condition has {} values",
+                            ic.state.object,
+                            ic.state.port,
+                            ic.values.len()
+                        ),
+                    ));
+                    continue;
+                }
+                let start: usize = objects[o].states()[..g].iter().map(|s| s.width).sum();
+                let off = state_offset[o].unwrap() + start;
+                x0[off..off + w].copy_from_slice(&ic.values);
+                given[o][g] = true;
+            }
+            Err(e) => errors.push(e),
+        }
+    }
+    for (o, obj) in objects.iter().enumerate() {
+        let Some(off) = state_offset[o] else { continue };
+        let mut start = off;
+        for (g, spec_g) in obj.states().iter().enumerate() {
+            let w = spec_g.width;
+            if !given[o][g] && !obj.default_initial_state(g, &mut x0[start..start + w]) {
+                errors.push(InputError::new(
+                    spec.object_spans[o],
+                    format!(
+                        "missing initial condition for {}.{} ({} has no default); add <InitialCondition {}.{}=\"…\"/> to <INITIALIZATION>",
+                        obj.name(),
+                        spec_g.name,
+                        obj.type_name(),
+                        obj.name(),
+                        spec_g.name
+                    ),
+                ));
+            }
+            start += w;
+        }
+    }
+    x0
+}
+
+impl OdeSystem for Model {
+    fn n_states(&self) -> usize {
+        self.n
+    }
+
+    fn structure(&self) -> &SystemStructure {
+        &self.structure
+    }
+
+    fn rhs(&mut self, t: f64, x: &[f64], dxdt: &mut [f64]) -> Result<(), RhsError> {
+        self.evaluate_ports(t, x);
+        for k in 0..self.stateful.len() {
+            let o = self.stateful[k];
+            let off = self.state_offset[o].unwrap();
+            let ns = self.objects[o].n_states();
+            let e = self.eval_of(t, x, o);
+            let out = &mut dxdt[off..off + ns];
+            self.objects[o].ode(&e, out);
+            if out.iter().any(|v| !v.is_finite()) {
+                return Err(RhsError::NonFinite { object: self.objects[o].name().to_string(), t });
+            }
+        }
+        Ok(())
+    }
+
+    fn jacobian_is_analytical(&self) -> bool {
+        self.jacobian_is_fully_analytical()
+    }
+
+    fn jacobian(&mut self, t: f64, x: &[f64], jac: &mut JacobianStorage) -> Result<(), RhsError> {
+        self.evaluate_ports(t, x);
+        self.fill_object_blocks(t, x);
+        let sens_start = self.plan.sens_start;
+        self.arena[sens_start..].fill(0.0);
+        jacobian::run_ops_in_place(&self.plan.sens_ops, &mut self.arena);
+        jac.values.fill(0.0);
+        jacobian::run_ops(&self.plan.jac_ops, &self.arena, &mut jac.values);
+        self.fd_rhs_evals += self.fd_rhs_per_jac;
+        if let Some(k) = jac.values.iter().position(|v| !v.is_finite()) {
+            let (row, _) = self.structure.pattern.entries().nth(k).unwrap_or((0, 0));
+            let obj = self.structure.objects.iter().find(|r| row >= r.offset && row < r.offset + r.len);
+            return Err(RhsError::NonFinite { object: obj.map_or(String::new(), |r| r.name.clone()), t });
+        }
+        jac.scatter_to_dense(&self.structure);
+        Ok(())
+    }
+
+    fn jacobian_fd_rhs_evals(&self) -> u64 {
+        self.fd_rhs_evals
+    }
+}

@@ -1,0 +1,490 @@
+//! `Cable`: a lumped-mass line of `Nodes` free nodes joined by axial spring–dashpots.
+//!
+//! ```text
+//!   open (default):  A ── 0 ── 1 ── … ── N−1 ── B      N+1 segments, A and B from inputs
+//!   Closed="true":   0 ── 1 ── … ── N−1 ── 0           N segments, no ports
+//!   state group Nodes (6N), node-major [x, y, z, vx, vy, vz]: ∂f/∂x is block-tridiagonal
+//!   with 6×6 blocks (plus the two corner blocks of the ring)
+//! ```
+//!
+//! The segment law is `SpringLaw` (Hooke with rest length, isotropic dashpot between
+//! neighbouring nodes; see `objects/link.rs`). The two end segments are springs without a
+//! dashpot: the end points' velocities are not inputs, and a dashpot against a point taken
+//! to be at rest would be wrong as soon as the point moves. Outputs `ForceA`/`ForceB` are the
+//! forces the cable exerts on the end points; they feed through from `PositionA`/`PositionB`.
+//!
+//! Parameters: `Nodes` (required, ≥ 1; ≥ 3 when closed), `Stiffness` (required, ≥ 0),
+//! `Damping` (default 0), either `SegmentLength` (rest length of a segment) or `Length` (the
+//! unstretched length of the whole line: `SegmentLength = Length/(N+1)` open, `Length/N`
+//! closed), `NodeMass` (required, > 0), `Gravity` (default 9.81), `Closed` (default false).
+//! Default initial state, at rest: open, the nodes evenly spaced on the segment from
+//! `InitialA` (default 0,0,0) to `InitialB` (default `((N+1)·SegmentLength, 0, 0)`, i.e. the
+//! unstretched line along north); closed, a horizontal circle around `Center` (default
+//! 0,0,0) of `Radius` (default `SegmentLength/(2 sin(π/N))`, the unstretched ring).
+
+use std::f64::consts::PI;
+
+use super::link::SpringLaw;
+use super::lumped::{Anchor, Link, Network, NODE_STATES};
+use super::mass::STANDARD_GRAVITY;
+use super::params::ParamReader;
+use super::{Analytical, Eval, PortSpec, SimObject};
+use crate::config::{InputError, ObjectConfig};
+use crate::linalg::CsrPattern;
+
+#[derive(Clone, Debug)]
+enum InitialShape {
+    Line { a: [f64; 3], b: [f64; 3] },
+    Circle { center: [f64; 3], radius: f64 },
+}
+
+#[derive(Clone, Debug)]
+pub struct Cable {
+    name: String,
+    n_nodes: usize,
+    closed: bool,
+    law: SpringLaw,
+    network: Network,
+    initial: InitialShape,
+    states: Vec<PortSpec>,
+    inputs: Vec<PortSpec>,
+    outputs: Vec<PortSpec>,
+}
+
+impl Cable {
+    pub const TYPE_NAME: &'static str = "Cable";
+
+    pub fn build(cfg: &ObjectConfig) -> Result<Self, Vec<InputError>> {
+        let mut r = ParamReader::new(cfg);
+        let closed = r.bool_or("Closed", false);
+        let n_nodes = r.usize_required("Nodes", 1);
+        // Only a well-formed count is checked here; a malformed one has been reported already.
+        let nodes_attr = cfg.params.iter().find(|a| a.name == "Nodes");
+        if let Some(a) = nodes_attr.filter(|a| a.value.trim().parse::<usize>() == Ok(n_nodes)) {
+            if closed && n_nodes < 3 {
+                r.error(a.value_span, format!("a closed cable needs 'Nodes' ≥ 3, got {n_nodes}"));
+            }
+        }
+        let n_segments = if closed { n_nodes } else { n_nodes + 1 };
+        let stiffness = r.f64_required("Stiffness");
+        let stiffness = r.non_negative("Stiffness", stiffness);
+        let damping = r.f64_or("Damping", 0.0);
+        let damping = r.non_negative("Damping", damping);
+        let rest_length = match (r.f64_opt("SegmentLength"), r.f64_opt("Length")) {
+            (Some(s), None) => r.non_negative("SegmentLength", s),
+            (None, Some(l)) => r.non_negative("Length", l) / n_segments as f64,
+            (Some(_), Some(_)) => {
+                r.error(cfg.span, "give either 'SegmentLength' or 'Length', not both");
+                0.0
+            }
+            (None, None) => {
+                let given = |n: &str| cfg.params.iter().any(|a| a.name == n);
+                if !given("SegmentLength") && !given("Length") {
+                    r.error(cfg.span, "missing required parameter 'SegmentLength' (or 'Length')");
+                }
+                0.0
+            }
+        };
+        let node_mass = r.f64_required("NodeMass");
+        let node_mass = r.positive("NodeMass", node_mass);
+        let gravity = r.f64_or("Gravity", STANDARD_GRAVITY);
+        let initial = if closed {
+            let center = r.vec_or("Center", &[0.0; 3]);
+            let default_radius = rest_length / (2.0 * (PI / n_nodes.max(3) as f64).sin());
+            let radius = r.f64_or("Radius", default_radius);
+            let radius = r.non_negative("Radius", radius);
+            InitialShape::Circle { center: to3(&center), radius }
+        } else {
+            let a = to3(&r.vec_or("InitialA", &[0.0; 3]));
+            let b = r.vec_or("InitialB", &[a[0] + n_segments as f64 * rest_length, a[1], a[2]]);
+            InitialShape::Line { a, b: to3(&b) }
+        };
+        r.finish(false)?;
+
+        let law = SpringLaw { stiffness, damping, rest_length };
+        let links: Vec<Link> = if closed {
+            (0..n_nodes).map(|i| Link { a: i, b: (i + 1) % n_nodes, law }).collect()
+        } else {
+            (1..n_nodes).map(|i| Link { a: i - 1, b: i, law }).collect()
+        };
+        let anchors =
+            if closed { Vec::new() } else { vec![Anchor { node: 0, law }, Anchor { node: n_nodes - 1, law }] };
+        let network = Network::new(n_nodes, node_mass, gravity, vec![false; n_nodes], links, anchors);
+        let (inputs, outputs) = if closed {
+            (Vec::new(), Vec::new())
+        } else {
+            (
+                vec![PortSpec::new("PositionA", 3), PortSpec::new("PositionB", 3)],
+                vec![PortSpec::new("ForceA", 3), PortSpec::new("ForceB", 3)],
+            )
+        };
+        Ok(Cable {
+            name: cfg.name.clone(),
+            n_nodes,
+            closed,
+            law,
+            network,
+            initial,
+            states: vec![PortSpec::new("Nodes", NODE_STATES * n_nodes)],
+            inputs,
+            outputs,
+        })
+    }
+
+    pub fn n_nodes(&self) -> usize {
+        self.n_nodes
+    }
+    pub fn is_closed(&self) -> bool {
+        self.closed
+    }
+    /// Rest length of one segment.
+    pub fn segment_length(&self) -> f64 {
+        self.law.rest_length
+    }
+}
+
+fn to3(v: &[f64]) -> [f64; 3] {
+    [v[0], v[1], v[2]]
+}
+
+impl SimObject for Cable {
+    fn name(&self) -> &str {
+        &self.name
+    }
+    fn type_name(&self) -> &'static str {
+        Self::TYPE_NAME
+    }
+    fn states(&self) -> &[PortSpec] {
+        &self.states
+    }
+    fn inputs(&self) -> &[PortSpec] {
+        &self.inputs
+    }
+    fn outputs(&self) -> &[PortSpec] {
+        &self.outputs
+    }
+
+    fn default_initial_state(&self, _: usize, x0: &mut [f64]) -> bool {
+        x0.fill(0.0);
+        let n = self.n_nodes;
+        for (i, node) in x0.chunks_exact_mut(NODE_STATES).enumerate() {
+            let p = match self.initial {
+                InitialShape::Line { a, b } => {
+                    let s = (i + 1) as f64 / (n + 1) as f64;
+                    [a[0] + s * (b[0] - a[0]), a[1] + s * (b[1] - a[1]), a[2] + s * (b[2] - a[2])]
+                }
+                InitialShape::Circle { center, radius } => {
+                    let theta = 2.0 * PI * i as f64 / n as f64;
+                    [center[0] + radius * theta.cos(), center[1] + radius * theta.sin(), center[2]]
+                }
+            };
+            node[..3].copy_from_slice(&p);
+        }
+        true
+    }
+
+    fn ode(&self, e: &Eval<'_>, dxdt: &mut [f64]) {
+        self.network.rates(e, dxdt);
+    }
+
+    fn output(&self, port: usize, e: &Eval<'_>, y: &mut [f64]) {
+        self.network.anchor_force(port, e, y);
+    }
+
+    fn output_feedthrough(&self, _: usize) -> bool {
+        true
+    }
+
+    fn analytical(&self) -> Analytical {
+        Analytical::ALL
+    }
+
+    fn jac_x_pattern(&self) -> Option<CsrPattern> {
+        Some(self.network.pattern().clone())
+    }
+    fn jac_x(&self, e: &Eval<'_>, values: &mut [f64]) {
+        self.network.jac_x(e, values);
+    }
+
+    fn jac_u_pattern(&self, input: usize) -> Option<CsrPattern> {
+        Some(self.network.jac_u_pattern(input))
+    }
+    fn jac_u(&self, input: usize, e: &Eval<'_>, values: &mut [f64]) {
+        self.network.jac_u(input, e, values);
+    }
+
+    fn out_jac_x_pattern(&self, output: usize) -> Option<CsrPattern> {
+        Some(self.network.anchor_force_x_pattern(output))
+    }
+    fn out_jac_x(&self, output: usize, e: &Eval<'_>, values: &mut [f64]) {
+        self.network.anchor_force_jac(output, 1.0, e, values);
+    }
+
+    fn out_jac_u_pattern(&self, output: usize, input: usize) -> Option<CsrPattern> {
+        Some(self.network.anchor_force_u_pattern(output, input))
+    }
+    fn out_jac_u(&self, output: usize, input: usize, e: &Eval<'_>, values: &mut [f64]) {
+        if output == input {
+            self.network.anchor_force_jac(output, -1.0, e, values);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::objects::testing::{check_derivatives, object_config, TestRng};
+    use crate::objects::Inputs;
+
+    fn cable(params: &[(&str, &str)]) -> Cable {
+        Cable::build(&object_config(Cable::TYPE_NAME, "C", params)).unwrap()
+    }
+
+    /// Random positions around the default line (so segment lengths vary around the rest
+    /// length) and random velocities.
+    fn random_state(c: &Cable, rng: &mut TestRng) -> Vec<f64> {
+        let mut x = vec![0.0; c.n_states()];
+        c.default_initial_state(0, &mut x);
+        for node in x.chunks_exact_mut(NODE_STATES) {
+            for (k, v) in node.iter_mut().enumerate() {
+                *v += if k < 3 { rng.uniform(-0.4, 0.4) } else { rng.uniform(-2.0, 2.0) };
+            }
+        }
+        x
+    }
+
+    /// Block-tridiagonal 6×6 structure: the node blocks (i, j) that hold entries.
+    fn node_blocks(p: &CsrPattern) -> Vec<(usize, usize)> {
+        let mut b: Vec<_> = p.entries().map(|(i, j)| (i / NODE_STATES, j / NODE_STATES)).collect();
+        b.dedup();
+        b.sort_unstable();
+        b.dedup();
+        b
+    }
+
+    #[test]
+    fn open_cable_derivatives_match_differences_with_exact_patterns() {
+        let mut rng = TestRng::new(3);
+        for (nodes, damping) in [("1", "0"), ("2", "1.5"), ("7", "4")] {
+            let c = cable(&[
+                ("Nodes", nodes),
+                ("Stiffness", "300"),
+                ("Damping", damping),
+                ("Length", "6"),
+                ("NodeMass", "1.7"),
+                ("InitialA", "0,0,0"),
+                ("InitialB", "5,1,2"),
+            ]);
+            for _ in 0..3 {
+                let x = random_state(&c, &mut rng);
+                let u: Vec<f64> = [rng.vec(3, -0.5, 0.5), rng.vec(3, 4.5, 5.5)].concat();
+                check_derivatives(&c, 0.0, &x, &u).assert_exact(1e-6);
+            }
+        }
+    }
+
+    #[test]
+    fn open_cable_pattern_is_block_tridiagonal() {
+        let c =
+            cable(&[("Nodes", "5"), ("Stiffness", "10"), ("Damping", "1"), ("SegmentLength", "1"), ("NodeMass", "1")]);
+        let p = c.jac_x_pattern().unwrap();
+        let expected: Vec<_> =
+            (0..5usize).flat_map(|i| (i.saturating_sub(1)..(i + 2).min(5)).map(move |j| (i, j))).collect();
+        assert_eq!(node_blocks(&p), expected);
+        // Per interior node row block: 3 identity + 3 rows × (3 neighbour blocks × (3 K + 1 c)).
+        let interior_nnz: usize = (12..18).map(|i| p.row(i).len()).sum();
+        assert_eq!(interior_nnz, 3 + 3 * 3 * 4);
+        let (lo, up) = p.bandwidths();
+        // As the anchors' chain: row vz_i → column x_{i−1}, row vx_i → column vx_{i+1}.
+        assert_eq!((lo, up), (11, 6));
+    }
+
+    #[test]
+    fn ring_derivatives_and_pattern() {
+        let mut rng = TestRng::new(4);
+        let c = cable(&[
+            ("Nodes", "6"),
+            ("Closed", "true"),
+            ("Stiffness", "80"),
+            ("Damping", "2"),
+            ("Length", "6"),
+            ("NodeMass", "0.5"),
+        ]);
+        assert!(c.inputs().is_empty() && c.outputs().is_empty());
+        for _ in 0..3 {
+            check_derivatives(&c, 0.0, &random_state(&c, &mut rng), &[]).assert_exact(1e-6);
+        }
+        let blocks = node_blocks(&c.jac_x_pattern().unwrap());
+        assert!(blocks.contains(&(0, 5)) && blocks.contains(&(5, 0)) && !blocks.contains(&(0, 3)));
+        assert_eq!(blocks.len(), 6 * 3);
+        // The smallest ring: every node neighbours both others.
+        let c = cable(&[
+            ("Nodes", "3"),
+            ("Closed", "true"),
+            ("Stiffness", "80"),
+            ("Damping", "2"),
+            ("SegmentLength", "1"),
+            ("NodeMass", "0.5"),
+        ]);
+        check_derivatives(&c, 0.0, &random_state(&c, &mut rng), &[]).assert_exact(1e-6);
+        assert_eq!(node_blocks(&c.jac_x_pattern().unwrap()).len(), 9);
+    }
+
+    #[test]
+    fn unstretched_ring_at_rest_only_feels_gravity() {
+        let c = cable(&[
+            ("Nodes", "8"),
+            ("Closed", "true"),
+            ("Stiffness", "1e4"),
+            ("SegmentLength", "0.5"),
+            ("NodeMass", "2"),
+        ]);
+        let mut x = vec![0.0; c.n_states()];
+        c.default_initial_state(0, &mut x);
+        let mut dx = vec![1.0; x.len()];
+        c.ode(&Eval { t: 0.0, x: &x, u: Inputs::none() }, &mut dx);
+        for node in dx.chunks_exact(NODE_STATES) {
+            for (k, v) in node.iter().enumerate() {
+                let expected = if k == 5 { STANDARD_GRAVITY } else { 0.0 };
+                assert!((v - expected).abs() < 1e-9, "{node:?}");
+            }
+        }
+    }
+
+    /// Momentum balance: Σ m a_i = N m g ẑ − ForceA − ForceB (internal forces cancel; the end
+    /// points push back on the cable with the reactions).
+    #[test]
+    fn momentum_balance_with_end_forces() {
+        let mut rng = TestRng::new(5);
+        let (n, m) = (9, 0.8);
+        let c = cable(&[
+            ("Nodes", "9"),
+            ("Stiffness", "500"),
+            ("Damping", "3"),
+            ("Length", "12"),
+            ("NodeMass", "0.8"),
+            ("InitialB", "10,0,3"),
+        ]);
+        let x = random_state(&c, &mut rng);
+        let u = [rng.uniform(-0.3, 0.3), 0.1, -0.2, 10.0, 0.2, 3.1];
+        let offsets = [0, 3, 6];
+        let e = Eval { t: 0.0, x: &x, u: Inputs::new(&u, &offsets) };
+        let mut dx = vec![0.0; x.len()];
+        c.ode(&e, &mut dx);
+        let (mut fa, mut fb) = ([0.0; 3], [0.0; 3]);
+        c.output(0, &e, &mut fa);
+        c.output(1, &e, &mut fb);
+        for a in 0..3 {
+            let momentum_rate: f64 = dx.chunks_exact(NODE_STATES).map(|node| m * node[3 + a]).sum();
+            let weight = if a == 2 { n as f64 * m * STANDARD_GRAVITY } else { 0.0 };
+            let external = weight - fa[a] - fb[a];
+            assert!((momentum_rate - external).abs() < 1e-10 * (1.0 + fa[a].abs() + fb[a].abs()), "axis {a}");
+        }
+    }
+
+    /// A cable hanging between two fixed points at the same height: Newton on the rates
+    /// (dv/dt = 0, with the full Jacobian) finds the static shape; there the end forces
+    /// carry the weight, half each, and are mirror images.
+    #[test]
+    fn hanging_cable_equilibrium_is_symmetric_and_carries_its_weight() {
+        let (n, m) = (7, 0.5);
+        let c = cable(&[
+            ("Nodes", "7"),
+            ("Stiffness", "2000"),
+            ("Damping", "1"),
+            ("Length", "10"),
+            ("NodeMass", "0.5"),
+            ("InitialA", "0,0,0"),
+            ("InitialB", "8,0,0"),
+        ]);
+        let u = [0.0, 0.0, 0.0, 8.0, 0.0, 0.0];
+        let offsets = [0, 3, 6];
+        let mut x = vec![0.0; c.n_states()];
+        c.default_initial_state(0, &mut x);
+        // Start near the parabola of the right arc length (depth ≈ 2.45), on the hanging side:
+        // the inverted arch is an equilibrium too.
+        for (i, node) in x.chunks_exact_mut(NODE_STATES).enumerate() {
+            let s = (i + 1) as f64 / (n + 1) as f64;
+            node[2] = 10.4 * s * (1.0 - s);
+        }
+        let pattern = c.jac_x_pattern().unwrap();
+        let mut values = vec![0.0; pattern.nnz()];
+        let nn = x.len();
+        let mut residual = vec![0.0; nn];
+        for _ in 0..50 {
+            let e = Eval { t: 0.0, x: &x, u: Inputs::new(&u, &offsets) };
+            c.ode(&e, &mut residual);
+            if residual.iter().map(|r| r.abs()).fold(0.0, f64::max) < 1e-11 {
+                break;
+            }
+            c.jac_x(&e, &mut values);
+            let mut dense = vec![0.0; nn * nn];
+            for ((i, j), v) in pattern.entries().zip(&values) {
+                dense[i * nn + j] = *v;
+            }
+            let step = dense_solve(nn, &mut dense, &mut residual);
+            for (xi, s) in x.iter_mut().zip(step) {
+                *xi -= s;
+            }
+        }
+        let e = Eval { t: 0.0, x: &x, u: Inputs::new(&u, &offsets) };
+        c.ode(&e, &mut residual);
+        assert!(residual.iter().all(|r| r.abs() < 1e-9), "not converged: {residual:?}");
+        let (mut fa, mut fb) = ([0.0; 3], [0.0; 3]);
+        c.output(0, &e, &mut fa);
+        c.output(1, &e, &mut fb);
+        let weight = n as f64 * m * STANDARD_GRAVITY;
+        // Each end point is pulled down (+z) by half the weight, and toward the middle.
+        assert!((fa[2] - weight / 2.0).abs() < 1e-8 && (fb[2] - weight / 2.0).abs() < 1e-8, "{fa:?} {fb:?}");
+        assert!((fa[0] + fb[0]).abs() < 1e-8 && fa[0] > 0.0, "{fa:?} {fb:?}");
+        assert!(fa[1].abs() < 1e-10 && fb[1].abs() < 1e-10);
+        // Mirror-symmetric shape: node i and node n−1−i have the same depth.
+        for i in 0..n {
+            let j = n - 1 - i;
+            assert!((x[NODE_STATES * i + 2] - x[NODE_STATES * j + 2]).abs() < 1e-9);
+            assert!((x[NODE_STATES * i] + x[NODE_STATES * j] - 8.0).abs() < 1e-9);
+        }
+    }
+
+    /// Gaussian elimination with partial pivoting (test reference only): solves `a s = b`.
+    fn dense_solve(n: usize, a: &mut [f64], b: &mut [f64]) -> Vec<f64> {
+        for k in 0..n {
+            let p = (k..n).max_by(|&i, &j| a[i * n + k].abs().total_cmp(&a[j * n + k].abs())).unwrap();
+            for j in 0..n {
+                a.swap(k * n + j, p * n + j);
+            }
+            b.swap(k, p);
+            for i in k + 1..n {
+                let f = a[i * n + k] / a[k * n + k];
+                for j in k..n {
+                    a[i * n + j] -= f * a[k * n + j];
+                }
+                b[i] -= f * b[k];
+            }
+        }
+        let mut s = vec![0.0; n];
+        for k in (0..n).rev() {
+            let sum: f64 = (k + 1..n).map(|j| a[k * n + j] * s[j]).sum();
+            s[k] = (b[k] - sum) / a[k * n + k];
+        }
+        s
+    }
+
+    #[test]
+    fn parameter_errors() {
+        let errs = |p: &[(&str, &str)]| Cable::build(&object_config(Cable::TYPE_NAME, "C", p)).unwrap_err();
+        let e = errs(&[("Stiffness", "1"), ("NodeMass", "1")]);
+        assert!(e.iter().any(|e| e.message.contains("missing required parameter 'Nodes'")));
+        assert!(e.iter().any(|e| e.message.contains("'SegmentLength' (or 'Length')")));
+        let e =
+            errs(&[("Nodes", "2"), ("Closed", "true"), ("Stiffness", "1"), ("SegmentLength", "1"), ("NodeMass", "1")]);
+        assert!(e[0].message.contains("closed cable needs 'Nodes' ≥ 3"));
+        let e = errs(&[("Nodes", "2"), ("Stiffness", "1"), ("SegmentLength", "1"), ("Length", "3"), ("NodeMass", "1")]);
+        assert!(e[0].message.contains("either 'SegmentLength' or 'Length'"));
+        // Closed-only parameters are unknown on an open cable.
+        let e = errs(&[("Nodes", "2"), ("Stiffness", "1"), ("SegmentLength", "1"), ("NodeMass", "1"), ("Radius", "1")]);
+        assert!(e[0].message.contains("unknown parameter 'Radius'"), "{e:?}");
+        let e = errs(&[("Nodes", "0"), ("Stiffness", "1"), ("SegmentLength", "1"), ("NodeMass", "1")]);
+        assert!(e[0].message.contains("not a whole number ≥ 1"));
+    }
+}

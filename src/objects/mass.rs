@@ -1,0 +1,189 @@
+//! `Body/Mass`: a point mass in the North-East-Down frame (gravity along +z).
+//!
+//! ```text
+//!   states  Pos(3), Vel(3)        x = [px, py, pz, vx, vy, vz]
+//!   input   Force(3)
+//!   outputs Pos, Vel
+//!   dPos/dt = Vel,   dVel/dt = Force/m + (0, 0, g)
+//! ```
+//!
+//! Parameters: `Mass` (required, > 0), `Gravity` (default 9.81). `Pos` has no default initial
+//! value (an `<InitialCondition>` must give it); `Vel` starts at rest.
+
+use super::params::ParamReader;
+use super::{Analytical, Eval, PortSpec, SimObject};
+use crate::config::{InputError, ObjectConfig};
+use crate::linalg::CsrPattern;
+
+/// Standard gravity, m/s² (the default `Gravity` of every built-in object).
+pub const STANDARD_GRAVITY: f64 = 9.81;
+
+#[derive(Clone, Debug)]
+pub struct Mass {
+    name: String,
+    mass: f64,
+    gravity: f64,
+    states: Vec<PortSpec>,
+    inputs: Vec<PortSpec>,
+    outputs: Vec<PortSpec>,
+}
+
+impl Mass {
+    pub const TYPE_NAME: &'static str = "Body/Mass";
+
+    pub fn build(cfg: &ObjectConfig) -> Result<Self, Vec<InputError>> {
+        let mut r = ParamReader::new(cfg);
+        let mass = r.f64_required("Mass");
+        let mass = r.positive("Mass", mass);
+        let gravity = r.f64_or("Gravity", STANDARD_GRAVITY);
+        r.finish(false)?;
+        Ok(Mass {
+            name: cfg.name.clone(),
+            mass,
+            gravity,
+            states: vec![PortSpec::new("Pos", 3), PortSpec::new("Vel", 3)],
+            inputs: vec![PortSpec::new("Force", 3)],
+            outputs: vec![PortSpec::new("Pos", 3), PortSpec::new("Vel", 3)],
+        })
+    }
+
+    pub fn mass(&self) -> f64 {
+        self.mass
+    }
+
+    pub fn gravity(&self) -> f64 {
+        self.gravity
+    }
+
+    /// Offset of output `port`'s group in the state vector (`Pos` → 0, `Vel` → 3).
+    fn output_offset(port: usize) -> usize {
+        3 * port
+    }
+}
+
+impl SimObject for Mass {
+    fn name(&self) -> &str {
+        &self.name
+    }
+    fn type_name(&self) -> &'static str {
+        Self::TYPE_NAME
+    }
+    fn states(&self) -> &[PortSpec] {
+        &self.states
+    }
+    fn inputs(&self) -> &[PortSpec] {
+        &self.inputs
+    }
+    fn outputs(&self) -> &[PortSpec] {
+        &self.outputs
+    }
+
+    fn default_initial_state(&self, group: usize, x0: &mut [f64]) -> bool {
+        x0.fill(0.0);
+        group == 1
+    }
+
+    fn ode(&self, e: &Eval<'_>, dxdt: &mut [f64]) {
+        let force = e.u.port(0);
+        dxdt[..3].copy_from_slice(&e.x[3..6]);
+        for a in 0..3 {
+            dxdt[3 + a] = force[a] / self.mass;
+        }
+        dxdt[5] += self.gravity;
+    }
+
+    fn output(&self, port: usize, e: &Eval<'_>, y: &mut [f64]) {
+        let o = Self::output_offset(port);
+        y.copy_from_slice(&e.x[o..o + 3]);
+    }
+
+    fn analytical(&self) -> Analytical {
+        Analytical::ALL
+    }
+
+    /// Only dPos/dVel = I.
+    fn jac_x_pattern(&self) -> Option<CsrPattern> {
+        Some(CsrPattern::from_entries(6, 6, (0..3).map(|a| (a, 3 + a))))
+    }
+    fn jac_x(&self, _: &Eval<'_>, values: &mut [f64]) {
+        values.fill(1.0);
+    }
+
+    /// dVel/dForce = I/m.
+    fn jac_u_pattern(&self, _: usize) -> Option<CsrPattern> {
+        Some(CsrPattern::from_entries(6, 3, (0..3).map(|a| (3 + a, a))))
+    }
+    fn jac_u(&self, _: usize, _: &Eval<'_>, values: &mut [f64]) {
+        values.fill(1.0 / self.mass);
+    }
+
+    fn out_jac_x_pattern(&self, output: usize) -> Option<CsrPattern> {
+        let o = Self::output_offset(output);
+        Some(CsrPattern::from_entries(3, 6, (0..3).map(|a| (a, o + a))))
+    }
+    fn out_jac_x(&self, _: usize, _: &Eval<'_>, values: &mut [f64]) {
+        values.fill(1.0);
+    }
+
+    /// The outputs are states: no feed-through.
+    fn out_jac_u_pattern(&self, _: usize, _: usize) -> Option<CsrPattern> {
+        Some(CsrPattern::empty(3, 3))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::objects::testing::{check_derivatives, object_config, TestRng};
+    use crate::objects::Inputs;
+
+    fn mass(params: &[(&str, &str)]) -> Mass {
+        Mass::build(&object_config(Mass::TYPE_NAME, "M1", params)).unwrap()
+    }
+
+    #[test]
+    fn constant_force_gives_f_over_m_plus_gravity() {
+        let m = mass(&[("Mass", "4"), ("Gravity", "9.5")]);
+        let x = [1.0, 2.0, 3.0, -0.5, 0.25, 2.0];
+        let force = [8.0, -2.0, 6.0];
+        let mut dx = [0.0; 6];
+        m.ode(&Eval { t: 0.0, x: &x, u: Inputs::new(&force, &[0, 3]) }, &mut dx);
+        assert_eq!(dx, [-0.5, 0.25, 2.0, 2.0, -0.5, 1.5 + 9.5]);
+        let mut y = [0.0; 3];
+        m.output(1, &Eval { t: 0.0, x: &x, u: Inputs::new(&force, &[0, 3]) }, &mut y);
+        assert_eq!(y, [-0.5, 0.25, 2.0]);
+        assert_eq!(mass(&[("Mass", "1")]).gravity(), STANDARD_GRAVITY);
+    }
+
+    #[test]
+    fn derivatives_match_differences_with_exact_patterns() {
+        let m = mass(&[("Mass", "2.5")]);
+        let mut rng = TestRng::new(1);
+        for _ in 0..5 {
+            let x = rng.vec(6, -3.0, 3.0);
+            let u = rng.vec(3, -10.0, 10.0);
+            let r = check_derivatives(&m, 0.3, &x, &u);
+            r.assert_exact(1e-6);
+            assert_eq!(r.compared, 3 + 3 + 3 + 3);
+        }
+    }
+
+    #[test]
+    fn default_initial_state_requires_pos() {
+        let m = mass(&[("Mass", "1")]);
+        let mut x0 = [7.0; 3];
+        assert!(!m.default_initial_state(0, &mut x0));
+        assert!(m.default_initial_state(1, &mut x0));
+        assert_eq!(x0, [0.0; 3]);
+    }
+
+    #[test]
+    fn bad_parameters_are_reported() {
+        let errs = |p: &[(&str, &str)]| Mass::build(&object_config(Mass::TYPE_NAME, "M1", p)).unwrap_err();
+        assert!(errs(&[])[0].message.contains("missing required parameter 'Mass'"));
+        assert!(errs(&[("Mass", "-1")])[0].message.contains("must be > 0"));
+        assert!(errs(&[("Mass", "x")])[0].message.contains("not a finite number"));
+        let e = errs(&[("Mass", "1"), ("Stiffness", "3")]);
+        assert!(e[0].message.contains("unknown parameter 'Stiffness'; valid parameters: Gravity, Mass"));
+    }
+}

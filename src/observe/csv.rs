@@ -1,0 +1,92 @@
+//! CSV output: `Time,` then one column per observed state; numbers printed with the
+//! shortest representation that reads back to the same f64.
+
+use super::{ObserveError, Observer};
+use std::io::Write;
+
+/// Shortest round-trip text of `v`: plain for moderate magnitudes, exponent form otherwise.
+pub fn format_f64(v: f64) -> String {
+    let a = v.abs();
+    if v == 0.0 || (1e-5..1e16).contains(&a) || !v.is_finite() {
+        format!("{v}")
+    } else {
+        format!("{v:e}")
+    }
+}
+
+pub struct CsvObserver<W: Write> {
+    name: String,
+    out: W,
+    columns: Vec<usize>,
+    header: Vec<String>,
+    line: String,
+}
+
+impl<W: Write> CsvObserver<W> {
+    /// `columns`: the state indices written, `names`: all state names.
+    pub fn new(name: impl Into<String>, out: W, columns: Vec<usize>, names: &[String]) -> Self {
+        let header = columns.iter().map(|&i| names[i].clone()).collect();
+        CsvObserver { name: name.into(), out, columns, header, line: String::new() }
+    }
+
+    fn err(&self, e: std::io::Error) -> ObserveError {
+        ObserveError { name: self.name.clone(), source: e }
+    }
+}
+
+impl<W: Write> Observer for CsvObserver<W> {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn on_start(&mut self) -> Result<(), ObserveError> {
+        let line = format!("Time,{}\n", self.header.join(","));
+        self.out.write_all(line.as_bytes()).map_err(|e| self.err(e))
+    }
+
+    fn on_output(&mut self, t: f64, x: &[f64]) -> Result<(), ObserveError> {
+        use std::fmt::Write as _;
+        self.line.clear();
+        self.line.push_str(&format_f64(t));
+        for &i in &self.columns {
+            self.line.push(',');
+            let _ = write!(self.line, "{}", format_f64(x[i]));
+        }
+        self.line.push('\n');
+        let r = self.out.write_all(self.line.as_bytes());
+        r.map_err(|e| self.err(e))
+    }
+
+    fn on_finish(&mut self) -> Result<(), ObserveError> {
+        let r = self.out.flush();
+        r.map_err(|e| self.err(e))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbers_round_trip() {
+        for v in [0.0, 0.1, -1.0 / 3.0, 1e-20, 6.02e23, 123456.789, -2.5e-7, 1e16] {
+            let s = format_f64(v);
+            assert_eq!(s.parse::<f64>().unwrap(), v, "{s}");
+        }
+        assert_eq!(format_f64(0.1), "0.1");
+        assert_eq!(format_f64(1e-20), "1e-20");
+    }
+
+    #[test]
+    fn writes_header_and_rows() {
+        let names = vec!["M.Pos[0]".to_string(), "M.Pos[1]".to_string()];
+        let mut buf = Vec::new();
+        {
+            let mut o = CsvObserver::new("csv", &mut buf, vec![1], &names);
+            o.on_start().unwrap();
+            o.on_output(0.5, &[1.0, 2.0]).unwrap();
+            o.on_finish().unwrap();
+        }
+        assert_eq!(String::from_utf8(buf).unwrap(), "Time,M.Pos[1]\n0.5,2\n");
+    }
+}

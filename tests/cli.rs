@@ -1,0 +1,161 @@
+//! End-to-end tests of the `fhsim` binary: runs, statistics, and the bad-input suite
+//! (every case exits 2 with the offending line and column, and none panics).
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn fhsim(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_fhsim")).args(args).output().expect("run fhsim")
+}
+
+fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("fhsim-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Each row: file, `line:col`, message fragment. Checks exit 2, no panic, and an error line
+/// `error: FILE:LINE:COL: …fragment…`.
+fn run_cases(table: &Path) -> usize {
+    let dir = table.parent().unwrap();
+    let text = std::fs::read_to_string(table).unwrap();
+    let mut n = 0;
+    let mut failures = Vec::new();
+    for line in text.lines().filter(|l| !l.trim().is_empty() && !l.starts_with('#')) {
+        let cols: Vec<&str> = line.split('\t').collect();
+        assert_eq!(cols.len(), 3, "bad row in {}: {line}", table.display());
+        let file = dir.join(cols[0]);
+        let out = fhsim(&["check", file.to_str().unwrap()]);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        let want = format!("{}:{}: ", file.display(), cols[1]);
+        let ok = out.status.code() == Some(2)
+            && !stderr.contains("panicked")
+            && stderr.lines().any(|l| l.starts_with("error: ") && l.contains(&want) && l.contains(cols[2]));
+        if !ok {
+            failures.push(format!(
+                "{}: status {:?}, wanted '{want}…{}', got:\n{stderr}",
+                cols[0],
+                out.status.code(),
+                cols[2]
+            ));
+        }
+        n += 1;
+    }
+    assert!(failures.is_empty(), "{} failing cases:\n{}", failures.len(), failures.join("\n"));
+    n
+}
+
+#[test]
+fn bad_input_suite_reports_line_and_column() {
+    let dir = root().join("tests/bad_input");
+    let mut total = 0;
+    for table in ["cases.tsv", "model_cases.tsv"] {
+        let p = dir.join(table);
+        if p.exists() {
+            total += run_cases(&p);
+        }
+    }
+    assert!(total >= 25, "only {total} bad-input cases");
+}
+
+#[test]
+fn quickstart_runs_and_writes_csv_and_stats() {
+    let out_dir = temp_dir("quickstart");
+    let stats = out_dir.join("stats.json");
+    let out = fhsim(&[
+        "run",
+        root().join("fixtures/quickstart.xml").to_str().unwrap(),
+        "-o",
+        out_dir.to_str().unwrap(),
+        "--stats",
+        stats.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let csv = std::fs::read_to_string(out_dir.join("positions.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header = lines.next().unwrap();
+    assert!(header.starts_with("Time,M1.Pos[0],M1.Pos[1],M1.Pos[2],M2.Pos[0]"), "{header}");
+    assert_eq!(header.split(',').count(), 1 + 30);
+    let rows: Vec<&str> = lines.collect();
+    assert_eq!(rows.len(), 101, "TOutput 0:0.1:10 gives 101 rows");
+    assert!(rows[0].starts_with("0,"));
+    assert!(rows[100].starts_with("10,"));
+    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+    for key in [
+        "method",
+        "backend",
+        "jacobian_type",
+        "linear_solver",
+        "auto_rule",
+        "preconditioner",
+        "n_states",
+        "jacobian_nnz",
+        "bandwidth_upper",
+        "bandwidth_lower",
+        "n_components",
+        "steps",
+        "rhs_evals",
+        "jac_evals",
+        "lin_setups",
+        "newton_iters",
+        "newton_conv_fails",
+        "err_test_fails",
+        "lin_iters",
+        "prec_solves",
+        "t_final",
+        "state_names",
+        "final_state",
+        "setup_s",
+        "wall_s",
+        "warnings",
+    ] {
+        assert!(json.get(key).is_some(), "missing key {key}");
+    }
+    assert_eq!(json["method"], "BackwardEuler_i");
+    assert_eq!(json["backend"], "engine");
+    assert_eq!(json["linear_solver"], "dense");
+    assert_eq!(json["n_states"], 60);
+    assert_eq!(json["steps"], 1000);
+    assert_eq!(json["t_final"], 10.0);
+    assert_eq!(json["state_names"][0], "M1.Pos[0]");
+    assert_eq!(json["n_components"], 1);
+}
+
+#[test]
+fn check_json_prints_the_configuration_keys() {
+    let out = fhsim(&["check", root().join("fixtures/quickstart.xml").to_str().unwrap(), "--json"]);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(json["n_states"], 60);
+    // Each mass: 6 own entries (Pos' = Vel, and the spring's own-stiffness/damping block),
+    // coupled to its neighbours through the springs.
+    assert!(json["jacobian_nnz"].as_u64().unwrap() > 0);
+    assert_eq!(json["linear_solver"], "dense");
+}
+
+#[test]
+fn default_output_is_input_stem_csv_with_101_rows() {
+    let dir = temp_dir("default-output");
+    let src = std::fs::read_to_string(root().join("fixtures/quickstart.xml")).unwrap();
+    let start = src.find("  <OBSERVERS>").unwrap();
+    let end = src.find("</OBSERVERS>\n").unwrap() + "</OBSERVERS>\n".len();
+    let file = dir.join("noobs.xml");
+    std::fs::write(&file, format!("{}{}", &src[..start], &src[end..])).unwrap();
+    let out = fhsim(&["run", file.to_str().unwrap(), "-o", dir.to_str().unwrap(), "--quiet"]);
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let csv = std::fs::read_to_string(dir.join("noobs.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 102);
+    assert_eq!(csv.lines().next().unwrap().split(',').count(), 61);
+}
+
+#[test]
+fn unreadable_file_exits_2() {
+    let out = fhsim(&["check", "/nonexistent/file.xml"]);
+    assert_eq!(out.status.code(), Some(2));
+}

@@ -1,0 +1,70 @@
+//! Helpers shared by the integration tests.
+#![allow(dead_code)]
+
+use fhsim::config::{self, SimConfig};
+use fhsim::integrate::engine;
+use fhsim::observe::{ObserveError, Observer, ObserverSet};
+use fhsim::simulation::Simulation;
+use std::cell::RefCell;
+use std::rc::Rc;
+
+pub fn parse(text: &str) -> SimConfig {
+    match config::parse_str(text) {
+        Ok(c) => c,
+        Err(e) => panic!("input errors: {e:#?}"),
+    }
+}
+
+pub fn fixture(name: &str) -> String {
+    std::fs::read_to_string(format!("{}/fixtures/{name}", env!("CARGO_MANIFEST_DIR"))).unwrap()
+}
+
+/// Records every output (t, x) in memory.
+pub struct Recorder(pub Rc<RefCell<Vec<(f64, Vec<f64>)>>>);
+
+impl Observer for Recorder {
+    fn name(&self) -> &str {
+        "recorder"
+    }
+    fn on_output(&mut self, t: f64, x: &[f64]) -> Result<(), ObserveError> {
+        self.0.borrow_mut().push((t, x.to_vec()));
+        Ok(())
+    }
+}
+
+/// Run a whole input at the given output times; returns the recorded states.
+pub fn run_recorded(text: &str, times: Vec<f64>) -> (Simulation, Vec<(f64, Vec<f64>)>) {
+    let cfg = parse(text);
+    let mut sim = Simulation::new(&cfg).unwrap_or_else(|e| panic!("setup errors: {e:#?}"));
+    let rec = Rc::new(RefCell::new(Vec::new()));
+    let mut obs = ObserverSet::new();
+    obs.add(Box::new(Recorder(rec.clone())), times);
+    let x0 = sim.model.initial_state().to_vec();
+    let (t0, t1) = (sim.t0, sim.t_end);
+    engine::run(&mut sim.model, sim.integrator.as_mut(), t0, &x0, t1, &mut obs, &mut |_| {}).expect("run");
+    let out = rec.borrow().clone();
+    (sim, out)
+}
+
+/// Dense solve by Gaussian elimination with partial pivoting (an independent reference).
+pub fn gauss_solve(mut a: Vec<Vec<f64>>, mut b: Vec<f64>) -> Vec<f64> {
+    let n = b.len();
+    for k in 0..n {
+        let p = (k..n).max_by(|&i, &j| a[i][k].abs().total_cmp(&a[j][k].abs())).unwrap();
+        a.swap(k, p);
+        b.swap(k, p);
+        for i in k + 1..n {
+            let f = a[i][k] / a[k][k];
+            for j in k..n {
+                a[i][j] -= f * a[k][j];
+            }
+            b[i] -= f * b[k];
+        }
+    }
+    let mut x = vec![0.0; n];
+    for i in (0..n).rev() {
+        let s: f64 = (i + 1..n).map(|j| a[i][j] * x[j]).sum();
+        x[i] = (b[i] - s) / a[i][i];
+    }
+    x
+}

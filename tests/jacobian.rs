@@ -1,0 +1,137 @@
+//! Assembled Jacobians against central differences of the whole right-hand side, and the
+//! assembled sparsity against the structurally non-zero entries.
+
+mod common;
+
+use fhsim::integrate::{JacobianStorage, OdeSystem};
+use fhsim::model::Model;
+use fhsim::simulation::build_model;
+
+/// Central differences of the model's rhs, dense (row-major n×n).
+fn fd_jacobian(model: &mut Model, t: f64, x: &[f64]) -> Vec<Vec<f64>> {
+    let n = x.len();
+    let mut j = vec![vec![0.0; n]; n];
+    let (mut fp, mut fm) = (vec![0.0; n], vec![0.0; n]);
+    let mut xp = x.to_vec();
+    for c in 0..n {
+        let h = f64::EPSILON.cbrt() * x[c].abs().max(1.0);
+        xp[c] = x[c] + h;
+        model.rhs(t, &xp, &mut fp).unwrap();
+        xp[c] = x[c] - h;
+        model.rhs(t, &xp, &mut fm).unwrap();
+        xp[c] = x[c];
+        for r in 0..n {
+            j[r][c] = (fp[r] - fm[r]) / (2.0 * h);
+        }
+    }
+    j
+}
+
+/// Compare the assembled J with differences, and the exact pattern with the non-zeros.
+fn check_model(text: &str, perturb: f64) {
+    let cfg = common::parse(text);
+    let mut model = build_model(&cfg, cfg.integrator.jacobian.policy).expect("model");
+    let n = model.n_states();
+    let mut x = model.initial_state().to_vec();
+    // A generic point: perturb every state deterministically.
+    for (i, v) in x.iter_mut().enumerate() {
+        *v += perturb * ((i as f64 * 1.618).sin() + 0.3);
+    }
+    let mut jac = JacobianStorage::new(model.structure(), true);
+    model.jacobian(0.3, &x, &mut jac).unwrap();
+    let dense = jac.dense.as_ref().unwrap();
+    let fd = fd_jacobian(&mut model, 0.3, &x);
+    let scale = fd.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
+    let exact = model.exact_pattern().clone();
+    for r in 0..n {
+        for c in 0..n {
+            let a = dense.get(r, c);
+            let d = fd[r][c];
+            let err = (a - d).abs() / a.abs().max(d.abs()).max(1.0);
+            assert!(err < 1e-6, "J[{r}][{c}] = {a} vs differences {d}");
+            let structural = d.abs() > 1e-7 * scale;
+            let in_pattern = exact.find(r, c).is_some();
+            assert_eq!(structural, in_pattern, "entry ({r},{c}): value {d}, in pattern {in_pattern}");
+        }
+    }
+}
+
+#[test]
+fn mass_spring_chain_jacobian_and_sparsity() {
+    check_model(&common::fixture("quickstart.xml"), 0.05);
+}
+
+#[test]
+fn equations_symbolic_jacobian_and_sparsity() {
+    let text = r#"<Contents>
+  <OBJECTS>
+    <Lib LibName="base" SimObject="Equations" Name="e">
+      <Parameter Name="a" Value="0.7"/>
+      <State Name="p" Initial="0.4" Rate="sin(p)*q + a*exp(-r^2) - atan2(q, 2)"/>
+      <State Name="q" Initial="1.3" Rate="sqrt(q*q + 1) - log(2 + cos(p)) + max(p, 0.1*q)"/>
+      <State Name="r" Initial="-0.6" Rate="pow(abs(r) + 1, 1.5) / (1 + p^2) + tanh(t*r)"/>
+      <State Name="s" Initial="2" Rate="-s"/>
+    </Lib>
+  </OBJECTS>
+  <SIMULATION>
+    <Timing TStart="0" TEnd="1"/>
+    <Integrator Method="BackwardEuler_i"><StepControl FixedStep="0.1"/></Integrator>
+  </SIMULATION>
+</Contents>"#;
+    check_model(text, 0.1);
+}
+
+#[test]
+fn equations_input_driven_by_mass_output() {
+    // An Equations object reading a Mass output: the port link ∂f_E/∂x_M in the global J.
+    let text = r#"<Contents>
+  <OBJECTS>
+    <Lib LibName="base" SimObject="Body/Mass" Name="M" Mass="2"/>
+    <Lib LibName="base" SimObject="Equations" Name="E">
+      <Input Name="p" Width="3"/>
+      <State Name="w" Initial="0.5" Rate="-w + p[0]*p[2] + sin(p[1])"/>
+      <Output Name="F" Value="-w; 0; w*p[2]"/>
+    </Lib>
+  </OBJECTS>
+  <INTERCONNECTIONS>
+    <Connection E.p="M.Pos" M.Force="E.F"/>
+  </INTERCONNECTIONS>
+  <INITIALIZATION>
+    <InitialCondition M.Pos="0.2,0.1,1" M.Vel="0,0,0"/>
+  </INITIALIZATION>
+  <SIMULATION>
+    <Timing TStart="0" TEnd="1"/>
+    <Integrator Method="BackwardEuler_i"><StepControl FixedStep="0.1"/></Integrator>
+  </SIMULATION>
+</Contents>"#;
+    check_model(text, 0.1);
+}
+
+#[test]
+fn jacobian_verify_finds_no_error_in_builtin_objects() {
+    let cfg = common::parse(&common::fixture("quickstart.xml"));
+    let mut model = build_model(&cfg, cfg.integrator.jacobian.policy).unwrap();
+    let x: Vec<f64> = model.initial_state().iter().enumerate().map(|(i, v)| v + 0.01 * (i as f64).cos()).collect();
+    let report = model.verify_jacobian(0.0, &x);
+    assert!(report.blocks_checked > 0);
+    assert!(report.max_rel_error < 1e-6, "{report:#?}");
+}
+
+#[test]
+fn fd_policy_matches_analytical() {
+    let text = common::fixture("quickstart.xml");
+    let cfg = common::parse(&text);
+    let mut exact = build_model(&cfg, fhsim::config::JacobianPolicy::Auto).unwrap();
+    let mut fd = build_model(&cfg, fhsim::config::JacobianPolicy::Fd).unwrap();
+    assert!(exact.jacobian_is_analytical());
+    assert!(!fd.jacobian_is_analytical());
+    let x: Vec<f64> = exact.initial_state().iter().enumerate().map(|(i, v)| v + 0.03 * (i as f64).sin()).collect();
+    let mut ja = JacobianStorage::new(exact.structure(), false);
+    let mut jf = JacobianStorage::new(fd.structure(), false);
+    exact.jacobian(0.0, &x, &mut ja).unwrap();
+    fd.jacobian(0.0, &x, &mut jf).unwrap();
+    assert_eq!(exact.structure().pattern, fd.structure().pattern);
+    for (a, f) in ja.values.iter().zip(&jf.values) {
+        assert!((a - f).abs() <= 1e-5 * a.abs().max(1.0), "{a} vs {f}");
+    }
+}
