@@ -80,3 +80,5 @@ def write(name, text):
 
 if __name__ == "__main__":
     write("quickstart.xml", chain(10))
+    # Long and damped: the static equilibrium test (tests/equilibrium.rs).
+    write("hanging_chain.xml", chain(10, c=10.0, t_end=300.0, h=0.05, observers=False))

@@ -703,6 +703,11 @@ fn all_errors_are_collected_and_sorted() {
 fn bad_input_fixtures_match_cases_tsv() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/bad_input");
     let tsv = std::fs::read_to_string(dir.join("cases.tsv")).expect("cases.tsv");
+    let model_cases: Vec<String> = std::fs::read_to_string(dir.join("model_cases.tsv"))
+        .unwrap_or_default()
+        .lines()
+        .filter_map(|l| l.split('\t').next().map(str::to_string))
+        .collect();
     let mut listed = Vec::new();
     for (n, row) in tsv.lines().enumerate().filter(|(_, l)| !l.trim().is_empty() && !l.starts_with('#')) {
         let cols: Vec<&str> = row.split('\t').collect();
@@ -719,6 +724,8 @@ fn bad_input_fixtures_match_cases_tsv() {
         .expect("dir")
         .filter_map(|e| e.ok()?.file_name().into_string().ok())
         .filter(|f| f.ends_with(".xml"))
+        // Cases the configuration accepts and model assembly rejects (model_cases.tsv).
+        .filter(|f| !model_cases.contains(f))
         .collect();
     on_disk.sort();
     listed.sort();

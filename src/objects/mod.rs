@@ -9,6 +9,7 @@
 //! Objects know nothing about solvers, files or other objects: the model wires them.
 
 pub mod cable;
+pub mod equations;
 mod link;
 mod lumped;
 pub mod mass;
@@ -168,8 +169,13 @@ pub trait SimObject {
 }
 
 /// The SimObject types this build knows, as written in `SimObject="…"`.
-pub const TYPES: &[&str] =
-    &[mass::Mass::TYPE_NAME, spring::Spring::TYPE_NAME, cable::Cable::TYPE_NAME, net_panel::NetPanel::TYPE_NAME];
+pub const TYPES: &[&str] = &[
+    mass::Mass::TYPE_NAME,
+    spring::Spring::TYPE_NAME,
+    cable::Cable::TYPE_NAME,
+    net_panel::NetPanel::TYPE_NAME,
+    "Equations",
+];
 
 /// Build an object from its `<Lib>` element.
 pub fn build(cfg: &crate::config::ObjectConfig) -> Result<Box<dyn SimObject>, Vec<crate::config::InputError>> {
@@ -181,6 +187,7 @@ pub fn build(cfg: &crate::config::ObjectConfig) -> Result<Box<dyn SimObject>, Ve
         spring::Spring::TYPE_NAME => spring::Spring::build(cfg).map(boxed),
         cable::Cable::TYPE_NAME => cable::Cable::build(cfg).map(boxed),
         net_panel::NetPanel::TYPE_NAME => net_panel::NetPanel::build(cfg).map(boxed),
+        "Equations" => equations::Equations::build(cfg).map(boxed),
         _ => Err(vec![crate::config::InputError::new(
             cfg.sim_object_span,
             format!("unknown SimObject '{}'; valid: {}", cfg.sim_object, TYPES.join(", ")),
