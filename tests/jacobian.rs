@@ -31,7 +31,6 @@ fn fd_jacobian(model: &mut Model, t: f64, x: &[f64]) -> Vec<Vec<f64>> {
 fn check_model(text: &str, perturb: f64) {
     let cfg = common::parse(text);
     let mut model = build_model(&cfg, cfg.integrator.jacobian.policy).expect("model");
-    let n = model.n_states();
     let mut x = model.initial_state().to_vec();
     // A generic point: perturb every state deterministically.
     for (i, v) in x.iter_mut().enumerate() {
@@ -43,10 +42,9 @@ fn check_model(text: &str, perturb: f64) {
     let fd = fd_jacobian(&mut model, 0.3, &x);
     let scale = fd.iter().flatten().fold(0.0f64, |m, v| m.max(v.abs()));
     let exact = model.exact_pattern().clone();
-    for r in 0..n {
-        for c in 0..n {
+    for (r, fd_row) in fd.iter().enumerate() {
+        for (c, &d) in fd_row.iter().enumerate() {
             let a = dense.get(r, c);
-            let d = fd[r][c];
             let err = (a - d).abs() / a.abs().max(d.abs()).max(1.0);
             assert!(err < 1e-6, "J[{r}][{c}] = {a} vs differences {d}");
             let structural = d.abs() > 1e-7 * scale;

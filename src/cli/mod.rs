@@ -186,7 +186,7 @@ fn run(file: &Path, output_dir: Option<&Path>, stats_path: Option<&Path>, quiet:
         Err(RunError::Integration(e)) => {
             eprintln!("error: {}: {e}", file.display());
             eprintln!("{}", stats::summary_line(&e.stats));
-            (stats::Outcome::from_failure(&e, model.state_names().len()), Some(Failure::Solver))
+            (stats::Outcome::from_failure(&e), Some(Failure::Solver))
         }
         Err(RunError::Observer(e)) => return Err(Failure::Other(anyhow::Error::new(e))),
     };

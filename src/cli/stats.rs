@@ -17,8 +17,8 @@ impl Outcome {
     pub fn from_run(r: &RunOutcome) -> Self {
         Outcome { t_final: r.t_final, final_state: Some(r.final_state.clone()), stats: r.stats, failure: None }
     }
-    pub fn from_failure(e: &IntegrationError, _n: usize) -> Self {
-        Outcome { t_final: e.t, final_state: None, stats: e.stats, failure: Some(e.reason.to_string()) }
+    pub fn from_failure(e: &IntegrationError) -> Self {
+        Outcome { t_final: e.t, final_state: None, stats: *e.stats, failure: Some(e.reason.to_string()) }
     }
 }
 

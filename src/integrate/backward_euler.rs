@@ -217,7 +217,7 @@ impl BackwardEuler {
     }
 
     fn fail(&self, reason: FailReason) -> IntegrationError {
-        IntegrationError { t: self.t, reason, stats: self.stats() }
+        IntegrationError { t: self.t, reason, stats: Box::new(self.stats()) }
     }
 }
 

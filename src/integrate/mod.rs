@@ -119,7 +119,8 @@ pub enum FailReason {
 pub struct IntegrationError {
     pub t: f64,
     pub reason: FailReason,
-    pub stats: IntegratorStats,
+    /// Boxed: the error travels up every `advance` call and should stay small.
+    pub stats: Box<IntegratorStats>,
 }
 
 /// A time integrator driven by the engine: advance to an output time and report the

@@ -19,8 +19,11 @@ pub fn fixture(name: &str) -> String {
     std::fs::read_to_string(format!("{}/fixtures/{name}", env!("CARGO_MANIFEST_DIR"))).unwrap()
 }
 
+/// Outputs as recorded: (t, x) pairs.
+pub type Trajectory = Vec<(f64, Vec<f64>)>;
+
 /// Records every output (t, x) in memory.
-pub struct Recorder(pub Rc<RefCell<Vec<(f64, Vec<f64>)>>>);
+pub struct Recorder(pub Rc<RefCell<Trajectory>>);
 
 impl Observer for Recorder {
     fn name(&self) -> &str {
@@ -33,7 +36,7 @@ impl Observer for Recorder {
 }
 
 /// Run a whole input at the given output times; returns the recorded states.
-pub fn run_recorded(text: &str, times: Vec<f64>) -> (Simulation, Vec<(f64, Vec<f64>)>) {
+pub fn run_recorded(text: &str, times: Vec<f64>) -> (Simulation, Trajectory) {
     let cfg = parse(text);
     let mut sim = Simulation::new(&cfg).unwrap_or_else(|e| panic!("setup errors: {e:#?}"));
     let rec = Rc::new(RefCell::new(Vec::new()));
@@ -53,12 +56,14 @@ pub fn gauss_solve(mut a: Vec<Vec<f64>>, mut b: Vec<f64>) -> Vec<f64> {
         let p = (k..n).max_by(|&i, &j| a[i][k].abs().total_cmp(&a[j][k].abs())).unwrap();
         a.swap(k, p);
         b.swap(k, p);
-        for i in k + 1..n {
-            let f = a[i][k] / a[k][k];
-            for j in k..n {
-                a[i][j] -= f * a[k][j];
+        let (top, bottom) = a.split_at_mut(k + 1);
+        let pivot_row = &top[k];
+        for (i, row) in bottom.iter_mut().enumerate() {
+            let f = row[k] / pivot_row[k];
+            for (x, p) in row[k..].iter_mut().zip(&pivot_row[k..]) {
+                *x -= f * p;
             }
-            b[i] -= f * b[k];
+            b[k + 1 + i] -= f * b[k];
         }
     }
     let mut x = vec![0.0; n];
