@@ -113,7 +113,10 @@ impl Simulation {
             Backend::Engine => JacobianPolicy::Auto,
             Backend::Sundials => ic.jacobian.policy,
         };
-        let model = build_model(cfg, policy)?;
+        let mut model = build_model(cfg, policy)?;
+        if let Some(v) = &ic.diagnostics.jacobian_verify {
+            model.enable_jacobian_verify(v.tol, ic.diagnostics.once);
+        }
 
         // Everything is valid: now what is not built yet.
         let integrator: Box<dyn Integrator>;

@@ -159,3 +159,27 @@ fn unreadable_file_exits_2() {
     let out = fhsim(&["check", "/nonexistent/file.xml"]);
     assert_eq!(out.status.code(), Some(2));
 }
+
+#[test]
+fn jacobian_verify_warns_only_above_its_tolerance() {
+    let dir = temp_dir("verify");
+    let src = std::fs::read_to_string(root().join("fixtures/quickstart.xml")).unwrap();
+    let with = |tol: &str| {
+        src.replace(
+            r#"<StepControl FixedStep="0.01"/>"#,
+            &format!(
+                r#"<StepControl FixedStep="0.01"/>
+      <Diagnostics><Triggers Once="true"/><Settings><JacobianVerify Tol="{tol}"/></Settings></Diagnostics>"#
+            ),
+        )
+    };
+    for (tol, expect_warning) in [("1e-6", false), ("1e-12", true)] {
+        let file = dir.join(format!("verify-{tol}.xml"));
+        std::fs::write(&file, with(tol)).unwrap();
+        let out = fhsim(&["check", file.to_str().unwrap()]);
+        assert_eq!(out.status.code(), Some(0));
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(stderr.contains("jacobian verify at t = 0"), "{stderr}");
+        assert_eq!(stderr.contains("warning:") && stderr.contains("relative error"), expect_warning, "{stderr}");
+    }
+}

@@ -105,8 +105,51 @@ fn load(file: &Path, quiet: bool) -> Result<(SimConfig, Simulation, Duration), F
     Ok((cfg, sim, start.elapsed()))
 }
 
+/// `<Diagnostics>` output: the sparsity summary and the Jacobian verification reports.
+fn print_diagnostics(cfg: &SimConfig, sim: &Simulation, file: &Path) {
+    let d = &cfg.integrator.diagnostics;
+    if d.sparsity_log {
+        let i = &sim.info;
+        let density = i.jacobian_nnz as f64 / (i.n_states.max(1) as f64).powi(2);
+        eprintln!(
+            "sparsity: {} states, {} non-zeros (density {density:.3e}), bandwidth {}/{} (lower/upper), {} component(s)",
+            i.n_states, i.jacobian_nnz, i.bandwidth_lower, i.bandwidth_upper, i.n_components
+        );
+    }
+    let Some(v) = &d.jacobian_verify else { return };
+    for (t, report) in sim.model.verify_reports() {
+        eprintln!(
+            "jacobian verify at t = {t}: {} analytical blocks, worst relative error {:.3e}",
+            report.blocks_checked, report.max_rel_error
+        );
+        for e in report.worst.iter().filter(|e| e.rel_error > v.tol) {
+            eprintln!(
+                "warning: {}:{}:{}: {} {}[{}, {}]: analytical {:e}, central difference {:e}, relative error {:.3e}{}",
+                file.display(),
+                v.span.line,
+                v.span.col,
+                e.object,
+                e.block,
+                e.row,
+                e.col,
+                e.analytical,
+                e.finite_difference,
+                e.rel_error,
+                if e.outside_pattern { " (outside the declared sparsity)" } else { "" }
+            );
+        }
+    }
+}
+
 fn check(file: &Path, json: bool) -> Result<(), Failure> {
-    let (_cfg, sim, _) = load(file, json)?;
+    let (cfg, mut sim, _) = load(file, json)?;
+    if cfg.integrator.diagnostics.jacobian_verify.is_some() {
+        let x0 = sim.model.initial_state().to_vec();
+        sim.model.run_jacobian_diagnostics(sim.t0, &x0);
+    }
+    if !json {
+        print_diagnostics(&cfg, &sim, file);
+    }
     if json {
         println!("{}", serde_json::to_string_pretty(&sim.info).context("serializing the configuration")?);
     } else {
@@ -194,8 +237,11 @@ fn run(file: &Path, output_dir: Option<&Path>, stats_path: Option<&Path>, quiet:
         let json = stats::to_json(info, &outcome, setup, wall);
         std::fs::write(p, json).with_context(|| format!("cannot write {}", p.display()))?;
     }
-    if !quiet && failure.is_none() {
-        eprintln!("{}", stats::summary_line(&outcome.stats));
+    if !quiet {
+        print_diagnostics(&cfg, &sim, file);
+        if failure.is_none() {
+            eprintln!("{}", stats::summary_line(&outcome.stats));
+        }
     }
     match failure {
         Some(f) => Err(f),

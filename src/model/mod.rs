@@ -48,6 +48,7 @@ pub struct Model {
     x0: Vec<f64>,
     fd_rhs_evals: u64,
     fd_rhs_per_jac: u64,
+    verify: Option<verify::VerifySettings>,
 }
 
 #[derive(Clone, Debug)]
@@ -279,6 +280,7 @@ impl Model {
             x0,
             fd_rhs_evals: 0,
             fd_rhs_per_jac,
+            verify: None,
         })
     }
 
@@ -628,6 +630,7 @@ impl OdeSystem for Model {
     }
 
     fn jacobian(&mut self, t: f64, x: &[f64], jac: &mut JacobianStorage) -> Result<(), RhsError> {
+        self.run_diagnostics(t, x);
         self.evaluate_ports(t, x);
         self.fill_object_blocks(t, x);
         let sens_start = self.plan.sens_start;

@@ -44,7 +44,41 @@ fn component_names(specs: &[PortSpec]) -> Vec<String> {
     v
 }
 
+/// `<Diagnostics>` as the model runs it: verify at the first Jacobian evaluation only
+/// (`Once`), or at every one; reports are kept for the caller to print.
+#[derive(Clone, Debug)]
+pub struct VerifySettings {
+    pub tol: f64,
+    pub once: bool,
+    pub reports: Vec<(f64, VerifyReport)>,
+}
+
 impl Model {
+    /// Verify the analytical blocks at Jacobian evaluations, as `<JacobianVerify>` asks.
+    pub fn enable_jacobian_verify(&mut self, tol: f64, once: bool) {
+        self.verify = Some(VerifySettings { tol, once, reports: Vec::new() });
+    }
+
+    /// The verification reports so far: (t, report).
+    pub fn verify_reports(&self) -> &[(f64, VerifyReport)] {
+        self.verify.as_ref().map_or(&[], |v| &v.reports)
+    }
+
+    /// Run the configured verification now (e.g. at the initial state, from `fhsim check`).
+    pub fn run_jacobian_diagnostics(&mut self, t: f64, x: &[f64]) {
+        self.run_diagnostics(t, x);
+    }
+
+    pub(crate) fn run_diagnostics(&mut self, t: f64, x: &[f64]) {
+        let due = self.verify.as_ref().is_some_and(|v| !v.once || v.reports.is_empty());
+        if due {
+            let report = self.verify_jacobian(t, x);
+            if let Some(v) = self.verify.as_mut() {
+                v.reports.push((t, report));
+            }
+        }
+    }
+
     /// Compare every analytical block at (t, x) with central differences.
     pub fn verify_jacobian(&mut self, t: f64, x: &[f64]) -> VerifyReport {
         self.evaluate_ports(t, x);
