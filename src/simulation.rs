@@ -3,7 +3,8 @@
 //! configuration terms onto the layers below (which never see XML).
 
 use crate::config::{
-    Backend, InputError, JacobianPolicy, LinearSolverType, Method, Ordering, SimConfig, Span, Warning,
+    Backend, InputError, JacobianPolicy, LinearSolverType, Method, NonlinearSolverKind, Ordering, SimConfig, Span,
+    Warning,
 };
 use crate::integrate::backward_euler::{BackwardEuler, BackwardEulerOptions};
 use crate::integrate::Integrator;
@@ -137,8 +138,33 @@ impl Simulation {
         let (lo, up) = model.exact_pattern().bandwidths();
         info.bandwidth_lower = lo;
         info.bandwidth_upper = up;
+        let mut warnings = cfg.warnings.clone();
         match ic.method {
             Method::BackwardEulerI => {
+                if ic.linear_solver.nonlinear == NonlinearSolverKind::FixedPoint {
+                    return Err(not_supported(
+                        ic.linear_solver.span,
+                        "NonlinearSolver=\"fixed_point\" on BackwardEuler_i",
+                    ));
+                }
+                // A fixed-step method has no use for these: say so rather than ignore them.
+                if ic.tolerances.span != ic.span {
+                    warnings.push(Warning {
+                        span: ic.tolerances.span,
+                        message:
+                            "<Tolerances> has no effect on BackwardEuler_i (fixed step; Newton stops at <Newton Tol>)"
+                                .into(),
+                    });
+                }
+                let sc = &ic.step_control;
+                for (name, given) in [("StepMax", sc.step_max.is_some()), ("Step0", sc.step0.is_some())] {
+                    if given {
+                        warnings.push(Warning {
+                            span: sc.span,
+                            message: format!("<StepControl {name}> has no effect on BackwardEuler_i (fixed step)"),
+                        });
+                    }
+                }
                 let built = build_engine_solver(&engine_choice(cfg), model.structure()).map_err(|e| match e {
                     BuildError::NotSupported(what) => {
                         not_supported(ic.linear_solver.ty_span, format!("<LinearSolver Type> '{what}'"))
@@ -154,7 +180,6 @@ impl Simulation {
                     info.bandwidth_lower = l;
                     info.bandwidth_upper = u;
                 }
-                let sc = &ic.step_control;
                 let h = sc.fixed_step.expect("validated: FixedStep is present on the Engine backend");
                 let mut opts = BackwardEulerOptions::new(h);
                 if let Some(m) = sc.step_min {
@@ -176,14 +201,8 @@ impl Simulation {
             }
             m => return Err(not_supported(ic.method_span, format!("Method=\"{}\"", m.keyword()))),
         }
-        info.warnings = cfg.warnings.iter().map(|w| format!("{}: {}", w.span, w.message)).collect();
-        Ok(Simulation {
-            model,
-            integrator,
-            info,
-            t0: cfg.timing.t_start,
-            t_end: cfg.timing.t_end,
-            warnings: cfg.warnings.clone(),
-        })
+        warnings.sort_by_key(|w| w.span);
+        info.warnings = warnings.iter().map(|w| format!("{}: {}", w.span, w.message)).collect();
+        Ok(Simulation { model, integrator, info, t0: cfg.timing.t_start, t_end: cfg.timing.t_end, warnings })
     }
 }

@@ -133,3 +133,29 @@ fn fd_policy_matches_analytical() {
         assert!((a - f).abs() <= 1e-5 * a.abs().max(1.0), "{a} vs {f}");
     }
 }
+
+#[test]
+fn object_and_link_blocks_match_the_dense_jacobian() {
+    let cfg = common::parse(&common::fixture("quickstart.xml"));
+    let mut model = build_model(&cfg, cfg.integrator.jacobian.policy).unwrap();
+    let x: Vec<f64> = model.initial_state().iter().enumerate().map(|(i, v)| v + 0.02 * (i as f64).sin()).collect();
+    let mut jac = JacobianStorage::new(model.structure(), true);
+    model.jacobian(0.0, &x, &mut jac).unwrap();
+    let dense = jac.dense.as_ref().unwrap();
+    let blocks = model.jacobian_blocks();
+    // A chain of 10 masses: 10 own blocks and 2 × 9 links between neighbours.
+    assert_eq!(blocks.iter().filter(|b| b.row_object == b.col_object).count(), 10);
+    assert_eq!(blocks.iter().filter(|b| b.row_object != b.col_object).count(), 18);
+    assert!(blocks.iter().all(|b| b.row_object.abs_diff(b.col_object) <= 1));
+    let mut covered = 0;
+    for b in blocks {
+        let (rb, ra) = (&model.structure().objects[b.row_object], &model.structure().objects[b.col_object]);
+        let mut v = vec![0.0; b.pattern.nnz()];
+        b.gather(&jac.values, &mut v);
+        for (k, (i, j)) in b.pattern.entries().enumerate() {
+            assert_eq!(v[k], dense.get(rb.offset + i, ra.offset + j));
+        }
+        covered += b.pattern.nnz();
+    }
+    assert_eq!(covered, model.exact_pattern().nnz());
+}

@@ -93,15 +93,15 @@ fn load(file: &Path, quiet: bool) -> Result<(SimConfig, Simulation, Duration), F
         print_input_errors(file, &errors);
         Failure::Input
     })?;
-    if !quiet {
-        for w in &cfg.warnings {
-            eprintln!("warning: {}:{}:{}: {}", file.display(), w.span.line, w.span.col, w.message);
-        }
-    }
     let sim = Simulation::new(&cfg).map_err(|errors| {
         print_input_errors(file, &errors);
         Failure::Input
     })?;
+    if !quiet {
+        for w in &sim.warnings {
+            eprintln!("warning: {}:{}:{}: {}", file.display(), w.span.line, w.span.col, w.message);
+        }
+    }
     Ok((cfg, sim, start.elapsed()))
 }
 

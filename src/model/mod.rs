@@ -4,6 +4,7 @@
 //! The model owns the objects and every buffer an evaluation needs, sized at assembly:
 //! evaluating f or J allocates nothing.
 
+pub mod blocks;
 pub mod fd;
 pub mod jacobian;
 pub mod verify;
@@ -49,6 +50,7 @@ pub struct Model {
     fd_rhs_evals: u64,
     fd_rhs_per_jac: u64,
     verify: Option<verify::VerifySettings>,
+    blocks: Vec<blocks::JacobianBlock>,
 }
 
 #[derive(Clone, Debug)]
@@ -281,6 +283,11 @@ impl Model {
             fd_rhs_evals: 0,
             fd_rhs_per_jac,
             verify: None,
+            blocks: Vec::new(),
+        })
+        .map(|mut m: Model| {
+            m.blocks = blocks::jacobian_blocks(&m.structure, &m.plan.exact_pattern);
+            m
         })
     }
 
@@ -300,6 +307,11 @@ impl Model {
     pub fn structure(&self) -> &SystemStructure {
         &self.structure
     }
+    /// J as object blocks and link blocks (views into the CSR values).
+    pub fn jacobian_blocks(&self) -> &[blocks::JacobianBlock] {
+        &self.blocks
+    }
+
     /// J's structurally non-zero entries (the solver pattern adds the diagonal).
     pub fn exact_pattern(&self) -> &CsrPattern {
         &self.plan.exact_pattern
