@@ -2,6 +2,7 @@
 //! (no XML, no model): the caller maps its configuration onto [`SolverChoice`].
 
 use super::dense::DenseSolver;
+use super::iterative::{IterativeMethod, IterativeParams, IterativeSolver};
 use super::{LinearSolver, StructureError, SystemStructure};
 use thiserror::Error;
 
@@ -71,6 +72,34 @@ impl std::fmt::Debug for BuiltSolver {
 pub fn build_engine_solver(choice: &SolverChoice, structure: &SystemStructure) -> Result<BuiltSolver, BuildError> {
     let solver: Box<dyn LinearSolver> = match choice {
         SolverChoice::Dense => Box::new(DenseSolver::new(structure.n())),
+        SolverChoice::Iterative { max_iter, tol, fill_factor, drop_tol } => {
+            let d = IterativeParams::default();
+            Box::new(IterativeSolver::analyse(
+                structure,
+                IterativeParams {
+                    method: IterativeMethod::Bicgstab,
+                    max_iter: max_iter.unwrap_or(d.max_iter),
+                    tol: tol.unwrap_or(d.tol),
+                    fill_factor: fill_factor.unwrap_or(d.fill_factor),
+                    drop_tol: drop_tol.unwrap_or(d.drop_tol),
+                    ..d
+                },
+            )?)
+        }
+        SolverChoice::IterativeGmres { max_iter, tol, restart, fill_factor, drop_tol } => {
+            let d = IterativeParams::default();
+            Box::new(IterativeSolver::analyse(
+                structure,
+                IterativeParams {
+                    method: IterativeMethod::Gmres,
+                    max_iter: max_iter.unwrap_or(d.max_iter),
+                    tol: tol.unwrap_or(d.tol),
+                    restart: restart.unwrap_or(d.restart),
+                    fill_factor: fill_factor.unwrap_or(d.fill_factor),
+                    drop_tol: drop_tol.unwrap_or(d.drop_tol),
+                },
+            )?)
+        }
         SolverChoice::Auto => {
             // Until the selector lands, rule 1/9 only.
             return Err(BuildError::NotSupported("auto".into()));
