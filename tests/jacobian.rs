@@ -159,3 +159,40 @@ fn object_and_link_blocks_match_the_dense_jacobian() {
     }
     assert_eq!(covered, model.exact_pattern().nnz());
 }
+
+#[test]
+fn coupling_graph_of_independent_chains() {
+    // Two chains of three masses each, hanging from two fixed points: two components.
+    let mut objects = String::new();
+    let mut conns = String::new();
+    let mut inits = String::new();
+    for g in ["A", "B"] {
+        for i in 1..=3 {
+            objects += &format!("<Lib LibName=\"base\" SimObject=\"Body/Mass\" Name=\"{g}{i}\" Mass=\"1\"/>\n");
+            objects += &format!(
+                "<Lib LibName=\"base\" SimObject=\"Spring\" Name=\"{g}S{i}\" Stiffness=\"50\" RestLength=\"1\"/>\n"
+            );
+            let (pa, va) = if i == 1 {
+                ("0,0,0".to_string(), "0,0,0".to_string())
+            } else {
+                (format!("{g}{}.Pos", i - 1), format!("{g}{}.Vel", i - 1))
+            };
+            conns += &format!("<Connection {g}S{i}.PosA=\"{pa}\" {g}S{i}.VelA=\"{va}\" {g}S{i}.PosB=\"{g}{i}.Pos\" {g}S{i}.VelB=\"{g}{i}.Vel\"/>\n");
+            let below = if i < 3 { format!(" + {g}S{}.ForceA", i + 1) } else { String::new() };
+            conns += &format!("<Connection {g}{i}.Force=\"{g}S{i}.ForceB{below}\"/>\n");
+            inits += &format!("<InitialCondition {g}{i}.Pos=\"0,0,{i}\"/>\n");
+        }
+    }
+    let text = format!(
+        "<Contents><OBJECTS>{objects}</OBJECTS><INTERCONNECTIONS>{conns}</INTERCONNECTIONS>\
+         <INITIALIZATION>{inits}</INITIALIZATION><SIMULATION><Timing TEnd=\"1\"/>\
+         <Integrator Method=\"BackwardEuler_i\"><StepControl FixedStep=\"0.1\"/></Integrator></SIMULATION></Contents>"
+    );
+    let cfg = common::parse(&text);
+    let model = build_model(&cfg, cfg.integrator.jacobian.policy).unwrap();
+    let s = model.structure();
+    assert_eq!(s.objects.len(), 6);
+    assert_eq!(s.couplings, vec![(0, 1), (1, 2), (3, 4), (4, 5)]);
+    assert_eq!(model.n_components(), 2);
+    check_model(&text, 0.05);
+}
