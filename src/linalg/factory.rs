@@ -3,6 +3,7 @@
 
 use super::dense::DenseSolver;
 use super::iterative::{IterativeMethod, IterativeParams, IterativeSolver};
+use super::sparse::{SparseLuSolver, SparseOrdering, SparseParams};
 use super::{LinearSolver, StructureError, SystemStructure};
 use thiserror::Error;
 
@@ -72,6 +73,14 @@ impl std::fmt::Debug for BuiltSolver {
 pub fn build_engine_solver(choice: &SolverChoice, structure: &SystemStructure) -> Result<BuiltSolver, BuildError> {
     let solver: Box<dyn LinearSolver> = match choice {
         SolverChoice::Dense => Box::new(DenseSolver::new(structure.n())),
+        SolverChoice::Sparse { ordering } => {
+            let ordering = match ordering {
+                SparseOrderingChoice::NestedDissection => SparseOrdering::NestedDissection,
+                SparseOrderingChoice::Colamd => SparseOrdering::Colamd,
+                SparseOrderingChoice::Natural => SparseOrdering::Natural,
+            };
+            Box::new(SparseLuSolver::analyse(structure, SparseParams { ordering })?)
+        }
         SolverChoice::Iterative { max_iter, tol, fill_factor, drop_tol } => {
             let d = IterativeParams::default();
             Box::new(IterativeSolver::analyse(

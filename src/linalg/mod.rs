@@ -20,10 +20,13 @@ pub mod factory;
 pub mod ilut;
 pub mod iterative;
 pub mod krylov;
+pub mod ordering;
 pub mod pattern;
+pub mod sparse;
 
 pub use dense::{DenseLu, DenseMat};
 pub use pattern::CsrPattern;
+pub use sparse::{SparseLuSolver, SparseOrdering, SparseParams};
 
 use thiserror::Error;
 
