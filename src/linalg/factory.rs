@@ -1,8 +1,13 @@
 //! The one place that turns a solver choice into a solver. Takes linear-algebra terms only
 //! (no XML, no model): the caller maps its configuration onto [`SolverChoice`].
 
+use super::band::{BandParams, BandSolver};
+use super::blocktri::BlockTriSolver;
+use super::component::ComponentSolver;
 use super::dense::DenseSolver;
 use super::iterative::{IterativeMethod, IterativeParams, IterativeSolver};
+use super::neartri::NearTriSolver;
+use super::select::{select, EngineSolverKind};
 use super::sparse::{SparseLuSolver, SparseOrdering, SparseParams};
 use super::{LinearSolver, StructureError, SystemStructure};
 use thiserror::Error;
@@ -69,10 +74,42 @@ impl std::fmt::Debug for BuiltSolver {
     }
 }
 
-/// Build the Engine solver for `structure`.
+/// Build the Engine solver for `structure`; `Auto` runs the selector first.
 pub fn build_engine_solver(choice: &SolverChoice, structure: &SystemStructure) -> Result<BuiltSolver, BuildError> {
-    let solver: Box<dyn LinearSolver> = match choice {
+    if *choice == SolverChoice::Auto {
+        let sel = select(structure);
+        let resolved = match sel.solver {
+            EngineSolverKind::Dense => SolverChoice::Dense,
+            EngineSolverKind::Band => SolverChoice::Band { lower: None, upper: None },
+            EngineSolverKind::Sparse => SolverChoice::Sparse { ordering: SparseOrderingChoice::default() },
+            EngineSolverKind::Iterative => {
+                SolverChoice::Iterative { max_iter: None, tol: None, fill_factor: None, drop_tol: None }
+            }
+            EngineSolverKind::IterativeGmres => SolverChoice::IterativeGmres {
+                max_iter: None,
+                tol: None,
+                restart: None,
+                fill_factor: None,
+                drop_tol: None,
+            },
+            EngineSolverKind::BlockTridiagonal => SolverChoice::BlockTridiagonal,
+            EngineSolverKind::NearTridiagonal => SolverChoice::NearTridiagonal,
+            EngineSolverKind::Component => SolverChoice::Component,
+        };
+        let solver = build(&resolved, structure)?;
+        return Ok(BuiltSolver { solver, auto_rule: Some(sel.rule), auto_reason: Some(sel.reason) });
+    }
+    Ok(BuiltSolver { solver: build(choice, structure)?, auto_rule: None, auto_reason: None })
+}
+
+fn build(choice: &SolverChoice, structure: &SystemStructure) -> Result<Box<dyn LinearSolver>, BuildError> {
+    let d = IterativeParams::default();
+    Ok(match *choice {
+        SolverChoice::Auto => unreachable!("resolved by build_engine_solver"),
         SolverChoice::Dense => Box::new(DenseSolver::new(structure.n())),
+        SolverChoice::Band { lower, upper } => {
+            Box::new(BandSolver::analyse(structure, BandParams { lower, upper, ..Default::default() })?)
+        }
         SolverChoice::Sparse { ordering } => {
             let ordering = match ordering {
                 SparseOrderingChoice::NestedDissection => SparseOrdering::NestedDissection,
@@ -81,22 +118,18 @@ pub fn build_engine_solver(choice: &SolverChoice, structure: &SystemStructure) -
             };
             Box::new(SparseLuSolver::analyse(structure, SparseParams { ordering })?)
         }
-        SolverChoice::Iterative { max_iter, tol, fill_factor, drop_tol } => {
-            let d = IterativeParams::default();
-            Box::new(IterativeSolver::analyse(
-                structure,
-                IterativeParams {
-                    method: IterativeMethod::Bicgstab,
-                    max_iter: max_iter.unwrap_or(d.max_iter),
-                    tol: tol.unwrap_or(d.tol),
-                    fill_factor: fill_factor.unwrap_or(d.fill_factor),
-                    drop_tol: drop_tol.unwrap_or(d.drop_tol),
-                    ..d
-                },
-            )?)
-        }
+        SolverChoice::Iterative { max_iter, tol, fill_factor, drop_tol } => Box::new(IterativeSolver::analyse(
+            structure,
+            IterativeParams {
+                method: IterativeMethod::Bicgstab,
+                max_iter: max_iter.unwrap_or(d.max_iter),
+                tol: tol.unwrap_or(d.tol),
+                fill_factor: fill_factor.unwrap_or(d.fill_factor),
+                drop_tol: drop_tol.unwrap_or(d.drop_tol),
+                ..d
+            },
+        )?),
         SolverChoice::IterativeGmres { max_iter, tol, restart, fill_factor, drop_tol } => {
-            let d = IterativeParams::default();
             Box::new(IterativeSolver::analyse(
                 structure,
                 IterativeParams {
@@ -109,11 +142,8 @@ pub fn build_engine_solver(choice: &SolverChoice, structure: &SystemStructure) -
                 },
             )?)
         }
-        SolverChoice::Auto => {
-            // Until the selector lands, rule 1/9 only.
-            return Err(BuildError::NotSupported("auto".into()));
-        }
-        other => return Err(BuildError::NotSupported(format!("{other:?}"))),
-    };
-    Ok(BuiltSolver { solver, auto_rule: None, auto_reason: None })
+        SolverChoice::BlockTridiagonal => Box::new(BlockTriSolver::analyse(structure, Default::default())?),
+        SolverChoice::NearTridiagonal => Box::new(NearTriSolver::analyse(structure, Default::default())?),
+        SolverChoice::Component => Box::new(ComponentSolver::analyse(structure, Default::default())?),
+    })
 }

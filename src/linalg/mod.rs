@@ -15,14 +15,20 @@
 //! Nothing in this module knows about ODEs, XML or SimObjects beyond the index ranges in
 //! [`SystemStructure`].
 
+pub mod band;
+pub mod blocktri;
+pub mod component;
 pub mod dense;
 pub mod factory;
 pub mod ilut;
 pub mod iterative;
 pub mod krylov;
+pub mod neartri;
 pub mod ordering;
 pub mod pattern;
+pub mod select;
 pub mod sparse;
+pub mod testing;
 
 pub use dense::{DenseLu, DenseMat};
 pub use pattern::CsrPattern;

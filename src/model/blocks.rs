@@ -34,7 +34,9 @@ pub fn jacobian_blocks(structure: &SystemStructure, exact: &CsrPattern) -> Vec<J
         }
         v
     };
-    let mut entries: std::collections::BTreeMap<(usize, usize), Vec<(usize, usize, usize)>> = Default::default();
+    // (row object, col object) → (local row, local col, CSR index) per entry.
+    type Entries = std::collections::BTreeMap<(usize, usize), Vec<(usize, usize, usize)>>;
+    let mut entries = Entries::new();
     for (i, j) in exact.entries() {
         let (b, a) = (owner[i], owner[j]);
         let k = structure.pattern.find(i, j).expect("the solver pattern contains the exact pattern");

@@ -1,13 +1,17 @@
-//! Fill-reducing orderings of sparse patterns, computed once at analysis, and the symbolic
-//! fill count they are judged by.
+//! Orderings of sparsity graphs, computed once at analysis: reverse Cuthill–McKee (band),
+//! nested dissection (sparse LU), the symbolic fill count orderings are judged by, and the
+//! state permutation solvers apply.
 //!
-//! Permutations follow one convention throughout: `perm[new] = old`.
+//! Permutations follow one convention throughout: `perm[new] = old`, as
+//! [`CsrPattern::permuted`](crate::linalg::CsrPattern::permuted).
 
 pub mod nested_dissection;
+pub mod rcm;
 #[cfg(test)]
 pub(crate) mod test_patterns;
 
 pub use nested_dissection::nested_dissection;
+pub use rcm::rcm;
 
 use super::CsrPattern;
 
@@ -100,5 +104,67 @@ mod tests {
         assert!(!is_permutation(&[2, 0, 0], 3));
         assert!(!is_permutation(&[0, 1], 3));
         assert!(!is_permutation(&[0, 1, 3], 3));
+    }
+}
+
+/// A symmetric state permutation fixed at analysis, for solvers that factorize `P M Pᵀ`:
+/// `order[new] = old` and its inverse. The solve gathers the right-hand side into the new
+/// order and scatters the solution back; both are O(n) and allocate nothing.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct StatePermutation {
+    order: Vec<usize>,
+    inverse: Vec<usize>,
+}
+
+impl StatePermutation {
+    /// From `order[new] = old`; `None` when `order` is not a permutation of `0..len`.
+    pub fn new(order: Vec<usize>) -> Option<Self> {
+        let mut inverse = vec![usize::MAX; order.len()];
+        for (new, &old) in order.iter().enumerate() {
+            if old >= order.len() || inverse[old] != usize::MAX {
+                return None;
+            }
+            inverse[old] = new;
+        }
+        Some(StatePermutation { order, inverse })
+    }
+
+    pub fn identity(n: usize) -> Self {
+        StatePermutation { order: (0..n).collect(), inverse: (0..n).collect() }
+    }
+
+    pub fn len(&self) -> usize {
+        self.order.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.order.is_empty()
+    }
+
+    /// `order[new] = old`.
+    pub fn order(&self) -> &[usize] {
+        &self.order
+    }
+
+    pub fn new_of(&self, old: usize) -> usize {
+        self.inverse[old]
+    }
+
+    pub fn old_of(&self, new: usize) -> usize {
+        self.order[new]
+    }
+
+    /// `dst[new] = src[old]` for the first `len()` entries of `dst`.
+    pub fn gather(&self, src: &[f64], dst: &mut [f64]) {
+        for (d, &old) in dst.iter_mut().zip(&self.order) {
+            *d = src[old];
+        }
+    }
+
+    /// `dst[old] = src[new]`.
+    pub fn scatter(&self, src: &[f64], dst: &mut [f64]) {
+        for (s, &old) in src.iter().zip(&self.order) {
+            dst[old] = *s;
+        }
     }
 }

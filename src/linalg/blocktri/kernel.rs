@@ -1,0 +1,556 @@
+//! Block Thomas kernels: block LU of a block-tridiagonal matrix without pivoting between
+//! blocks and with partial pivoting inside each diagonal block.
+//!
+//! For blocks `L_i = M(i, i−1)`, `D_i = M(i, i)`, `U_i = M(i, i+1)`:
+//!
+//! ```text
+//!   factorize:  D'_0 = D_0,   C_i = D'_i⁻¹ U_i,   D'_{i+1} = D_{i+1} − L_{i+1} C_i
+//!   solve:      y_i = D'_i⁻¹ (b_i − L_i y_{i−1}),   x_i = y_i − C_i x_{i+1}
+//! ```
+//!
+//! The algorithm is written once ([`Thomas`]) over [`BlockOps`]; [`Fixed<B>`] stores blocks
+//! as stack arrays `[[f64; B]; B]` so the compiler sees every trip count (the seed's
+//! `Eigen::Matrix<double, bs, bs>` kernels for bs 1–16), [`Heap`] stores heap blocks of a
+//! runtime size (its `MatrixXd` path). [`new_core`] is the one `match` that dispatches.
+
+/// Where one CSR entry of J goes: value `csr` into `blocks[block]` (see [`Thomas`]'s
+/// layout) at row-major offset `offset`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct TriSlot {
+    pub csr: u32,
+    pub block: u32,
+    pub offset: u32,
+}
+
+/// The gather map of a block-tridiagonal matrix, grouped by block row so that the
+/// factorization assembles each block row right before eliminating it (one pass over the
+/// storage instead of three: the difference once it no longer fits in cache).
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub(crate) struct TriGather {
+    slots: Vec<TriSlot>,
+    /// Slots of block row `i`: `slots[row_start[i]..row_start[i + 1]]`.
+    row_start: Vec<usize>,
+}
+
+impl TriGather {
+    /// From `(slot, block row)` pairs in any order (a stable counting sort by block row).
+    pub(crate) fn new(n_blocks: usize, entries: &[(TriSlot, usize)]) -> Self {
+        let mut row_start = vec![0; n_blocks + 1];
+        for &(_, row) in entries {
+            row_start[row + 1] += 1;
+        }
+        for i in 0..n_blocks {
+            row_start[i + 1] += row_start[i];
+        }
+        let mut next = row_start.clone();
+        let mut slots = vec![TriSlot { csr: 0, block: 0, offset: 0 }; entries.len()];
+        for &(slot, row) in entries {
+            slots[next[row]] = slot;
+            next[row] += 1;
+        }
+        TriGather { slots, row_start }
+    }
+
+    fn row(&self, i: usize) -> &[TriSlot] {
+        &self.slots[self.row_start[i]..self.row_start[i + 1]]
+    }
+}
+
+/// Index of block `(row_block, col_block)` (`|row − col| ≤ 1`) in the storage.
+pub(crate) fn block_index(row_block: usize, col_block: usize) -> usize {
+    3 * row_block + 1 + col_block - row_block
+}
+
+/// Why a block factorization stopped.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum BlockFailure {
+    /// A block held a NaN or infinity (from the input, or overflow).
+    NotFinite,
+    Singular {
+        row: usize,
+        pivot: f64,
+    },
+}
+
+/// The pivot criterion of [`DenseLu`](crate::linalg::DenseLu), `n·ε·max|A|`, applied to
+/// each diagonal block (`n = bs`, `A` = the Schur-complement block being factorized).
+pub(crate) fn pivot_threshold(max_abs: f64, bs: usize) -> f64 {
+    max_abs * f64::EPSILON * bs as f64
+}
+
+/// Dense kernels on one square block, row-major.
+pub(crate) trait BlockOps {
+    type Block: Clone;
+    type Piv: Clone;
+    fn bs(&self) -> usize;
+    fn zero_block(&self) -> Self::Block;
+    fn zero_piv(&self) -> Self::Piv;
+    fn flat_mut(b: &mut Self::Block) -> &mut [f64];
+    /// `blocks[slot] ← −γ·values[slot.csr]`.
+    fn scatter(blocks: &mut [Self::Block], gamma: f64, values: &[f64], slots: &[TriSlot]) {
+        for s in slots {
+            Self::flat_mut(&mut blocks[s.block as usize])[s.offset as usize] = -gamma * values[s.csr as usize];
+        }
+    }
+    /// In-place partial-pivoting LU. A pivot that is zero, non-finite or below
+    /// [`pivot_threshold`] of the block is singular (row local to the block).
+    fn lu(&mut self, a: &mut Self::Block, piv: &mut Self::Piv) -> Result<(), BlockFailure>;
+    /// `x ← A⁻¹ x` with the factors of `lu`.
+    fn solve_vec(&mut self, a: &Self::Block, piv: &Self::Piv, x: &mut [f64]);
+    /// `X ← A⁻¹ X` with the factors of `lu`.
+    fn solve_block(&mut self, a: &Self::Block, piv: &Self::Piv, x: &mut Self::Block);
+    /// `C ← C − A B`.
+    fn sub_mul_block(&mut self, c: &mut Self::Block, a: &Self::Block, b: &Self::Block);
+    /// `y ← y − A x` (`y`, `x` of at least `bs` entries; the first `bs` are used).
+    fn sub_mul_vec(&mut self, y: &mut [f64], a: &Self::Block, x: &[f64]);
+}
+
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::lu::partial_pivoting::factor::{lu_in_place, lu_in_place_scratch};
+use faer::linalg::lu::partial_pivoting::solve::{solve_in_place, solve_in_place_scratch};
+use faer::linalg::matmul::matmul;
+use faer::perm::PermRef;
+use faer::{Accum, MatMut, MatRef, Par};
+
+/// Compile-time block size `B`.
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct Fixed<const B: usize>;
+
+// Index loops over the constant B are the point of these kernels (fully unrolled).
+#[allow(clippy::needless_range_loop)]
+impl<const B: usize> BlockOps for Fixed<B> {
+    type Block = [[f64; B]; B];
+    type Piv = [usize; B];
+
+    fn bs(&self) -> usize {
+        B
+    }
+    fn zero_block(&self) -> Self::Block {
+        [[0.0; B]; B]
+    }
+    fn zero_piv(&self) -> Self::Piv {
+        [0; B]
+    }
+    fn flat_mut(b: &mut Self::Block) -> &mut [f64] {
+        b.as_flattened_mut()
+    }
+    /// Through one flat view of all blocks (they are contiguous arrays).
+    fn scatter(blocks: &mut [Self::Block], gamma: f64, values: &[f64], slots: &[TriSlot]) {
+        let flat = blocks.as_flattened_mut().as_flattened_mut();
+        for s in slots {
+            flat[s.block as usize * (B * B) + s.offset as usize] = -gamma * values[s.csr as usize];
+        }
+    }
+
+    #[inline]
+    fn lu(&mut self, a: &mut Self::Block, piv: &mut Self::Piv) -> Result<(), BlockFailure> {
+        // Column-wise lanes keep both reductions vectorizable; `v · 0` is NaN exactly
+        // when v is not finite.
+        let (mut max, mut nan) = ([0.0f64; B], [0.0f64; B]);
+        for row in a.iter() {
+            for j in 0..B {
+                let v = row[j].abs();
+                max[j] = if v > max[j] { v } else { max[j] };
+                nan[j] += row[j] * 0.0;
+            }
+        }
+        if nan.iter().any(|v| v.is_nan()) {
+            return Err(BlockFailure::NotFinite);
+        }
+        let tiny = pivot_threshold(max.iter().fold(0.0, |m, &v| if v > m { v } else { m }), B);
+        for k in 0..B {
+            let mut p = k;
+            let mut best = a[k][k].abs();
+            for (i, row) in a.iter().enumerate().skip(k + 1) {
+                if row[k].abs() > best {
+                    best = row[k].abs();
+                    p = i;
+                }
+            }
+            piv[k] = p;
+            if best.is_nan() || best <= tiny {
+                return Err(BlockFailure::Singular { row: k, pivot: a[p][k] });
+            }
+            a.swap(k, p);
+            let pivot_row = a[k];
+            let inv = 1.0 / pivot_row[k];
+            for row in a.iter_mut().skip(k + 1) {
+                let l = row[k] * inv;
+                row[k] = l;
+                for j in k + 1..B {
+                    row[j] -= l * pivot_row[j];
+                }
+            }
+        }
+        Ok(())
+    }
+
+    #[inline]
+    fn solve_vec(&mut self, a: &Self::Block, piv: &Self::Piv, x: &mut [f64]) {
+        let x: &mut [f64; B] = (&mut x[..B]).try_into().expect("block-length slice");
+        for k in 0..B {
+            x.swap(k, piv[k]);
+        }
+        for i in 1..B {
+            let mut s = x[i];
+            for j in 0..i {
+                s -= a[i][j] * x[j];
+            }
+            x[i] = s;
+        }
+        for i in (0..B).rev() {
+            let mut s = x[i];
+            for j in i + 1..B {
+                s -= a[i][j] * x[j];
+            }
+            x[i] = s / a[i][i];
+        }
+    }
+
+    #[inline]
+    fn solve_block(&mut self, a: &Self::Block, piv: &Self::Piv, x: &mut Self::Block) {
+        for k in 0..B {
+            x.swap(k, piv[k]);
+        }
+        for i in 1..B {
+            let (done, rest) = x.split_at_mut(i);
+            let xi = &mut rest[0];
+            for (j, xj) in done.iter().enumerate() {
+                let l = a[i][j];
+                for c in 0..B {
+                    xi[c] -= l * xj[c];
+                }
+            }
+        }
+        for i in (0..B).rev() {
+            let (head, done) = x.split_at_mut(i + 1);
+            let xi = &mut head[i];
+            for (t, xj) in done.iter().enumerate() {
+                let u = a[i][i + 1 + t];
+                for c in 0..B {
+                    xi[c] -= u * xj[c];
+                }
+            }
+            let inv = 1.0 / a[i][i];
+            for v in xi.iter_mut() {
+                *v *= inv;
+            }
+        }
+    }
+
+    #[inline]
+    fn sub_mul_block(&mut self, c: &mut Self::Block, a: &Self::Block, b: &Self::Block) {
+        for (ci, ai) in c.iter_mut().zip(a) {
+            for (&aik, bk) in ai.iter().zip(b) {
+                for j in 0..B {
+                    ci[j] -= aik * bk[j];
+                }
+            }
+        }
+    }
+
+    #[inline]
+    fn sub_mul_vec(&mut self, y: &mut [f64], a: &Self::Block, x: &[f64]) {
+        let x: &[f64; B] = (&x[..B]).try_into().expect("block-length slice");
+        for (yi, ai) in y[..B].iter_mut().zip(a) {
+            let mut s = 0.0;
+            for j in 0..B {
+                s += ai[j] * x[j];
+            }
+            *yi -= s;
+        }
+    }
+}
+
+/// Runtime block size: every block a separate heap allocation of `bs²` values, handled by
+/// faer's general dense kernels (its partial-pivoting LU, triangular solves and matmul), as
+/// the seed's `MatrixXd` / `PartialPivLU<MatrixXd>` path. Those are blocked and use the
+/// SIMD width detected at run time, which is what large blocks need; for small blocks
+/// their per-call overhead is what the fixed-size kernels avoid.
+pub(crate) struct Heap {
+    bs: usize,
+    lu_mem: MemBuffer,
+    solve_mem: MemBuffer,
+}
+
+impl Heap {
+    pub(crate) fn new(bs: usize) -> Self {
+        Heap {
+            bs,
+            lu_mem: MemBuffer::new(lu_in_place_scratch::<usize, f64>(bs, bs, Par::Seq, Default::default())),
+            solve_mem: MemBuffer::new(solve_in_place_scratch::<usize, f64>(bs, bs, Par::Seq)),
+        }
+    }
+}
+
+impl BlockOps for Heap {
+    type Block = Box<[f64]>;
+    /// faer's row permutation and its inverse.
+    type Piv = (Box<[usize]>, Box<[usize]>);
+
+    fn bs(&self) -> usize {
+        self.bs
+    }
+    fn zero_block(&self) -> Self::Block {
+        vec![0.0; self.bs * self.bs].into_boxed_slice()
+    }
+    fn zero_piv(&self) -> Self::Piv {
+        (vec![0; self.bs].into_boxed_slice(), vec![0; self.bs].into_boxed_slice())
+    }
+    fn flat_mut(b: &mut Self::Block) -> &mut [f64] {
+        b
+    }
+
+    fn lu(&mut self, a: &mut Self::Block, piv: &mut Self::Piv) -> Result<(), BlockFailure> {
+        let n = self.bs;
+        if a.iter().any(|v| !v.is_finite()) {
+            return Err(BlockFailure::NotFinite);
+        }
+        let tiny = pivot_threshold(a.iter().fold(0.0f64, |m, v| m.max(v.abs())), n);
+        lu_in_place(
+            MatMut::from_row_major_slice_mut(a, n, n),
+            &mut piv.0,
+            &mut piv.1,
+            Par::Seq,
+            MemStack::new(&mut self.lu_mem),
+            Default::default(),
+        );
+        // faer does not stop at a zero pivot; check U's diagonal afterwards.
+        match (0..n).find(|&k| a[k * n + k].is_nan() || a[k * n + k].abs() <= tiny) {
+            Some(k) => Err(BlockFailure::Singular { row: k, pivot: a[k * n + k] }),
+            None => Ok(()),
+        }
+    }
+
+    fn solve_vec(&mut self, a: &Self::Block, piv: &Self::Piv, x: &mut [f64]) {
+        let n = self.bs;
+        let lu = MatRef::from_row_major_slice(a, n, n);
+        solve_in_place(
+            lu,
+            lu,
+            PermRef::new_checked(&piv.0, &piv.1, n),
+            MatMut::from_column_major_slice_mut(&mut x[..n], n, 1),
+            Par::Seq,
+            MemStack::new(&mut self.solve_mem),
+        );
+    }
+
+    fn solve_block(&mut self, a: &Self::Block, piv: &Self::Piv, x: &mut Self::Block) {
+        let n = self.bs;
+        let lu = MatRef::from_row_major_slice(a, n, n);
+        solve_in_place(
+            lu,
+            lu,
+            PermRef::new_checked(&piv.0, &piv.1, n),
+            MatMut::from_row_major_slice_mut(x, n, n),
+            Par::Seq,
+            MemStack::new(&mut self.solve_mem),
+        );
+    }
+
+    fn sub_mul_block(&mut self, c: &mut Self::Block, a: &Self::Block, b: &Self::Block) {
+        let n = self.bs;
+        matmul(
+            MatMut::from_row_major_slice_mut(c, n, n),
+            Accum::Add,
+            MatRef::from_row_major_slice(a, n, n),
+            MatRef::from_row_major_slice(b, n, n),
+            -1.0,
+            Par::Seq,
+        );
+    }
+
+    fn sub_mul_vec(&mut self, y: &mut [f64], a: &Self::Block, x: &[f64]) {
+        let n = self.bs;
+        matmul(
+            MatMut::from_column_major_slice_mut(&mut y[..n], n, 1),
+            Accum::Add,
+            MatRef::from_row_major_slice(a, n, n),
+            MatRef::from_column_major_slice(&x[..n], n, 1),
+            -1.0,
+            Par::Seq,
+        );
+    }
+}
+
+/// The block-size-erased interface of a block Thomas factorization (one virtual call per
+/// factorize/solve, never per block).
+pub(crate) trait ThomasCore {
+    /// True for the compile-time kernels.
+    fn is_fixed(&self) -> bool;
+    /// Assembles `M = I − γJ` from `values` through `gather` (every other entry of the
+    /// three block diagonals zero) and factorizes it in place, block row by block row; a
+    /// singular row is numbered in block space.
+    fn factorize(&mut self, gamma: f64, values: &[f64], gather: &TriGather) -> Result<(), BlockFailure>;
+    /// `x ← M⁻¹ x` (`x` of length `n_blocks · block_size`) for an `x` that is zero before
+    /// block `first_nonzero`: the forward sweep starts there (`0` for a general `x`).
+    fn solve_from(&mut self, first_nonzero: usize, x: &mut [f64]);
+
+    /// `x ← M⁻¹ x`.
+    fn solve(&mut self, x: &mut [f64]) {
+        self.solve_from(0, x);
+    }
+}
+
+/// Storage: `blocks[3i] = L_i`, `blocks[3i + 1] = D_i`, `blocks[3i + 2] = U_i` (`L_0` and
+/// `U_{N−1}` unused); after factorization `D_i` holds the LU of `D'_i` and `U_i` holds `C_i`.
+pub(crate) struct Thomas<K: BlockOps> {
+    ops: K,
+    n_blocks: usize,
+    blocks: Vec<K::Block>,
+    piv: Vec<K::Piv>,
+    fixed: bool,
+}
+
+impl<K: BlockOps> Thomas<K> {
+    fn new(ops: K, n_blocks: usize, fixed: bool) -> Self {
+        Thomas {
+            blocks: vec![ops.zero_block(); 3 * n_blocks],
+            piv: vec![ops.zero_piv(); n_blocks],
+            ops,
+            n_blocks,
+            fixed,
+        }
+    }
+}
+
+impl<K: BlockOps> ThomasCore for Thomas<K> {
+    fn is_fixed(&self) -> bool {
+        self.fixed
+    }
+
+    fn factorize(&mut self, gamma: f64, values: &[f64], gather: &TriGather) -> Result<(), BlockFailure> {
+        let bs = self.ops.bs();
+        for i in 0..self.n_blocks {
+            for b in &mut self.blocks[3 * i..3 * i + 3] {
+                K::flat_mut(b).fill(0.0);
+            }
+            K::scatter(&mut self.blocks, gamma, values, gather.row(i));
+            let d = K::flat_mut(&mut self.blocks[3 * i + 1]);
+            for r in 0..bs {
+                d[r * bs + r] += 1.0;
+            }
+            if i > 0 {
+                // D_i ← D_i − L_i C_{i−1}
+                let (before, after) = self.blocks.split_at_mut(3 * i);
+                let (l, d) = after.split_at_mut(1);
+                self.ops.sub_mul_block(&mut d[0], &l[0], &before[3 * i - 1]);
+            }
+            self.ops.lu(&mut self.blocks[3 * i + 1], &mut self.piv[i]).map_err(|f| match f {
+                BlockFailure::Singular { row, pivot } => BlockFailure::Singular { row: i * bs + row, pivot },
+                other => other,
+            })?;
+            if i + 1 < self.n_blocks {
+                // C_i ← D'_i⁻¹ U_i
+                let (d, u) = self.blocks.split_at_mut(3 * i + 2);
+                self.ops.solve_block(&d[3 * i + 1], &self.piv[i], &mut u[0]);
+            }
+        }
+        Ok(())
+    }
+
+    fn solve_from(&mut self, first_nonzero: usize, x: &mut [f64]) {
+        let bs = self.ops.bs();
+        // Before the first non-zero block the forward sweep only produces zeros.
+        for i in first_nonzero.min(self.n_blocks)..self.n_blocks {
+            if i > first_nonzero {
+                let (prev, cur) = x.split_at_mut(i * bs);
+                self.ops.sub_mul_vec(cur, &self.blocks[3 * i], &prev[(i - 1) * bs..]);
+            }
+            self.ops.solve_vec(&self.blocks[3 * i + 1], &self.piv[i], &mut x[i * bs..(i + 1) * bs]);
+        }
+        for i in (0..self.n_blocks.saturating_sub(1)).rev() {
+            let (cur, next) = x.split_at_mut((i + 1) * bs);
+            self.ops.sub_mul_vec(&mut cur[i * bs..], &self.blocks[3 * i + 2], next);
+        }
+    }
+}
+
+/// Largest block size with a compile-time kernel.
+pub(crate) const MAX_FIXED_BLOCK_SIZE: usize = 16;
+
+/// The block Thomas factorization for `n_blocks` blocks of size `bs`: a compile-time
+/// kernel for `bs` in 1–16 unless `force_heap`, else the heap kernel.
+pub(crate) fn new_core(bs: usize, n_blocks: usize, force_heap: bool) -> Box<dyn ThomasCore> {
+    macro_rules! dispatch {
+        ($($b:literal)*) => {
+            match bs {
+                $($b if !force_heap => Box::new(Thomas::new(Fixed::<$b>, n_blocks, true)),)*
+                _ => Box::new(Thomas::new(Heap::new(bs), n_blocks, false)),
+            }
+        };
+    }
+    dispatch!(1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::linalg::testing::XorShift64;
+
+    /// Random block-tridiagonal `M` (dense, row-major) and its slots, with J = (I − M)/γ.
+    fn random_system(bs: usize, nb: usize, rng: &mut XorShift64) -> (Vec<f64>, TriGather, Vec<f64>) {
+        let n = bs * nb;
+        let mut m = vec![0.0; n * n];
+        let mut slots = Vec::new();
+        let mut j_values = Vec::new();
+        for i in 0..n {
+            for j in 0..n {
+                let (bi, bj) = (i / bs, j / bs);
+                if bi.abs_diff(bj) <= 1 {
+                    // Small diagonal: the in-block pivoting is exercised.
+                    let v = if i == j { 0.01 * rng.symmetric() } else { rng.symmetric() };
+                    m[i * n + j] = v;
+                    let slot = TriSlot {
+                        csr: j_values.len() as u32,
+                        block: block_index(bi, bj) as u32,
+                        offset: ((i % bs) * bs + j % bs) as u32,
+                    };
+                    slots.push((slot, bi));
+                    // γ = 1: J = I − M.
+                    j_values.push(if i == j { 1.0 - v } else { -v });
+                }
+            }
+        }
+        (m, TriGather::new(nb, &slots), j_values)
+    }
+
+    #[test]
+    fn fixed_and_heap_kernels_invert_the_matrix() {
+        let mut rng = XorShift64::new(11);
+        for bs in [1, 2, 3, 5, 13, 16, 17] {
+            for nb in [1, 2, 5] {
+                let (m, slots, values) = random_system(bs, nb, &mut rng);
+                let n = bs * nb;
+                let x: Vec<f64> = (0..n).map(|_| rng.symmetric()).collect();
+                let b: Vec<f64> = (0..n).map(|i| (0..n).map(|j| m[i * n + j] * x[j]).sum()).collect();
+                for force_heap in [false, true] {
+                    let mut core = new_core(bs, nb, force_heap);
+                    assert_eq!(core.is_fixed(), bs <= 16 && !force_heap);
+                    core.factorize(1.0, &values, &slots).unwrap();
+                    let mut y = b.clone();
+                    core.solve(&mut y);
+                    let err = y.iter().zip(&x).fold(0.0f64, |e, (a, b)| e.max((a - b).abs()));
+                    assert!(err < 1e-9, "bs {bs} nb {nb} heap {force_heap}: error {err:e}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn zero_block_is_singular() {
+        for force_heap in [false, true] {
+            let mut core = new_core(3, 2, force_heap);
+            // J = I/γ everywhere on the diagonal, nothing else: M = 0.
+            let slots: Vec<(TriSlot, usize)> = (0..6u32)
+                .map(|i| {
+                    let b = i as usize / 3;
+                    (TriSlot { csr: i, block: block_index(b, b) as u32, offset: (i % 3) * 4 }, b)
+                })
+                .collect();
+            let gather = TriGather::new(2, &slots);
+            assert_eq!(core.factorize(0.5, &[2.0; 6], &gather), Err(BlockFailure::Singular { row: 0, pivot: 0.0 }));
+            assert_eq!(core.factorize(0.5, &[f64::INFINITY; 6], &gather), Err(BlockFailure::NotFinite));
+        }
+    }
+}

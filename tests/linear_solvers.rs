@@ -1,0 +1,101 @@
+//! Every Engine linear solver, inside full BackwardEuler_i runs on every topology it
+//! accepts, reproduces the dense-LU trajectory to 1e-9; the topologies it does not accept
+//! are clear errors; and `auto` picks the seed's solver for each topology.
+
+mod common;
+
+use fhsim::simulation::Simulation;
+
+const TOPOLOGIES: &[&str] =
+    &["chain12", "ring12", "tjunction", "psijunction", "groups", "net6x6", "cable", "cable_ring", "dense5"];
+
+/// `Type` values (with extra attributes where needed).
+const SOLVERS: &[&str] = &[
+    "dense",
+    "band",
+    r#"sparse" Ordering="nd"#,
+    r#"sparse" Ordering="colamd"#,
+    r#"sparse" Ordering="natural"#,
+    "iterative",
+    "iterative_gmres",
+    "block_tridiagonal",
+    "near_tridiagonal",
+    "component",
+    "auto",
+];
+
+/// (solver, topology) pairs that must be rejected at setup.
+const REJECTED: &[(&str, &str)] = &[
+    ("block_tridiagonal", "ring12"),
+    ("block_tridiagonal", "tjunction"),
+    ("block_tridiagonal", "psijunction"),
+    ("block_tridiagonal", "groups"),
+    ("block_tridiagonal", "net6x6"),
+    ("block_tridiagonal", "cable_ring"),
+    ("near_tridiagonal", "net6x6"),
+];
+
+fn with_solver(topology: &str, solver: &str) -> String {
+    let text = common::fixture(&format!("topology/{topology}.xml"));
+    assert!(text.contains(r#"<LinearSolver Type="auto"/>"#));
+    text.replace(r#"<LinearSolver Type="auto"/>"#, &format!(r#"<LinearSolver Type="{solver}"/>"#))
+}
+
+fn times() -> Vec<f64> {
+    (0..=20).map(|k| k as f64 * 0.05).collect()
+}
+
+#[test]
+fn every_solver_reproduces_the_dense_trajectory() {
+    for topology in TOPOLOGIES {
+        let (_, reference) = common::run_recorded(&with_solver(topology, "dense"), times());
+        for solver in SOLVERS {
+            let kind = solver.split('"').next().unwrap();
+            let text = with_solver(topology, solver);
+            if REJECTED.contains(&(kind, topology)) {
+                let cfg = common::parse(&text);
+                let err = Simulation::new(&cfg).expect_err("rejected");
+                assert!(err[0].message.contains(kind), "{topology}/{kind}: {}", err[0].message);
+                continue;
+            }
+            let (sim, out) = common::run_recorded(&text, times());
+            assert_eq!(out.len(), reference.len());
+            let mut worst = 0.0f64;
+            for ((_, a), (_, b)) in out.iter().zip(&reference) {
+                for (x, y) in a.iter().zip(b) {
+                    worst = worst.max((x - y).abs() / y.abs().max(1.0));
+                }
+            }
+            assert!(worst < 1e-9, "{topology} with {solver} ({}): deviation {worst:e}", sim.info.linear_solver);
+        }
+    }
+}
+
+#[test]
+fn auto_picks_the_seed_solver_for_each_topology() {
+    let expected = [
+        ("chain12", "block_tridiagonal", 2),
+        ("cable", "block_tridiagonal", 2),
+        ("cable_ring", "near_tridiagonal", 3),
+        ("ring12", "component", 5),
+        ("tjunction", "component", 5),
+        ("psijunction", "component", 5),
+        ("groups", "component", 5),
+        ("net6x6", "sparse", 8),
+        ("dense5", "dense", 1),
+    ];
+    for (topology, solver, rule) in expected {
+        let cfg = common::parse(&with_solver(topology, "auto"));
+        let sim = Simulation::new(&cfg).unwrap();
+        assert_eq!(sim.info.linear_solver, solver, "{topology}: {:?}", sim.info.auto_reason);
+        assert_eq!(sim.info.auto_rule, Some(rule), "{topology}");
+        assert!(sim.info.auto_reason.as_deref().unwrap().starts_with(&format!("rule {rule}:")));
+    }
+}
+
+#[test]
+fn component_solver_counts_components() {
+    let cfg = common::parse(&with_solver("groups", "component"));
+    let sim = Simulation::new(&cfg).unwrap();
+    assert_eq!(sim.info.n_components, 2);
+}
