@@ -22,8 +22,12 @@ fn solvers(s: &SystemStructure, name: &str) -> Option<Box<dyn LinearSolver>> {
     Some(match name {
         "dense" => Box::new(DenseSolver::new(s.n())),
         "band" => Box::new(BandSolver::analyse(s, BandParams::default()).ok()?),
-        "sparse_nd" => Box::new(SparseLuSolver::analyse(s, SparseParams { ordering: SparseOrdering::NestedDissection }).ok()?),
-        "sparse_colamd" => Box::new(SparseLuSolver::analyse(s, SparseParams { ordering: SparseOrdering::Colamd }).ok()?),
+        "sparse_nd" => {
+            Box::new(SparseLuSolver::analyse(s, SparseParams { ordering: SparseOrdering::NestedDissection }).ok()?)
+        }
+        "sparse_colamd" => {
+            Box::new(SparseLuSolver::analyse(s, SparseParams { ordering: SparseOrdering::Colamd }).ok()?)
+        }
         "block_tridiagonal" => Box::new(BlockTriSolver::analyse(s, BlockTriParams::default()).ok()?),
         "block_tridiagonal_heap" => Box::new(BlockTriSolver::analyse(s, BlockTriParams { force_heap: true }).ok()?),
         "near_tridiagonal" => Box::new(NearTriSolver::analyse(s, Default::default()).ok()?),
@@ -48,7 +52,11 @@ fn bench_topology(c: &mut Criterion, group: &str, label: &str, s: &SystemStructu
     let mut g = c.benchmark_group(group);
     for &name in names {
         let Some(mut solver) = solvers(s, name) else { continue };
-        let jac = Jacobian { pattern: &s.pattern, values: &values, dense: dense.as_ref().filter(|_| solver.needs_dense_jacobian()) };
+        let jac = Jacobian {
+            pattern: &s.pattern,
+            values: &values,
+            dense: dense.as_ref().filter(|_| solver.needs_dense_jacobian()),
+        };
         g.bench_function(BenchmarkId::new(format!("factorize/{name}"), label), |b| {
             b.iter(|| solver.factorize(GAMMA, &jac).unwrap())
         });
@@ -77,7 +85,13 @@ fn chains(c: &mut Criterion) {
 
 fn ring(c: &mut Criterion) {
     let s = testing::ring(20, 13, true);
-    bench_topology(c, "ring20_bs13", "N=20", &s, &["dense", "band", "sparse_nd", "near_tridiagonal", "component", "auto"]);
+    bench_topology(
+        c,
+        "ring20_bs13",
+        "N=20",
+        &s,
+        &["dense", "band", "sparse_nd", "near_tridiagonal", "component", "auto"],
+    );
     let s = testing::ring(20, 13, false);
     bench_topology(
         c,

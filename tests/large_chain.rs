@@ -12,8 +12,14 @@ fn chain_input(n: usize) -> String {
     }
     s += "</OBJECTS><INTERCONNECTIONS>\n";
     for i in 1..=n {
-        let (pa, va) = if i == 1 { ("0,0,0".into(), "0,0,0".into()) } else { (format!("M{}.Pos", i - 1), format!("M{}.Vel", i - 1)) };
-        s += &format!("<Connection S{i}.PosA=\"{pa}\" S{i}.VelA=\"{va}\" S{i}.PosB=\"M{i}.Pos\" S{i}.VelB=\"M{i}.Vel\"/>\n");
+        let (pa, va) = if i == 1 {
+            ("0,0,0".into(), "0,0,0".into())
+        } else {
+            (format!("M{}.Pos", i - 1), format!("M{}.Vel", i - 1))
+        };
+        s += &format!(
+            "<Connection S{i}.PosA=\"{pa}\" S{i}.VelA=\"{va}\" S{i}.PosB=\"M{i}.Pos\" S{i}.VelB=\"M{i}.Vel\"/>\n"
+        );
         let below = if i < n { format!(" + S{}.ForceA", i + 1) } else { String::new() };
         s += &format!("<Connection M{i}.Force=\"S{i}.ForceB{below}\"/>\n");
     }

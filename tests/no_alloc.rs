@@ -1,9 +1,16 @@
-//! The built-in objects' ode, output and derivative calls do not allocate: a counting global
-//! allocator (per thread, so parallel tests do not disturb each other) watches them.
+//! Nothing allocates inside a step: a counting global allocator (per thread, so parallel
+//! tests do not disturb each other) watches the objects' evaluation calls, the sparse LU's
+//! refactorization and solve, and whole model evaluations and BackwardEuler_i steps.
+
+mod common;
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
+use fhsim::integrate::{JacobianStorage, OdeSystem};
+use fhsim::linalg::{
+    CsrPattern, Jacobian, LinearSolver, SparseLuSolver, SparseOrdering, SparseParams, SystemStructure,
+};
 use fhsim::objects::cable::Cable;
 use fhsim::objects::mass::Mass;
 use fhsim::objects::net_panel::NetPanel;
@@ -104,4 +111,71 @@ fn counter_sees_an_allocation() {
     let before = allocations();
     let v = std::hint::black_box(vec![1u8; 64]);
     assert!(allocations() > before && v.len() == 64);
+}
+
+#[test]
+fn refactorization_and_solve_do_not_allocate() {
+    // 9-point mesh of 12×12 nodes with 2 coupled states each.
+    let (nx, dof) = (12usize, 2usize);
+    let node = |x: i64, y: i64| (x + nx as i64 * y) as usize;
+    let mut e = Vec::new();
+    for y in 0..nx as i64 {
+        for x in 0..nx as i64 {
+            for (dx, dy) in (-1..=1).flat_map(|dx| (-1..=1).map(move |dy| (dx, dy))) {
+                let (x2, y2) = (x + dx, y + dy);
+                if (0..nx as i64).contains(&x2) && (0..nx as i64).contains(&y2) {
+                    for (i, j) in (0..dof).flat_map(|i| (0..dof).map(move |j| (i, j))) {
+                        e.push((node(x, y) * dof + i, node(x2, y2) * dof + j));
+                    }
+                }
+            }
+        }
+    }
+    let n = nx * nx * dof;
+    let pattern = CsrPattern::from_entries(n, n, e);
+    // Column diagonally dominant M = I − γJ: the pivots, hence the factor structure, are
+    // the same for both value sets.
+    let values = |scale: f64| -> Vec<f64> {
+        pattern
+            .entries()
+            .map(|(i, j)| if i == j { -60.0 * scale } else { ((i * 7 + j * 3) % 11) as f64 / 11.0 - 0.5 })
+            .collect()
+    };
+    let (v1, v2) = (values(1.0), values(1.7));
+    for ordering in [SparseOrdering::NestedDissection, SparseOrdering::Colamd, SparseOrdering::Natural] {
+        let structure = SystemStructure::single(pattern.clone());
+        let mut s = SparseLuSolver::analyse(&structure, SparseParams { ordering }).unwrap();
+        let mut b = vec![1.0; n];
+        // The first factorization grows faer's factor storage to its final size.
+        s.factorize(0.5, &Jacobian { pattern: &pattern, values: &v1, dense: None }).unwrap();
+        let before = allocations();
+        s.factorize(0.3, &Jacobian { pattern: &pattern, values: &v2, dense: None }).unwrap();
+        s.solve_in_place(&mut b).unwrap();
+        assert_eq!(allocations() - before, 0, "{ordering:?} allocated");
+    }
+}
+
+fn allocations_in(f: impl FnOnce()) -> usize {
+    let before = allocations();
+    f();
+    allocations() - before
+}
+
+#[test]
+fn model_evaluations_and_steps_do_not_allocate() {
+    let cfg = common::parse(&common::fixture("quickstart.xml"));
+    let mut sim = fhsim::simulation::Simulation::new(&cfg).unwrap();
+    let n = sim.model.n_states();
+    let x = sim.model.initial_state().to_vec();
+    let mut dx = vec![0.0; n];
+    let mut jac = JacobianStorage::new(sim.model.structure(), true);
+    assert_eq!(allocations_in(|| sim.model.rhs(0.0, &x, &mut dx).unwrap()), 0, "rhs allocates");
+    assert_eq!(allocations_in(|| sim.model.jacobian(0.0, &x, &mut jac).unwrap()), 0, "jacobian allocates");
+
+    let mut y = vec![0.0; n];
+    sim.integrator.advance(&mut sim.model, 0.1, &mut y).unwrap();
+    let steps_before = sim.integrator.stats().steps;
+    let a = allocations_in(|| sim.integrator.advance(&mut sim.model, 1.0, &mut y).unwrap());
+    assert!(sim.integrator.stats().steps > steps_before + 50);
+    assert_eq!(a, 0, "BackwardEuler_i steps allocate");
 }
