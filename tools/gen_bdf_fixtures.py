@@ -35,10 +35,12 @@ def doc(objects, t_end, jac, ls, rtol, atol, extra="", per_state_atol="", output
 
 
 def robertson():
+    # The operation order of the anchors' problems.c (y2' = -f1 - f3 conserves the sum),
+    # so that the round-off, and with it CVODE's step sequence, is the same.
     return """    <Lib LibName="base" SimObject="Equations" Name="rober">
       <State Name="y1" Initial="1" Rate="-0.04*y1 + 1e4*y2*y3"/>
-      <State Name="y2" Initial="0" Rate="0.04*y1 - 1e4*y2*y3 - 3e7*y2^2"/>
-      <State Name="y3" Initial="0" Rate="3e7*y2^2"/>
+      <State Name="y2" Initial="0" Rate="-(-0.04*y1 + 1e4*y2*y3) - 3e7*y2*y2"/>
+      <State Name="y3" Initial="0" Rate="3e7*y2*y2"/>
     </Lib>
 """
 
@@ -47,13 +49,14 @@ def vdp():
     return """    <Lib LibName="base" SimObject="Equations" Name="vdp">
       <Parameter Name="mu" Value="1000"/>
       <State Name="y1" Initial="2" Rate="y2"/>
-      <State Name="y2" Initial="0" Rate="mu*(1 - y1^2)*y2 - y1"/>
+      <State Name="y2" Initial="0" Rate="mu*(1 - y1*y1)*y2 - y1"/>
     </Lib>
 """
 
 
 def brusselator(n=500):
-    c = f"{1.0 / 50.0 * (n + 1) ** 2!r}"
+    # problems.c's BR_ALPHA * (BR_N + 1.0) * (BR_N + 1.0), rounded in the same order.
+    c = repr((1.0 / 50.0) * (n + 1.0) * (n + 1.0))
     lines = ['    <Lib LibName="base" SimObject="Equations" Name="bruss">', f'      <Parameter Name="c" Value="{c}"/>']
     import math
     for i in range(1, n + 1):
@@ -64,9 +67,9 @@ def brusselator(n=500):
         vr = f"v{i+1}" if i < n else "3"
         u0 = repr(1.0 + math.sin(2 * math.pi * x))
         lines.append(
-            f'      <State Name="u{i}" Initial="{u0}" Rate="1 + u{i}^2*v{i} - 4*u{i} + c*({ul} - 2*u{i} + {ur})"/>'
+            f'      <State Name="u{i}" Initial="{u0}" Rate="1 + u{i}*u{i}*v{i} - 4*u{i} + c*({ul} - 2*u{i} + {ur})"/>'
         )
-        lines.append(f'      <State Name="v{i}" Initial="3" Rate="3*u{i} - u{i}^2*v{i} + c*({vl} - 2*v{i} + {vr})"/>')
+        lines.append(f'      <State Name="v{i}" Initial="3" Rate="3*u{i} - u{i}*u{i}*v{i} + c*({vl} - 2*v{i} + {vr})"/>')
     lines.append("    </Lib>")
     return "\n".join(lines) + "\n"
 
@@ -120,12 +123,13 @@ def write(name, text):
 
 
 if __name__ == "__main__":
-    write("robertson.xml", doc(robertson(), "4e10", "dense", "DENSE", "1e-6", "1e-10"))
+    # One output, at t_final, as the anchors' protocol (one CVode call with the stop time).
+    write("robertson.xml", doc(robertson(), "4e10", "dense", "DENSE", "1e-6", "1e-10", output="robertson.csv"))
     write(
         "robertson_classic.xml",
         doc(robertson(), "4e10", "dense", "DENSE", "1e-4", "1e-8",
-            per_state_atol='<AbsTol rober.y1="1e-8" rober.y2="1e-14" rober.y3="1e-6"/>'),
+            per_state_atol='<AbsTol rober.y1="1e-8" rober.y2="1e-14" rober.y3="1e-6"/>', output="robertson_classic.csv"),
     )
-    write("vdp1000.xml", doc(vdp(), "3000", "dense", "DENSE", "1e-6", "1e-10"))
-    write("brusselator1d.xml", doc(brusselator(), "10", "band", "BAND", "1e-6", "1e-10"))
-    write("chain200.xml", doc(chain(), "10", "band", "BAND", "1e-6", "1e-10"))
+    write("vdp1000.xml", doc(vdp(), "3000", "dense", "DENSE", "1e-6", "1e-10", output="vdp1000.csv"))
+    write("brusselator1d.xml", doc(brusselator(), "10", "band", "BAND", "1e-6", "1e-10", output="brusselator1d.csv"))
+    write("chain200.xml", doc(chain(), "10", "band", "BAND", "1e-6", "1e-10", output="chain200.csv"))

@@ -5,6 +5,8 @@
 //! concrete solver, model or file.
 
 pub mod backward_euler;
+pub mod bdf;
+pub mod dq;
 pub mod engine;
 pub mod nonlinear;
 

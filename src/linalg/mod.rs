@@ -28,6 +28,7 @@ pub mod ordering;
 pub mod pattern;
 pub mod select;
 pub mod sparse;
+pub mod sundials_dense;
 pub mod testing;
 
 pub use dense::{DenseLu, DenseMat};

@@ -3,8 +3,10 @@
 //! [`NonlinearSystem`] — residual, linear setup, linear solve and convergence test — and the
 //! solver drives it.
 
+pub mod fixed_point;
 pub mod newton;
 
+pub use fixed_point::{FixedPoint, FixedPointParams};
 pub use newton::{Newton, NewtonParams};
 
 use std::fmt;
@@ -51,6 +53,13 @@ pub trait NonlinearSystem {
 
     /// Test convergence after iteration `m` (0-based) with update `delta`.
     fn conv_test(&mut self, m: usize, ycor: &[f64], delta: &[f64]) -> ConvTest;
+
+    /// False when the system has no linear setup at all (SUNDIALS: `LSetup == NULL`, e.g.
+    /// matrix-free GMRES without a preconditioner); the solver then never retries with a
+    /// refreshed Jacobian.
+    fn has_lsetup(&self) -> bool {
+        true
+    }
 }
 
 /// The nonlinear solver failed.

@@ -63,12 +63,19 @@ impl Newton {
         let mut jbad = false;
         loop {
             ycor.copy_from_slice(&self.y0);
-            let mut jcur = false;
+            // None until lsetup ran in this attempt.
+            let mut jcur = None;
             let attempt = self.attempt(sys, ycor, &mut call_lsetup, jbad, &mut jcur);
+            // A retry that failed before reaching its setup (e.g. the residual itself
+            // failed) would fail the same way again: stop instead of looping.
+            let retry = match jcur {
+                Some(current) => !current,
+                None => !jbad,
+            };
             match attempt {
                 Ok(()) => return Ok(()),
-                // A stale Jacobian may be the cause: refresh it once and start over.
-                Err(NlsError::ConvergenceFailure | NlsError::Recoverable(_)) if !jcur => {
+                // A stale Jacobian may be the cause: refresh it and start over.
+                Err(NlsError::ConvergenceFailure | NlsError::Recoverable(_)) if retry && sys.has_lsetup() => {
                     jbad = true;
                     call_lsetup = true;
                 }
@@ -86,16 +93,22 @@ impl Newton {
         ycor: &mut [f64],
         call_lsetup: &mut bool,
         jbad: bool,
-        jcur: &mut bool,
+        jcur: &mut Option<bool>,
     ) -> Result<(), NlsError> {
         self.last_iters = 0;
         sys.residual(ycor, &mut self.r).map_err(nls_error)?;
         if *call_lsetup {
-            *jcur = sys.lsetup(jbad).map_err(nls_error)?;
+            // A failed setup after a bad-J retry is not retried again.
+            *jcur = Some(jbad);
+            *jcur = Some(sys.lsetup(jbad).map_err(nls_error)?);
             *call_lsetup = false;
         }
         let mut m = 0;
         loop {
+            // Counted before the linear solve, as sunnonlinsol_newton.c does (an iteration
+            // whose linear solve fails still counts).
+            self.iters += 1;
+            self.last_iters += 1;
             for (d, r) in self.delta.iter_mut().zip(&self.r) {
                 *d = -r;
             }
@@ -103,8 +116,6 @@ impl Newton {
             for (y, d) in ycor.iter_mut().zip(&self.delta) {
                 *y += d;
             }
-            self.iters += 1;
-            self.last_iters += 1;
             match sys.conv_test(m, ycor, &self.delta) {
                 ConvTest::Converged => return Ok(()),
                 ConvTest::Diverged => return Err(NlsError::ConvergenceFailure),

@@ -1,0 +1,417 @@
+//! The anchors' reference problems (`shared/anchors/README.md`, `src/problems.c`) as
+//! hand-written [`OdeSystem`]s with analytical Jacobians, for tests and benches:
+//! Robertson, Van der Pol μ = 1000, the 1-D Brusselator (N = 500, interleaved, band 2/2)
+//! and the 200-node hanging chain (written z-up like the anchors).
+
+use crate::integrate::{JacobianStorage, OdeSystem, RhsError};
+use crate::linalg::{CsrPattern, SystemStructure};
+
+/// Fill `jac` (CSR values and the dense copy, if any) from an entry function.
+fn fill(structure: &SystemStructure, jac: &mut JacobianStorage, mut entry: impl FnMut(usize, usize) -> f64) {
+    let p = &structure.pattern;
+    if let Some(d) = jac.dense.as_mut() {
+        d.fill(0.0);
+    }
+    for i in 0..p.nrows() {
+        for k in p.row_range(i) {
+            let j = p.col_idx()[k];
+            let v = entry(i, j);
+            jac.values[k] = v;
+            if let Some(d) = jac.dense.as_mut() {
+                d.set(i, j, v);
+            }
+        }
+    }
+}
+
+/// Robertson chemical kinetics (n = 3), t_final = 4e10.
+pub struct Robertson {
+    structure: SystemStructure,
+}
+
+impl Default for Robertson {
+    fn default() -> Self {
+        Robertson { structure: SystemStructure::single(CsrPattern::dense(3, 3)) }
+    }
+}
+
+impl Robertson {
+    pub const T_FINAL: f64 = 4e10;
+    pub fn y0() -> Vec<f64> {
+        vec![1.0, 0.0, 0.0]
+    }
+}
+
+impl OdeSystem for Robertson {
+    fn n_states(&self) -> usize {
+        3
+    }
+    fn structure(&self) -> &SystemStructure {
+        &self.structure
+    }
+    fn rhs(&mut self, _t: f64, y: &[f64], f: &mut [f64]) -> Result<(), RhsError> {
+        f[0] = -0.04 * y[0] + 1e4 * y[1] * y[2];
+        f[2] = 3e7 * y[1] * y[1];
+        f[1] = -f[0] - f[2];
+        Ok(())
+    }
+    fn jacobian_is_analytical(&self) -> bool {
+        true
+    }
+    fn jacobian(&mut self, _t: f64, y: &[f64], jac: &mut JacobianStorage) -> Result<(), RhsError> {
+        let j =
+            [[-0.04, 1e4 * y[2], 1e4 * y[1]], [0.04, -1e4 * y[2] - 6e7 * y[1], -1e4 * y[1]], [0.0, 6e7 * y[1], 0.0]];
+        fill(&self.structure, jac, |r, c| j[r][c]);
+        Ok(())
+    }
+}
+
+/// Van der Pol, μ = 1000 (n = 2), t_final = 3000.
+pub struct VanDerPol {
+    structure: SystemStructure,
+    pub mu: f64,
+}
+
+impl Default for VanDerPol {
+    fn default() -> Self {
+        VanDerPol { structure: SystemStructure::single(CsrPattern::dense(2, 2)), mu: 1000.0 }
+    }
+}
+
+impl VanDerPol {
+    pub const T_FINAL: f64 = 3000.0;
+    pub fn y0() -> Vec<f64> {
+        vec![2.0, 0.0]
+    }
+}
+
+impl OdeSystem for VanDerPol {
+    fn n_states(&self) -> usize {
+        2
+    }
+    fn structure(&self) -> &SystemStructure {
+        &self.structure
+    }
+    fn rhs(&mut self, _t: f64, y: &[f64], f: &mut [f64]) -> Result<(), RhsError> {
+        f[0] = y[1];
+        f[1] = self.mu * (1.0 - y[0] * y[0]) * y[1] - y[0];
+        Ok(())
+    }
+    fn jacobian_is_analytical(&self) -> bool {
+        true
+    }
+    fn jacobian(&mut self, _t: f64, y: &[f64], jac: &mut JacobianStorage) -> Result<(), RhsError> {
+        let mu = self.mu;
+        let j = [[0.0, 1.0], [-2.0 * mu * y[0] * y[1] - 1.0, mu * (1.0 - y[0] * y[0])]];
+        fill(&self.structure, jac, |r, c| j[r][c]);
+        Ok(())
+    }
+}
+
+/// 1-D Brusselator, Hairer–Wanner "BRUSS" (A = 1, B = 3, α = 1/50), interleaved
+/// `y[2(i−1)] = u_i`, `y[2(i−1)+1] = v_i`; band ml = mu = 2; t_final = 10.
+pub struct Brusselator {
+    structure: SystemStructure,
+    pub n_grid: usize,
+    c: f64,
+}
+
+impl Brusselator {
+    pub const T_FINAL: f64 = 10.0;
+
+    pub fn new(n_grid: usize) -> Self {
+        let n = 2 * n_grid;
+        let mut e = Vec::new();
+        for k in 0..n_grid {
+            let (u, v) = (2 * k, 2 * k + 1);
+            e.extend([(u, u), (u, v), (v, u), (v, v)]);
+            if k > 0 {
+                e.extend([(u, u - 2), (v, v - 2)]);
+            }
+            if k + 1 < n_grid {
+                e.extend([(u, u + 2), (v, v + 2)]);
+            }
+        }
+        let alpha = 1.0 / 50.0;
+        let np1 = (n_grid + 1) as f64;
+        Brusselator {
+            structure: SystemStructure::single(CsrPattern::from_entries(n, n, e)),
+            n_grid,
+            c: alpha * np1 * np1,
+        }
+    }
+
+    pub fn y0(&self) -> Vec<f64> {
+        let mut y = vec![0.0; 2 * self.n_grid];
+        for k in 0..self.n_grid {
+            let x = (k + 1) as f64 / (self.n_grid + 1) as f64;
+            y[2 * k] = 1.0 + (2.0 * std::f64::consts::PI * x).sin();
+            y[2 * k + 1] = 3.0;
+        }
+        y
+    }
+}
+
+impl OdeSystem for Brusselator {
+    fn n_states(&self) -> usize {
+        2 * self.n_grid
+    }
+    fn structure(&self) -> &SystemStructure {
+        &self.structure
+    }
+    fn rhs(&mut self, _t: f64, y: &[f64], f: &mut [f64]) -> Result<(), RhsError> {
+        let ng = self.n_grid;
+        let c = self.c;
+        for k in 0..ng {
+            let (u, v) = (y[2 * k], y[2 * k + 1]);
+            let (ul, vl) = if k > 0 { (y[2 * k - 2], y[2 * k - 1]) } else { (1.0, 3.0) };
+            let (ur, vr) = if k + 1 < ng { (y[2 * k + 2], y[2 * k + 3]) } else { (1.0, 3.0) };
+            let uuv = u * u * v;
+            f[2 * k] = 1.0 + uuv - 4.0 * u + c * (ul - 2.0 * u + ur);
+            f[2 * k + 1] = 3.0 * u - uuv + c * (vl - 2.0 * v + vr);
+        }
+        Ok(())
+    }
+    fn jacobian_is_analytical(&self) -> bool {
+        true
+    }
+    fn jacobian(&mut self, _t: f64, y: &[f64], jac: &mut JacobianStorage) -> Result<(), RhsError> {
+        let c = self.c;
+        fill(&self.structure, jac, |i, j| {
+            let k = i / 2;
+            let (u, v) = (y[2 * k], y[2 * k + 1]);
+            let row_u = i % 2 == 0;
+            match (row_u, j as isize - i as isize) {
+                (true, 0) => 2.0 * u * v - 4.0 - 2.0 * c,
+                (true, 1) => u * u,
+                (false, -1) => 3.0 - 2.0 * u * v,
+                (false, 0) => -u * u - 2.0 * c,
+                (_, 2) | (_, -2) => c,
+                _ => 0.0,
+            }
+        });
+        Ok(())
+    }
+}
+
+type Mat3 = [[f64; 3]; 3];
+
+/// Hanging spring–mass chain (K nodes, 6 states each), z-up with gravity along −z as in the
+/// anchors; block-tridiagonal Jacobian (pattern: full 6×6 blocks), band ml = 11, mu = 6
+/// for the exact structure; t_final = 10.
+pub struct Chain {
+    structure: SystemStructure,
+    pub nodes: usize,
+    k: f64,
+    c: f64,
+    m: f64,
+    g: f64,
+    l0: f64,
+}
+
+impl Chain {
+    pub const T_FINAL: f64 = 10.0;
+
+    pub fn new(nodes: usize) -> Self {
+        let n = 6 * nodes;
+        let mut e = Vec::new();
+        for i in 0..nodes {
+            for j in i.saturating_sub(1)..=(i + 1).min(nodes - 1) {
+                for a in 0..6 {
+                    for b in 0..6 {
+                        e.push((6 * i + a, 6 * j + b));
+                    }
+                }
+            }
+        }
+        Chain {
+            structure: SystemStructure::single(CsrPattern::from_entries(n, n, e)),
+            nodes,
+            k: 1e4,
+            c: 10.0,
+            m: 1.0,
+            g: 9.81,
+            l0: 1.0,
+        }
+    }
+
+    pub fn y0(&self) -> Vec<f64> {
+        let mut y = vec![0.0; 6 * self.nodes];
+        for i in 0..self.nodes {
+            let s = (i + 1) as f64 / self.nodes as f64;
+            y[6 * i + 2] = -((i + 1) as f64) * self.l0;
+            y[6 * i + 3] = s;
+            y[6 * i + 4] = 0.5 * s * s;
+        }
+        y
+    }
+
+    fn pos(y: &[f64], i: isize) -> [f64; 3] {
+        if i < 0 {
+            [0.0; 3]
+        } else {
+            let b = 6 * i as usize;
+            [y[b], y[b + 1], y[b + 2]]
+        }
+    }
+
+    fn vel(y: &[f64], i: isize) -> [f64; 3] {
+        if i < 0 {
+            [0.0; 3]
+        } else {
+            let b = 6 * i as usize + 3;
+            [y[b], y[b + 1], y[b + 2]]
+        }
+    }
+
+    /// Add F_ab (the force on a from the link to b) to `f`, with the anchors' operation
+    /// order (`chain_link_force` in problems.c), so that round-off matches.
+    fn add_link_force(&self, y: &[f64], a: isize, b: isize, f: &mut [f64; 3]) {
+        let (pa, pb, wa, wb) = (Self::pos(y, a), Self::pos(y, b), Self::vel(y, a), Self::vel(y, b));
+        let mut d = [0.0; 3];
+        let mut l2 = 0.0;
+        for k in 0..3 {
+            d[k] = pb[k] - pa[k];
+            l2 += d[k] * d[k];
+        }
+        let len = l2.sqrt();
+        let s = self.k * (len - self.l0) / len;
+        for k in 0..3 {
+            f[k] += s * d[k] + self.c * (wb[k] - wa[k]);
+        }
+    }
+
+    /// K_ab = ∂F_ab/∂p_b = k[(1 − L0/L) I + (L0/L³) d dᵀ] (`chain_link_block`).
+    fn link_block(&self, y: &[f64], a: isize, b: isize) -> Mat3 {
+        let (pa, pb) = (Self::pos(y, a), Self::pos(y, b));
+        let mut d = [0.0; 3];
+        let mut l2 = 0.0;
+        for k in 0..3 {
+            d[k] = pb[k] - pa[k];
+            l2 += d[k] * d[k];
+        }
+        let len = l2.sqrt();
+        let aa = self.k * (1.0 - self.l0 / len);
+        let bb = self.k * self.l0 / (len * l2);
+        let mut kk = [[0.0; 3]; 3];
+        for r in 0..3 {
+            for c in 0..3 {
+                kk[r][c] = (if r == c { aa } else { 0.0 }) + bb * d[r] * d[c];
+            }
+        }
+        kk
+    }
+}
+
+impl OdeSystem for Chain {
+    fn n_states(&self) -> usize {
+        6 * self.nodes
+    }
+    fn structure(&self) -> &SystemStructure {
+        &self.structure
+    }
+    fn rhs(&mut self, _t: f64, y: &[f64], f: &mut [f64]) -> Result<(), RhsError> {
+        let kn = self.nodes as isize;
+        for i in 0..kn {
+            let b = 6 * i as usize;
+            let mut force = [0.0, 0.0, -self.m * self.g];
+            self.add_link_force(y, i, i - 1, &mut force);
+            if i < kn - 1 {
+                self.add_link_force(y, i, i + 1, &mut force);
+            }
+            for r in 0..3 {
+                f[b + r] = y[b + 3 + r];
+                f[b + 3 + r] = force[r] / self.m;
+            }
+        }
+        Ok(())
+    }
+    fn jacobian_is_analytical(&self) -> bool {
+        true
+    }
+    fn jacobian(&mut self, _t: f64, y: &[f64], jac: &mut JacobianStorage) -> Result<(), RhsError> {
+        let kn = self.nodes as isize;
+        // Per node: K of the link to i−1 and to i+1.
+        let links: Vec<(Mat3, Option<Mat3>)> = (0..kn)
+            .map(|i| (self.link_block(y, i, i - 1), (i < kn - 1).then(|| self.link_block(y, i, i + 1))))
+            .collect();
+        let (c, m) = (self.c, self.m);
+        fill(&self.structure, jac, |row, col| {
+            let (i, a) = ((row / 6) as isize, row % 6);
+            let (j, b) = ((col / 6) as isize, col % 6);
+            if a < 3 {
+                // p_i' = w_i
+                return if i == j && b == a + 3 { 1.0 } else { 0.0 };
+            }
+            let r = a - 3;
+            let (kl, kr) = &links[i as usize];
+            let mut v = 0.0;
+            if b < 3 {
+                let s = b;
+                if j == i {
+                    v -= kl[r][s];
+                    if let Some(kr) = kr {
+                        v -= kr[r][s];
+                    }
+                } else if j == i - 1 {
+                    v += kl[r][s];
+                } else if j == i + 1 {
+                    v += kr.map_or(0.0, |k| k[r][s]);
+                }
+            } else if b - 3 == r {
+                let links_here = if kr.is_some() { 2.0 } else { 1.0 };
+                if j == i {
+                    v -= c * links_here;
+                } else if j == i - 1 || (j == i + 1 && kr.is_some()) {
+                    v += c;
+                }
+            }
+            v / m
+        });
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::integrate::dq::DqJacobian;
+
+    /// Analytical Jacobians against CVODE's DQ Jacobian (an independent finite difference).
+    fn check(sys: &mut dyn OdeSystem, y: &[f64], tol: f64) {
+        let structure = sys.structure().clone();
+        let n = y.len();
+        let mut fy = vec![0.0; n];
+        sys.rhs(0.0, y, &mut fy).unwrap();
+        let mut ja = JacobianStorage::new(&structure, false);
+        sys.jacobian(0.0, y, &mut ja).unwrap();
+        let mut jd = JacobianStorage::new(&structure, false);
+        // Weights of 1: the increments are √ε·|y_j| (all y_j are away from 0 here).
+        let ewt = vec![1.0; n];
+        DqJacobian::sparse(&structure).evaluate(sys, 0.0, y, &fy, &ewt, 1e-6, &mut jd).unwrap();
+        let scale = ja.values.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+        for k in 0..ja.values.len() {
+            assert!(
+                (ja.values[k] - jd.values[k]).abs() <= tol * scale,
+                "entry {k}: {} vs {}",
+                ja.values[k],
+                jd.values[k]
+            );
+        }
+    }
+
+    #[test]
+    fn analytical_jacobians_match_difference_quotients() {
+        check(&mut Robertson::default(), &[0.9, 3e-5, 0.1], 1e-6);
+        check(&mut VanDerPol::default(), &[1.3, -0.7], 1e-6);
+        let mut b = Brusselator::new(20);
+        let y = b.y0();
+        check(&mut b, &y, 1e-6);
+        let mut c = Chain::new(6);
+        let mut y = c.y0();
+        for (i, v) in y.iter_mut().enumerate() {
+            *v += 0.1 * (i as f64).sin() + 0.37;
+        }
+        check(&mut c, &y, 1e-5);
+    }
+}

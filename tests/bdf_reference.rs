@@ -1,0 +1,179 @@
+//! Method="BDF" on the reference problems of `../shared/anchors/` (fixtures/bdf/), against
+//! the reference final states (fixtures/bdf/refs/, copied from the anchors) and CVODE 6.4.1's
+//! counts on the same problems and tolerances (anchors/results.md, rtol 1e-6 / atol 1e-10
+//! unless noted).
+
+mod common;
+
+use fhsim::simulation::Simulation;
+
+struct Run {
+    steps: u64,
+    nfe: u64,
+    lin_iters: u64,
+    newton_iters: u64,
+    x: Vec<f64>,
+    preconditioner: Option<String>,
+}
+
+fn run(text: &str) -> Run {
+    let cfg = common::parse(text);
+    let t_end = cfg.timing.t_end;
+    let (sim, out) = common::run_recorded(text, vec![t_end]);
+    let s = sim.integrator.stats();
+    Run {
+        steps: s.steps,
+        nfe: s.rhs_evals - s.rhs_evals_jac,
+        lin_iters: s.lin_iters,
+        newton_iters: s.newton_iters,
+        x: out.last().unwrap().1.clone(),
+        preconditioner: sim.info.preconditioner.clone(),
+    }
+}
+
+/// The anchors' reference final state; the chain's z components flipped (NED).
+fn reference(name: &str) -> Vec<f64> {
+    let text = std::fs::read_to_string(format!("{}/fixtures/bdf/refs/{name}.txt", env!("CARGO_MANIFEST_DIR"))).unwrap();
+    let v: Vec<f64> = text
+        .lines()
+        .filter(|l| !l.trim().is_empty() && !l.starts_with('#'))
+        .map(|l| l.trim().parse().unwrap())
+        .collect();
+    if name == "chain" {
+        v.iter().enumerate().map(|(i, x)| if i % 6 == 2 || i % 6 == 5 { -x } else { *x }).collect()
+    } else {
+        v
+    }
+}
+
+/// (scd, mescd) as the anchors define them.
+fn digits(x: &[f64], r: &[f64], atol: &[f64], rtol: f64) -> (f64, f64) {
+    let rel = x.iter().zip(r).filter(|(_, r)| **r != 0.0).map(|(x, r)| (x - r).abs() / r.abs()).fold(0.0, f64::max);
+    let mixed = x.iter().zip(r).zip(atol).map(|((x, r), a)| (x - r).abs() / (a / rtol + r.abs())).fold(0.0, f64::max);
+    (-rel.log10(), -mixed.log10())
+}
+
+fn fixture(name: &str) -> String {
+    common::fixture(&format!("bdf/{name}.xml"))
+}
+
+fn within(a: u64, b: u64, frac: f64) -> bool {
+    (a as f64 - b as f64).abs() <= frac * b as f64
+}
+
+#[test]
+fn reference_problems_match_cvode_accuracy_and_counts() {
+    // (fixture, reference, atol, rtol, CVODE steps, nfe, scd, mescd)
+    let cases: [(&str, &str, Vec<f64>, f64, u64, u64, f64, f64); 5] = [
+        ("robertson", "robertson", vec![1e-10; 3], 1e-6, 911, 1299, 3.16, 6.45),
+        ("robertson_classic", "robertson", vec![1e-8, 1e-14, 1e-6], 1e-4, 543, 771, 2.21, 4.89),
+        ("vdp1000", "vdp1000", vec![1e-10; 2], 1e-6, 2358, 3469, 4.38, 4.42),
+        ("brusselator1d", "brusselator1d", vec![1e-10; 1000], 1e-6, 224, 259, 5.65, 5.65),
+        // CVODE's band row with the analytic Jacobian.
+        ("chain200", "chain", vec![1e-10; 1200], 1e-6, 2299, 2527, 4.13, 4.15),
+    ];
+    for (name, refname, atol, rtol, steps, nfe, scd, mescd) in cases {
+        let r = run(&fixture(name));
+        let (s, m) = digits(&r.x, &reference(refname), &atol, rtol);
+        eprintln!(
+            "{name}: steps {} (CVODE {steps}), nfe {} ({nfe}), scd {s:.2} ({scd}), mescd {m:.2} ({mescd})",
+            r.steps, r.nfe
+        );
+        assert!(s >= scd - 0.5 && m >= mescd - 0.5, "{name}: scd {s:.2}, mescd {m:.2}");
+        assert!(within(r.steps, steps, 0.10) && within(r.nfe, nfe, 0.10), "{name}: {} steps, {} f", r.steps, r.nfe);
+    }
+}
+
+#[test]
+fn every_maximum_order_succeeds() {
+    for (name, refname, atol) in
+        [("robertson", "robertson", 1e-10), ("vdp1000", "vdp1000", 1e-10), ("brusselator1d", "brusselator1d", 1e-10)]
+    {
+        for q in 1..=5 {
+            let text = fixture(name).replace("<SundialsExtra ", &format!("<SundialsExtra CVodeSetMaxOrd=\"{q}\" "));
+            let r = run(&text);
+            let rv = reference(refname);
+            let (s, _) = digits(&r.x, &rv, &vec![atol; rv.len()], 1e-6);
+            eprintln!("{name} max order {q}: {} steps, scd {s:.2}", r.steps);
+            assert!(s >= 1.5, "{name} max order {q}: scd {s:.2}");
+        }
+    }
+}
+
+#[test]
+fn dense_and_band_storage_give_the_same_trajectory() {
+    let band = run(&fixture("brusselator1d"));
+    let dense = run(&fixture("brusselator1d")
+        .replace(r#"Type="band""#, r#"Type="dense""#)
+        .replace(r#"Type="BAND""#, r#"Type="DENSE""#));
+    assert_eq!(band.steps, dense.steps);
+    let dev = band.x.iter().zip(&dense.x).map(|(a, b)| (a - b).abs() / b.abs().max(1.0)).fold(0.0, f64::max);
+    assert!(dev <= 1e-9, "band vs dense: {dev:e}");
+    // Sparse storage goes with SPGMR only (the seed's table): its linear solves stop at
+    // CVODE's ε_lin, so it agrees to the integration tolerance, not to round-off.
+    let sparse = run(&fixture("brusselator1d")
+        .replace(r#"Type="band""#, r#"Type="sparse""#)
+        .replace(r#"Type="BAND""#, r#"Type="SPGMR" Preconditioner="block_tridiagonal""#));
+    let dev = sparse.x.iter().zip(&dense.x).map(|(a, b)| (a - b).abs() / b.abs().max(1.0)).fold(0.0, f64::max);
+    assert!(dev <= 1e-5, "sparse+SPGMR vs dense: {dev:e}");
+}
+
+#[test]
+fn analytical_and_difference_quotient_jacobians_take_the_same_steps() {
+    for name in ["brusselator1d", "chain200"] {
+        let an = run(&fixture(name));
+        let dq = run(&fixture(name).replace(r#"<Jacobian Type="band"/>"#, r#"<Jacobian Type="band" Policy="fd"/>"#));
+        eprintln!("{name}: analytical {} steps, difference quotients {}", an.steps, dq.steps);
+        assert!(within(dq.steps, an.steps, 0.02), "{name}: {} vs {}", dq.steps, an.steps);
+    }
+}
+
+#[test]
+fn spgmr_reaches_the_reference() {
+    // (fixture, reference, preconditioner, CVODE scd with that preconditioner)
+    let cases = [
+        ("brusselator1d", "brusselator1d", "none", 4.13),
+        ("brusselator1d", "brusselator1d", "jacobi", 3.33),
+        ("chain200", "chain", "none", 4.43),
+        ("chain200", "chain", "jacobi", 4.77),
+    ];
+    for (name, refname, prec, cvode_scd) in cases {
+        let text = fixture(name)
+            .replace(r#"<Jacobian Type="band"/>"#, r#"<Jacobian Type="none"/>"#)
+            .replace(r#"Type="BAND""#, &format!(r#"Type="SPGMR" Preconditioner="{prec}""#));
+        let r = run(&text);
+        let rv = reference(refname);
+        let (s, _) = digits(&r.x, &rv, &vec![1e-10; rv.len()], 1e-6);
+        eprintln!(
+            "{name} SPGMR/{prec}: {} steps, {} linear iterations, scd {s:.2} (CVODE {cvode_scd})",
+            r.steps, r.lin_iters
+        );
+        assert!(s >= cvode_scd - 0.5, "{name} SPGMR/{prec}: scd {s:.2}");
+    }
+}
+
+#[test]
+fn structured_preconditioner_makes_spgmr_converge_in_about_one_iteration() {
+    let text = fixture("chain200")
+        .replace(r#"<Jacobian Type="band"/>"#, r#"<Jacobian Type="none"/>"#)
+        .replace(r#"Type="BAND""#, r#"Type="SPGMR" Preconditioner="block_tridiagonal""#);
+    let r = run(&text);
+    assert_eq!(r.preconditioner.as_deref(), Some("block_tridiagonal"));
+    assert!(
+        r.lin_iters as f64 <= 1.1 * r.newton_iters as f64,
+        "{} Krylov iterations for {} Newton",
+        r.lin_iters,
+        r.newton_iters
+    );
+    let rv = reference("chain");
+    let (s, _) = digits(&r.x, &rv, &vec![1e-10; rv.len()], 1e-6);
+    assert!(s >= 4.13 - 0.5, "scd {s:.2}");
+    // auto: the selector's structural solver (rule 2 for one chain object) as preconditioner.
+    let cfg = common::parse(
+        &fixture("chain200")
+            .replace(r#"<Jacobian Type="band"/>"#, r#"<Jacobian Type="none"/>"#)
+            .replace(r#"Type="BAND""#, r#"Type="SPGMR""#),
+    );
+    let sim = Simulation::new(&cfg).unwrap();
+    assert_eq!(sim.info.preconditioner.as_deref(), Some("block_tridiagonal"));
+}
