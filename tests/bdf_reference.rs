@@ -57,30 +57,57 @@ fn fixture(name: &str) -> String {
     common::fixture(&format!("bdf/{name}.xml"))
 }
 
+/// A reference problem and what CVODE 6.4.1 does on it.
+struct Case {
+    fixture: &'static str,
+    reference: &'static str,
+    atol: Vec<f64>,
+    rtol: f64,
+    steps: u64,
+    nfe: u64,
+    scd: f64,
+    mescd: f64,
+}
+
 fn within(a: u64, b: u64, frac: f64) -> bool {
     (a as f64 - b as f64).abs() <= frac * b as f64
 }
 
 #[test]
 fn reference_problems_match_cvode_accuracy_and_counts() {
-    // (fixture, reference, atol, rtol, CVODE steps, nfe, scd, mescd)
-    let cases: [(&str, &str, Vec<f64>, f64, u64, u64, f64, f64); 5] = [
-        ("robertson", "robertson", vec![1e-10; 3], 1e-6, 911, 1299, 3.16, 6.45),
-        ("robertson_classic", "robertson", vec![1e-8, 1e-14, 1e-6], 1e-4, 543, 771, 2.21, 4.89),
-        ("vdp1000", "vdp1000", vec![1e-10; 2], 1e-6, 2358, 3469, 4.38, 4.42),
-        ("brusselator1d", "brusselator1d", vec![1e-10; 1000], 1e-6, 224, 259, 5.65, 5.65),
+    let case = |fixture, reference, atol, rtol, steps, nfe, scd, mescd| Case {
+        fixture,
+        reference,
+        atol,
+        rtol,
+        steps,
+        nfe,
+        scd,
+        mescd,
+    };
+    let cases = [
+        case("robertson", "robertson", vec![1e-10; 3], 1e-6, 911, 1299, 3.16, 6.45),
+        case("robertson_classic", "robertson", vec![1e-8, 1e-14, 1e-6], 1e-4, 543, 771, 2.21, 4.89),
+        case("vdp1000", "vdp1000", vec![1e-10; 2], 1e-6, 2358, 3469, 4.38, 4.42),
+        case("brusselator1d", "brusselator1d", vec![1e-10; 1000], 1e-6, 224, 259, 5.65, 5.65),
         // CVODE's band row with the analytic Jacobian.
-        ("chain200", "chain", vec![1e-10; 1200], 1e-6, 2299, 2527, 4.13, 4.15),
+        case("chain200", "chain", vec![1e-10; 1200], 1e-6, 2299, 2527, 4.13, 4.15),
     ];
-    for (name, refname, atol, rtol, steps, nfe, scd, mescd) in cases {
-        let r = run(&fixture(name));
-        let (s, m) = digits(&r.x, &reference(refname), &atol, rtol);
+    for c in cases {
+        let r = run(&fixture(c.fixture));
+        let (s, m) = digits(&r.x, &reference(c.reference), &c.atol, c.rtol);
         eprintln!(
-            "{name}: steps {} (CVODE {steps}), nfe {} ({nfe}), scd {s:.2} ({scd}), mescd {m:.2} ({mescd})",
-            r.steps, r.nfe
+            "{}: steps {} (CVODE {}), nfe {} ({}), scd {s:.2} ({}), mescd {m:.2} ({})",
+            c.fixture, r.steps, c.steps, r.nfe, c.nfe, c.scd, c.mescd
         );
-        assert!(s >= scd - 0.5 && m >= mescd - 0.5, "{name}: scd {s:.2}, mescd {m:.2}");
-        assert!(within(r.steps, steps, 0.10) && within(r.nfe, nfe, 0.10), "{name}: {} steps, {} f", r.steps, r.nfe);
+        assert!(s >= c.scd - 0.5 && m >= c.mescd - 0.5, "{}: scd {s:.2}, mescd {m:.2}", c.fixture);
+        assert!(
+            within(r.steps, c.steps, 0.10) && within(r.nfe, c.nfe, 0.10),
+            "{}: {} steps, {} f",
+            c.fixture,
+            r.steps,
+            r.nfe
+        );
     }
 }
 
@@ -176,4 +203,48 @@ fn structured_preconditioner_makes_spgmr_converge_in_about_one_iteration() {
     );
     let sim = Simulation::new(&cfg).unwrap();
     assert_eq!(sim.info.preconditioner.as_deref(), Some("block_tridiagonal"));
+}
+
+#[test]
+fn difference_quotient_runs_reproduce_cvode_exactly() {
+    // Through the whole XML pipeline with CVODE's difference-quotient Jacobian (so the
+    // Jacobian's round-off is CVODE's too): every counter of anchors/results.md's DQ rows,
+    // (steps, nfe, nfe_ls, nje, nlu, nni, ncfn, netf).
+    let cases = [
+        (
+            "robertson",
+            r#"<Jacobian Type="dense"/>"#,
+            r#"<Jacobian Type="dense" Policy="fd"/>"#,
+            [882, 1269, 48, 16, 152, 1268, 0, 53],
+        ),
+        (
+            "vdp1000",
+            r#"<Jacobian Type="dense"/>"#,
+            r#"<Jacobian Type="dense" Policy="fd"/>"#,
+            [2439, 3666, 96, 48, 455, 3665, 12, 233],
+        ),
+        (
+            "brusselator1d",
+            r#"<Jacobian Type="band"/>"#,
+            r#"<Jacobian Type="band" Policy="fd"/>"#,
+            [224, 259, 25, 5, 31, 256, 0, 5],
+        ),
+    ];
+    for (name, from, to, cvode) in cases {
+        let cfg = common::parse(&fixture(name).replace(from, to));
+        let t_end = cfg.timing.t_end;
+        let (sim, _) = common::run_recorded(&fixture(name).replace(from, to), vec![t_end]);
+        let s = sim.integrator.stats();
+        let ours = [
+            s.steps,
+            s.rhs_evals - s.rhs_evals_jac,
+            s.rhs_evals_jac,
+            s.jac_evals,
+            s.lin_setups,
+            s.newton_iters,
+            s.newton_conv_fails,
+            s.err_test_fails,
+        ];
+        assert_eq!(ours, cvode, "{name}: (steps, nfe, nfe_ls, nje, nlu, nni, ncfn, netf)");
+    }
 }

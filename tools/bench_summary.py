@@ -23,7 +23,9 @@ def load():
                     continue
                 meta = json.load(open(bench))
                 est = json.load(open(os.path.join(dirpath, "estimates.json")))
-                func = meta["function_id"]  # "factorize/band"
+                func = meta.get("function_id") or ""  # "factorize/band"
+                if "/" not in func:
+                    continue  # another bench (benches/bdf.rs)
                 phase, solver = func.split("/", 1)
                 out[(group, phase, solver, meta["value_str"])] = est["median"]["point_estimate"] * 1e-9
     return out
