@@ -183,3 +183,57 @@ fn jacobian_verify_warns_only_above_its_tolerance() {
         assert_eq!(stderr.contains("warning:") && stderr.contains("relative error"), expect_warning, "{stderr}");
     }
 }
+
+#[test]
+fn solver_failure_exits_1_and_keeps_the_output_so_far() {
+    // y' = y², y(0) = 1 blows up at t = 1: implicit Euler has no solution once 4·h·y > 1, so
+    // Newton fails, the step is halved down to StepMin, and the run stops.
+    let dir = temp_dir("failure");
+    let file = dir.join("blowup.xml");
+    std::fs::write(
+        &file,
+        r#"<Contents>
+  <OBJECTS>
+    <Lib LibName="base" SimObject="Equations" Name="e">
+      <State Name="y" Initial="1" Rate="y*y"/>
+    </Lib>
+  </OBJECTS>
+  <SIMULATION>
+    <Timing TStart="0" TEnd="2"/>
+    <Integrator Method="BackwardEuler_i">
+      <LinearSolver Type="dense"/>
+      <StepControl FixedStep="0.01" StepMin="1e-6"/>
+    </Integrator>
+  </SIMULATION>
+  <OBSERVERS>
+    <Observer Type="Csv" File="y.csv" TOutput="0:0.1:2" States="all"/>
+  </OBSERVERS>
+</Contents>
+"#,
+    )
+    .unwrap();
+    let stats = dir.join("stats.json");
+    let out = fhsim(&[
+        "run",
+        file.to_str().unwrap(),
+        "-o",
+        dir.to_str().unwrap(),
+        "--stats",
+        stats.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("integration failed at t = 0.9"), "{stderr}");
+    assert!(stderr.contains("steps "), "statistics so far: {stderr}");
+    // Rows up to the failure are kept: t = 0, 0.1, …, 0.9.
+    let csv = std::fs::read_to_string(dir.join("y.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 10, "{csv}");
+    let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+    let t = json["t_final"].as_f64().unwrap();
+    assert!((0.9..1.0).contains(&t), "t reached {t}");
+    assert!(
+        json["failure"].as_str().unwrap().contains("converge")
+            || json["failure"].as_str().unwrap().contains("step size")
+    );
+}

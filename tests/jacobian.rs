@@ -196,3 +196,57 @@ fn coupling_graph_of_independent_chains() {
     assert_eq!(model.n_components(), 2);
     check_model(&text, 0.05);
 }
+
+/// A stateful object with no analytical derivatives: x' = −x·|x|.
+struct NoDerivatives {
+    states: Vec<fhsim::objects::PortSpec>,
+}
+
+impl fhsim::objects::SimObject for NoDerivatives {
+    fn name(&self) -> &str {
+        "plain"
+    }
+    fn type_name(&self) -> &'static str {
+        "Test/NoDerivatives"
+    }
+    fn states(&self) -> &[fhsim::objects::PortSpec] {
+        &self.states
+    }
+    fn inputs(&self) -> &[fhsim::objects::PortSpec] {
+        &[]
+    }
+    fn outputs(&self) -> &[fhsim::objects::PortSpec] {
+        &[]
+    }
+    fn ode(&self, e: &fhsim::objects::Eval<'_>, dxdt: &mut [f64]) {
+        for (d, x) in dxdt.iter_mut().zip(e.x) {
+            *d = -x * x.abs();
+        }
+    }
+    fn output(&self, _: usize, _: &fhsim::objects::Eval<'_>, _: &mut [f64]) {}
+}
+
+#[test]
+fn analytical_policy_names_objects_without_derivatives_and_fd_fills_them() {
+    use fhsim::config::{JacobianPolicy, Span};
+    use fhsim::model::ModelSpec;
+    let cfg = common::parse(&common::fixture("topology/dense5.xml"));
+    let obj = || -> Vec<Box<dyn fhsim::objects::SimObject>> {
+        vec![Box::new(NoDerivatives { states: vec![fhsim::objects::PortSpec::new("x", 2)] })]
+    };
+    // The fixture supplies the (empty) wiring; the model is the test object alone.
+    let spec_no_ic = |policy| ModelSpec { config: &cfg, object_spans: vec![Span { line: 7, col: 3 }], policy };
+    let err = Model::assemble(obj(), &spec_no_ic(JacobianPolicy::Analytical)).err().expect("analytical is refused");
+    assert!(err[0].message.contains("'plain'") && err[0].message.contains("∂f/∂x"), "{}", err[0].message);
+    assert_eq!(err[0].span, Span { line: 7, col: 3 });
+    // auto: filled by differences over the object's own block.
+    let mut model = Model::assemble(obj(), &spec_no_ic(JacobianPolicy::Auto)).unwrap();
+    assert!(!model.jacobian_is_analytical());
+    let x = [0.7, -1.3];
+    let mut jac = JacobianStorage::new(model.structure(), true);
+    model.jacobian(0.0, &x, &mut jac).unwrap();
+    let d = jac.dense.unwrap();
+    assert!((d.get(0, 0) - (-2.0 * 0.7)).abs() < 1e-6);
+    assert!((d.get(1, 1) - (-2.0 * 1.3)).abs() < 1e-6);
+    assert_eq!(d.get(0, 1), 0.0);
+}
