@@ -633,6 +633,23 @@ impl Bdf {
 }
 
 impl Core {
+    /// CVODE's stop-time test (cvode.c, `CVode`, before and after each step): at the stop
+    /// time, finish the call (and the stop) when `tout` is at or past it; otherwise, when the
+    /// next step would overshoot it, shorten that step to land on it. True when done.
+    fn stop_time_test(&mut self, tout: f64, y: &mut [f64]) -> bool {
+        let troundoff = FUZZ_FACTOR * self.uround * (self.tn.abs() + self.h.abs());
+        if (self.tn - self.tstop).abs() <= troundoff {
+            if (tout - self.tstop) * self.h >= 0.0 || (tout - self.tstop).abs() <= troundoff {
+                y.copy_from_slice(&self.zn[..y.len()]);
+                self.tstopset = false;
+                return true;
+            }
+        } else if (self.tn + self.hprime - self.tstop) * self.h > 0.0 {
+            self.hprime = (self.tstop - self.tn) * (1.0 - 4.0 * self.uround);
+            self.eta = self.hprime / self.h;
+        }
+        false
+    }
     fn col(&self, j: usize) -> &[f64] {
         &self.zn[j * self.n..(j + 1) * self.n]
     }
@@ -1772,15 +1789,8 @@ impl Integrator for Bdf {
             let c = &mut self.core;
             let troundoff = FUZZ_FACTOR * c.uround * (c.tn.abs() + c.h.abs());
             if c.tstopset {
-                if (c.tn - c.tstop).abs() <= troundoff {
-                    if (tout - c.tstop) * c.h >= 0.0 || (tout - c.tstop).abs() <= troundoff {
-                        y.copy_from_slice(&c.zn[..n]);
-                        c.tstopset = false;
-                        return Ok(());
-                    }
-                } else if (c.tn + c.hprime - c.tstop) * c.h > 0.0 {
-                    c.hprime = (c.tstop - c.tn) * (1.0 - 4.0 * c.uround);
-                    c.eta = c.hprime / c.h;
+                if c.stop_time_test(tout, y) {
+                    return Ok(());
                 }
             } else if (c.tn - c.tstop).abs() <= troundoff {
                 // The run already reached its end.
@@ -1816,15 +1826,8 @@ impl Integrator for Bdf {
                 if (c.tn - c.tstop).abs() <= troundoff {
                     c.tn = c.tstop;
                 }
-                if (c.tn - c.tstop).abs() <= troundoff {
-                    if (tout - c.tstop) * c.h >= 0.0 || (tout - c.tstop).abs() <= troundoff {
-                        y.copy_from_slice(&c.zn[..n]);
-                        c.tstopset = false;
-                        return Ok(());
-                    }
-                } else if (c.tn + c.hprime - c.tstop) * c.h > 0.0 {
-                    c.hprime = (c.tstop - c.tn) * (1.0 - 4.0 * c.uround);
-                    c.eta = c.hprime / c.h;
+                if c.stop_time_test(tout, y) {
+                    return Ok(());
                 }
             }
             if (c.tn - tout) * c.h >= 0.0 {
