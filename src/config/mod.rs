@@ -6,7 +6,7 @@
 //! (`<SundialsExtra>` keys), `times` (the `TOutput` grammar), `diag` (message helpers).
 
 pub mod butcher_names;
-mod diag;
+pub(crate) mod diag;
 mod extra;
 mod parse;
 mod times;

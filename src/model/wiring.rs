@@ -23,29 +23,12 @@ pub struct Wiring {
     pub port_order: Vec<(usize, usize)>,
 }
 
+/// `"; valid: a, b[; did you mean 'x'?]"` — the configuration's hint rule, so that names
+/// are suggested the same way everywhere.
 pub(crate) fn did_you_mean<'a>(word: &str, options: impl IntoIterator<Item = &'a str>) -> String {
     let list: Vec<&str> = options.into_iter().collect();
-    let best = list.iter().map(|o| (edit_distance(&word.to_lowercase(), &o.to_lowercase()), *o)).min();
-    let hint = match best {
-        Some((d, o)) if d <= 2.max(word.len() / 3) => format!(" (did you mean '{o}'?)"),
-        _ => String::new(),
-    };
     let listed = if list.is_empty() { "none".to_string() } else { list.join(", ") };
-    format!("{hint}; valid: {listed}")
-}
-
-fn edit_distance(a: &str, b: &str) -> usize {
-    let b: Vec<char> = b.chars().collect();
-    let mut prev: Vec<usize> = (0..=b.len()).collect();
-    for (i, ca) in a.chars().enumerate() {
-        let mut cur = vec![i + 1];
-        for (j, cb) in b.iter().enumerate() {
-            let sub = prev[j] + usize::from(ca != *cb);
-            cur.push(sub.min(prev[j + 1] + 1).min(cur[j] + 1));
-        }
-        prev = cur;
-    }
-    prev[b.len()]
+    format!("; valid: {listed}{}", crate::config::diag::did_you_mean(word, &list))
 }
 
 pub(crate) struct Lookup<'a> {

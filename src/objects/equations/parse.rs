@@ -574,28 +574,12 @@ fn closest<'a>(name: &str, candidates: &'a [String]) -> Option<&'a str> {
         if c.chars().count().abs_diff(len) > limit || letters(c) == name_letters {
             continue;
         }
-        let d = edit_distance(name, c);
+        let d = crate::config::diag::edit_distance(name, c);
         if d <= limit && best.is_none_or(|(bd, _)| d < bd) {
             best = Some((d, c));
         }
     }
     best.map(|(_, c)| c)
-}
-
-/// Levenshtein distance.
-fn edit_distance(a: &str, b: &str) -> usize {
-    let b: Vec<char> = b.chars().collect();
-    let mut row: Vec<usize> = (0..=b.len()).collect();
-    for (i, ca) in a.chars().enumerate() {
-        let mut diag = row[0];
-        row[0] = i + 1;
-        for (j, &cb) in b.iter().enumerate() {
-            let next = (row[j + 1] + 1).min(row[j] + 1).min(diag + usize::from(ca != cb));
-            diag = row[j + 1];
-            row[j + 1] = next;
-        }
-    }
-    row[b.len()]
 }
 
 /// `a, b, c`, or the first ten names and a count.
