@@ -199,24 +199,15 @@ fn coupling_graph_of_independent_chains() {
 
 /// A stateful object with no analytical derivatives: x' = −x·|x|.
 struct NoDerivatives {
-    states: Vec<fhsim::objects::PortSpec>,
+    sig: fhsim::objects::Signature,
 }
 
 impl fhsim::objects::SimObject for NoDerivatives {
-    fn name(&self) -> &str {
-        "plain"
+    fn signature(&self) -> &fhsim::objects::Signature {
+        &self.sig
     }
     fn type_name(&self) -> &'static str {
         "Test/NoDerivatives"
-    }
-    fn states(&self) -> &[fhsim::objects::PortSpec] {
-        &self.states
-    }
-    fn inputs(&self) -> &[fhsim::objects::PortSpec] {
-        &[]
-    }
-    fn outputs(&self) -> &[fhsim::objects::PortSpec] {
-        &[]
     }
     fn ode(&self, e: &fhsim::objects::Eval<'_>, dxdt: &mut [f64]) {
         for (d, x) in dxdt.iter_mut().zip(e.x) {
@@ -232,7 +223,12 @@ fn analytical_policy_names_objects_without_derivatives_and_fd_fills_them() {
     use fhsim::model::ModelSpec;
     let cfg = common::parse(&common::fixture("topology/dense5.xml"));
     let obj = || -> Vec<Box<dyn fhsim::objects::SimObject>> {
-        vec![Box::new(NoDerivatives { states: vec![fhsim::objects::PortSpec::new("x", 2)] })]
+        let sig = fhsim::objects::Signature {
+            name: "plain".into(),
+            states: vec![fhsim::objects::PortSpec::new("x", 2)],
+            ..Default::default()
+        };
+        vec![Box::new(NoDerivatives { sig })]
     };
     // The fixture supplies the (empty) wiring; the model is the test object alone.
     let spec_no_ic = |policy| ModelSpec { config: &cfg, object_spans: vec![Span { line: 7, col: 3 }], policy };

@@ -28,7 +28,7 @@ use super::link::SpringLaw;
 use super::lumped::{Anchor, Link, Network, NODE_STATES};
 use super::mass::STANDARD_GRAVITY;
 use super::params::ParamReader;
-use super::{Analytical, Eval, PortSpec, SimObject};
+use super::{Analytical, Eval, PortSpec, Signature, SimObject};
 use crate::config::{InputError, ObjectConfig};
 use crate::linalg::CsrPattern;
 
@@ -40,15 +40,12 @@ enum InitialShape {
 
 #[derive(Clone, Debug)]
 pub struct Cable {
-    name: String,
+    sig: Signature,
     n_nodes: usize,
     closed: bool,
     law: SpringLaw,
     network: Network,
     initial: InitialShape,
-    states: Vec<PortSpec>,
-    inputs: Vec<PortSpec>,
-    outputs: Vec<PortSpec>,
 }
 
 impl Cable {
@@ -119,15 +116,17 @@ impl Cable {
             )
         };
         Ok(Cable {
-            name: cfg.name.clone(),
+            sig: Signature {
+                name: cfg.name.clone(),
+                states: vec![PortSpec::new("Nodes", NODE_STATES * n_nodes)],
+                inputs,
+                outputs,
+            },
             n_nodes,
             closed,
             law,
             network,
             initial,
-            states: vec![PortSpec::new("Nodes", NODE_STATES * n_nodes)],
-            inputs,
-            outputs,
         })
     }
 
@@ -148,20 +147,11 @@ fn to3(v: &[f64]) -> [f64; 3] {
 }
 
 impl SimObject for Cable {
-    fn name(&self) -> &str {
-        &self.name
+    fn signature(&self) -> &Signature {
+        &self.sig
     }
     fn type_name(&self) -> &'static str {
         Self::TYPE_NAME
-    }
-    fn states(&self) -> &[PortSpec] {
-        &self.states
-    }
-    fn inputs(&self) -> &[PortSpec] {
-        &self.inputs
-    }
-    fn outputs(&self) -> &[PortSpec] {
-        &self.outputs
     }
 
     fn default_initial_state(&self, _: usize, x0: &mut [f64]) -> bool {

@@ -11,7 +11,7 @@
 //! value (an `<InitialCondition>` must give it); `Vel` starts at rest.
 
 use super::params::ParamReader;
-use super::{Analytical, Eval, PortSpec, SimObject};
+use super::{Analytical, Eval, PortSpec, Signature, SimObject};
 use crate::config::{InputError, ObjectConfig};
 use crate::linalg::CsrPattern;
 
@@ -20,12 +20,9 @@ pub const STANDARD_GRAVITY: f64 = 9.81;
 
 #[derive(Clone, Debug)]
 pub struct Mass {
-    name: String,
+    sig: Signature,
     mass: f64,
     gravity: f64,
-    states: Vec<PortSpec>,
-    inputs: Vec<PortSpec>,
-    outputs: Vec<PortSpec>,
 }
 
 impl Mass {
@@ -38,12 +35,14 @@ impl Mass {
         let gravity = r.f64_or("Gravity", STANDARD_GRAVITY);
         r.finish(false)?;
         Ok(Mass {
-            name: cfg.name.clone(),
+            sig: Signature {
+                name: cfg.name.clone(),
+                states: vec![PortSpec::new("Pos", 3), PortSpec::new("Vel", 3)],
+                inputs: vec![PortSpec::new("Force", 3)],
+                outputs: vec![PortSpec::new("Pos", 3), PortSpec::new("Vel", 3)],
+            },
             mass,
             gravity,
-            states: vec![PortSpec::new("Pos", 3), PortSpec::new("Vel", 3)],
-            inputs: vec![PortSpec::new("Force", 3)],
-            outputs: vec![PortSpec::new("Pos", 3), PortSpec::new("Vel", 3)],
         })
     }
 
@@ -62,20 +61,11 @@ impl Mass {
 }
 
 impl SimObject for Mass {
-    fn name(&self) -> &str {
-        &self.name
+    fn signature(&self) -> &Signature {
+        &self.sig
     }
     fn type_name(&self) -> &'static str {
         Self::TYPE_NAME
-    }
-    fn states(&self) -> &[PortSpec] {
-        &self.states
-    }
-    fn inputs(&self) -> &[PortSpec] {
-        &self.inputs
-    }
-    fn outputs(&self) -> &[PortSpec] {
-        &self.outputs
     }
 
     fn default_initial_state(&self, group: usize, x0: &mut [f64]) -> bool {

@@ -33,6 +33,16 @@ impl PortSpec {
     }
 }
 
+/// An object's name and its state groups and ports, fixed when it is built. Objects hold one
+/// and hand it out through [`SimObject::signature`]; the accessors read it.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Signature {
+    pub name: String,
+    pub states: Vec<PortSpec>,
+    pub inputs: Vec<PortSpec>,
+    pub outputs: Vec<PortSpec>,
+}
+
 /// An object's input values, concatenated in input-port order.
 #[derive(Clone, Copy, Debug)]
 pub struct Inputs<'a> {
@@ -91,15 +101,26 @@ impl Analytical {
 /// unknown, treated as dense). Value methods write one value per pattern entry, in CSR
 /// order, and are called only when [`SimObject::analytical`] says they exist.
 pub trait SimObject {
+    /// The name, state groups and ports.
+    fn signature(&self) -> &Signature;
+
     /// The instance name (`Name="M1"`).
-    fn name(&self) -> &str;
+    fn name(&self) -> &str {
+        &self.signature().name
+    }
     /// The type (`SimObject="Body/Mass"`).
     fn type_name(&self) -> &'static str;
 
     /// Named state groups, laid out consecutively in this order.
-    fn states(&self) -> &[PortSpec];
-    fn inputs(&self) -> &[PortSpec];
-    fn outputs(&self) -> &[PortSpec];
+    fn states(&self) -> &[PortSpec] {
+        &self.signature().states
+    }
+    fn inputs(&self) -> &[PortSpec] {
+        &self.signature().inputs
+    }
+    fn outputs(&self) -> &[PortSpec] {
+        &self.signature().outputs
+    }
 
     fn n_states(&self) -> usize {
         self.states().iter().map(|s| s.width).sum()

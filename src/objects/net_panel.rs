@@ -23,19 +23,18 @@ use super::link::SpringLaw;
 use super::lumped::{Link, Network, NODE_STATES};
 use super::mass::STANDARD_GRAVITY;
 use super::params::ParamReader;
-use super::{Analytical, Eval, PortSpec, SimObject};
+use super::{Analytical, Eval, PortSpec, Signature, SimObject};
 use crate::config::{InputError, ObjectConfig};
 use crate::linalg::CsrPattern;
 
 #[derive(Clone, Debug)]
 pub struct NetPanel {
-    name: String,
+    sig: Signature,
     rows: usize,
     cols: usize,
     spacing: f64,
     origin: [f64; 3],
     network: Network,
-    states: Vec<PortSpec>,
 }
 
 impl NetPanel {
@@ -86,13 +85,17 @@ impl NetPanel {
         }
         let network = Network::new(n_nodes, node_mass, gravity, pinned, links, Vec::new());
         Ok(NetPanel {
-            name: cfg.name.clone(),
+            sig: Signature {
+                name: cfg.name.clone(),
+                states: vec![PortSpec::new("Nodes", NODE_STATES * n_nodes)],
+                inputs: Vec::new(),
+                outputs: Vec::new(),
+            },
             rows,
             cols,
             spacing,
             origin: [origin[0], origin[1], origin[2]],
             network,
-            states: vec![PortSpec::new("Nodes", NODE_STATES * n_nodes)],
         })
     }
 
@@ -109,20 +112,11 @@ impl NetPanel {
 }
 
 impl SimObject for NetPanel {
-    fn name(&self) -> &str {
-        &self.name
+    fn signature(&self) -> &Signature {
+        &self.sig
     }
     fn type_name(&self) -> &'static str {
         Self::TYPE_NAME
-    }
-    fn states(&self) -> &[PortSpec] {
-        &self.states
-    }
-    fn inputs(&self) -> &[PortSpec] {
-        &[]
-    }
-    fn outputs(&self) -> &[PortSpec] {
-        &[]
     }
 
     fn default_initial_state(&self, _: usize, x0: &mut [f64]) -> bool {

@@ -12,7 +12,7 @@
 
 use super::link::{sub, SpringLaw};
 use super::params::ParamReader;
-use super::{Analytical, Eval, PortSpec, SimObject};
+use super::{Analytical, Eval, PortSpec, Signature, SimObject};
 use crate::config::{InputError, ObjectConfig};
 use crate::linalg::CsrPattern;
 
@@ -24,10 +24,8 @@ const VEL_B: usize = 3;
 
 #[derive(Clone, Debug)]
 pub struct Spring {
-    name: String,
+    sig: Signature,
     law: SpringLaw,
-    inputs: Vec<PortSpec>,
-    outputs: Vec<PortSpec>,
 }
 
 impl Spring {
@@ -38,10 +36,13 @@ impl Spring {
         let law = read_law(&mut r);
         r.finish(false)?;
         Ok(Spring {
-            name: cfg.name.clone(),
+            sig: Signature {
+                name: cfg.name.clone(),
+                states: Vec::new(),
+                inputs: ["PosA", "PosB", "VelA", "VelB"].iter().map(|&n| PortSpec::new(n, 3)).collect(),
+                outputs: vec![PortSpec::new("ForceA", 3), PortSpec::new("ForceB", 3)],
+            },
             law,
-            inputs: ["PosA", "PosB", "VelA", "VelB"].iter().map(|&n| PortSpec::new(n, 3)).collect(),
-            outputs: vec![PortSpec::new("ForceA", 3), PortSpec::new("ForceB", 3)],
         })
     }
 
@@ -86,20 +87,11 @@ pub(crate) fn read_law(r: &mut ParamReader<'_>) -> SpringLaw {
 }
 
 impl SimObject for Spring {
-    fn name(&self) -> &str {
-        &self.name
+    fn signature(&self) -> &Signature {
+        &self.sig
     }
     fn type_name(&self) -> &'static str {
         Self::TYPE_NAME
-    }
-    fn states(&self) -> &[PortSpec] {
-        &[]
-    }
-    fn inputs(&self) -> &[PortSpec] {
-        &self.inputs
-    }
-    fn outputs(&self) -> &[PortSpec] {
-        &self.outputs
     }
 
     fn ode(&self, _: &Eval<'_>, _: &mut [f64]) {}

@@ -336,30 +336,20 @@ impl TestRng {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::objects::{Analytical, PortSpec};
+    use crate::objects::{Analytical, PortSpec, Signature};
 
     /// f = (x0² + u0, x0 x1), with a deliberately wrong ∂f1/∂x1 and a pattern that omits
     /// ∂f0/∂u0: the checker must find both.
     struct Faulty {
-        states: Vec<PortSpec>,
-        inputs: Vec<PortSpec>,
+        sig: Signature,
     }
 
     impl SimObject for Faulty {
-        fn name(&self) -> &str {
-            "faulty"
+        fn signature(&self) -> &Signature {
+            &self.sig
         }
         fn type_name(&self) -> &'static str {
             "Faulty"
-        }
-        fn states(&self) -> &[PortSpec] {
-            &self.states
-        }
-        fn inputs(&self) -> &[PortSpec] {
-            &self.inputs
-        }
-        fn outputs(&self) -> &[PortSpec] {
-            &[]
         }
         fn ode(&self, e: &Eval<'_>, dxdt: &mut [f64]) {
             dxdt[0] = e.x[0] * e.x[0] + e.u.port(0)[0];
@@ -382,7 +372,13 @@ mod tests {
 
     #[test]
     fn finds_wrong_values_missing_entries_and_spare_entries() {
-        let obj = Faulty { states: vec![PortSpec::new("x", 2)], inputs: vec![PortSpec::new("u", 1)] };
+        let sig = Signature {
+            name: "faulty".into(),
+            states: vec![PortSpec::new("x", 2)],
+            inputs: vec![PortSpec::new("u", 1)],
+            outputs: Vec::new(),
+        };
+        let obj = Faulty { sig };
         let r = check_derivatives(&obj, 0.0, &[1.5, 3.0], &[0.25]);
         let w = r.worst.clone().unwrap();
         assert_eq!((w.derivative, w.row, w.col), (Derivative::JacX, 1, 1));

@@ -44,7 +44,7 @@ use crate::config::InputError;
 use crate::config::{Attr, Element, ObjectConfig, Span};
 use crate::linalg::CsrPattern;
 use crate::objects::params::ParamReader;
-use crate::objects::{Analytical, Eval, PortSpec, SimObject};
+use crate::objects::{Analytical, Eval, PortSpec, Signature, SimObject};
 
 use expr::{Analysis, Graph, NodeId, Var};
 use parse::{ExprError, Mode, Names, Symbol};
@@ -60,10 +60,7 @@ struct Block {
 /// An ODE and outputs given as expressions (see the module documentation).
 #[derive(Debug)]
 pub struct Equations {
-    name: String,
-    states: Vec<PortSpec>,
-    inputs: Vec<PortSpec>,
-    outputs: Vec<PortSpec>,
+    sig: Signature,
     /// `Initial` of each state, where given.
     initial: Vec<Option<f64>>,
     /// First component of each input port in the concatenated inputs, plus the end.
@@ -178,15 +175,17 @@ impl Equations {
         let scratch_len = programs.map(Program::scratch_len).max().unwrap_or(0);
 
         Equations {
-            name: cfg.name.clone(),
-            states: decl.states.iter().map(|d| PortSpec::new(d.name.clone(), 1)).collect(),
-            inputs: decl.inputs.iter().map(|(d, w)| PortSpec::new(d.name.clone(), *w)).collect(),
-            outputs: decl
-                .outputs
-                .iter()
-                .zip(&parsed.outputs)
-                .map(|(d, r)| PortSpec::new(d.name.clone(), r.len()))
-                .collect(),
+            sig: Signature {
+                name: cfg.name.clone(),
+                states: decl.states.iter().map(|d| PortSpec::new(d.name.clone(), 1)).collect(),
+                inputs: decl.inputs.iter().map(|(d, w)| PortSpec::new(d.name.clone(), *w)).collect(),
+                outputs: decl
+                    .outputs
+                    .iter()
+                    .zip(&parsed.outputs)
+                    .map(|(d, r)| PortSpec::new(d.name.clone(), r.len()))
+                    .collect(),
+            },
             initial: parsed.initial,
             input_offsets,
             rates,
@@ -201,7 +200,7 @@ impl Equations {
     }
 
     fn run(&self, program: &Program, e: &Eval<'_>, out: &mut [f64]) {
-        debug_assert_eq!(e.x.len(), self.states.len());
+        debug_assert_eq!(e.x.len(), self.sig.states.len());
         debug_assert_eq!(e.u.all().len(), *self.input_offsets.last().unwrap_or(&0));
         let mut scratch = self.scratch.borrow_mut();
         program.run(e.t, e.x, e.u.all(), &mut scratch, out);
@@ -508,28 +507,16 @@ fn block(graph: &mut Graph, rows: &[Analysis], ncols: usize, column: impl Fn(Var
 }
 
 impl SimObject for Equations {
-    fn name(&self) -> &str {
-        &self.name
+    fn signature(&self) -> &Signature {
+        &self.sig
     }
 
     fn type_name(&self) -> &'static str {
         "Equations"
     }
 
-    fn states(&self) -> &[PortSpec] {
-        &self.states
-    }
-
-    fn inputs(&self) -> &[PortSpec] {
-        &self.inputs
-    }
-
-    fn outputs(&self) -> &[PortSpec] {
-        &self.outputs
-    }
-
     fn n_states(&self) -> usize {
-        self.states.len()
+        self.sig.states.len()
     }
 
     fn default_initial_state(&self, group: usize, x0: &mut [f64]) -> bool {
