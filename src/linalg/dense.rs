@@ -77,6 +77,31 @@ impl DenseMat {
     }
 }
 
+/// Write every entry of `M = I − γJ` (n×n) through `set(i, j, value)`: from the dense
+/// Jacobian when the solver was given one, else from the CSR values (zero elsewhere).
+pub(crate) fn write_newton_matrix(gamma: f64, jac: &Jacobian<'_>, n: usize, mut set: impl FnMut(usize, usize, f64)) {
+    let identity = |i: usize, j: usize| if i == j { 1.0 } else { 0.0 };
+    match jac.dense {
+        Some(d) => {
+            for j in 0..n {
+                for i in 0..n {
+                    set(i, j, identity(i, j) - gamma * d.get(i, j));
+                }
+            }
+        }
+        None => {
+            for j in 0..n {
+                for i in 0..n {
+                    set(i, j, identity(i, j));
+                }
+            }
+            for (k, (i, j)) in jac.pattern.entries().enumerate() {
+                set(i, j, identity(i, j) - gamma * jac.values[k]);
+            }
+        }
+    }
+}
+
 /// A partial-pivoting LU factorization `P A = L U` of a square matrix, with its scratch
 /// allocated once: refactorizing and solving allocate nothing.
 pub struct DenseLu {
@@ -183,28 +208,7 @@ impl LinearSolver for DenseSolver {
     fn factorize(&mut self, gamma: f64, jac: &Jacobian<'_>) -> Result<(), LinearSolverError> {
         let n = self.lu.n();
         let mut m = self.lu.matrix_mut();
-        match jac.dense {
-            Some(d) => {
-                for j in 0..n {
-                    for i in 0..n {
-                        m[(i, j)] = -gamma * d.get(i, j);
-                    }
-                }
-            }
-            // Also usable on the CSR values alone (e.g. inside the component solver).
-            None => {
-                m.fill(0.0);
-                let p = jac.pattern;
-                for i in 0..n {
-                    for k in p.row_range(i) {
-                        m[(i, p.col_idx()[k])] = -gamma * jac.values[k];
-                    }
-                }
-            }
-        }
-        for i in 0..n {
-            m[(i, i)] += 1.0;
-        }
+        write_newton_matrix(gamma, jac, n, |i, j, v| m[(i, j)] = v);
         self.stats.factorizations += 1;
         self.lu.factorize_in_place("dense")
     }

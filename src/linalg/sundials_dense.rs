@@ -4,6 +4,7 @@
 //! faer's blocked LU instead, which is faster on large matrices but rounds differently —
 //! enough to change CVODE's step counts on Robertson.
 
+use super::dense::write_newton_matrix;
 use super::{Jacobian, LinearSolver, LinearSolverError, LinearSolverStats, SolverDescription};
 
 pub struct SundialsDenseSolver {
@@ -32,24 +33,7 @@ impl LinearSolver for SundialsDenseSolver {
     fn factorize(&mut self, gamma: f64, jac: &Jacobian<'_>) -> Result<(), LinearSolverError> {
         let n = self.n;
         let a = &mut self.a;
-        match jac.dense {
-            Some(d) => {
-                for j in 0..n {
-                    for i in 0..n {
-                        a[j * n + i] = -gamma * d.get(i, j);
-                    }
-                }
-            }
-            None => {
-                a.fill(0.0);
-                for (k, (i, j)) in jac.pattern.entries().enumerate() {
-                    a[j * n + i] = -gamma * jac.values[k];
-                }
-            }
-        }
-        for i in 0..n {
-            a[i * n + i] += 1.0;
-        }
+        write_newton_matrix(gamma, jac, n, |i, j, v| a[j * n + i] = v);
         if a.iter().any(|v| !v.is_finite()) {
             return Err(LinearSolverError::NotFinite { solver: "DENSE" });
         }
