@@ -3,6 +3,8 @@
 
 mod common;
 
+use approx::assert_abs_diff_eq;
+
 #[test]
 fn hanging_chain_reaches_static_equilibrium() {
     let (n, m, g, k, rest) = (10usize, 1.0, 9.81, 100.0, 1.0);
@@ -17,8 +19,11 @@ fn hanging_chain_reaches_static_equilibrium() {
         let p = &x[6 * (i - 1)..6 * (i - 1) + 3];
         let v = &x[6 * (i - 1) + 3..6 * i];
         // North-East-Down: the chain hangs straight down along +z.
-        assert!(p[0].abs() < 1e-6 && p[1].abs() < 1e-6, "mass {i} off the vertical: {p:?}");
-        assert!((p[2] - z).abs() < 1e-6, "mass {i}: z = {} vs {z}", p[2]);
-        assert!(v.iter().all(|v| v.abs() < 1e-6), "mass {i} still moving: {v:?}");
+        assert_abs_diff_eq!(p[0], 0.0, epsilon = 1e-6);
+        assert_abs_diff_eq!(p[1], 0.0, epsilon = 1e-6);
+        assert_abs_diff_eq!(p[2], z, epsilon = 1e-6);
+        for w in v {
+            assert_abs_diff_eq!(*w, 0.0, epsilon = 1e-6);
+        }
     }
 }
