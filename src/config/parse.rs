@@ -123,6 +123,7 @@ fn objects(cx: &mut Ctx<'_>, el: &XElement) -> Vec<ObjectConfig> {
         seen.insert(n.to_string(), name.attr.value_span);
         out.push(ObjectConfig {
             lib_name: lib_name.attr.value.trim().to_string(),
+            lib_name_span: lib_name.attr.value_span,
             sim_object: sim_object.attr.value.trim().to_string(),
             sim_object_span: sim_object.attr.value_span,
             name: n.to_string(),

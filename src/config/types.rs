@@ -69,6 +69,7 @@ impl Element {
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct ObjectConfig {
     pub lib_name: String,
+    pub lib_name_span: Span,
     pub sim_object: String,
     pub sim_object_span: Span,
     pub name: String,

@@ -189,6 +189,9 @@ pub trait SimObject {
     }
 }
 
+/// The object libraries this build has (`LibName="…"`): all built-in objects are in `base`.
+pub const LIBRARIES: &[&str] = &["base"];
+
 /// The SimObject types this build knows, as written in `SimObject="…"`.
 pub const TYPES: &[&str] = &[
     mass::Mass::TYPE_NAME,
@@ -202,6 +205,12 @@ pub const TYPES: &[&str] = &[
 pub fn build(cfg: &crate::config::ObjectConfig) -> Result<Box<dyn SimObject>, Vec<crate::config::InputError>> {
     fn boxed<T: SimObject + 'static>(o: T) -> Box<dyn SimObject> {
         Box::new(o)
+    }
+    if !LIBRARIES.contains(&cfg.lib_name.as_str()) {
+        return Err(vec![crate::config::InputError::new(
+            cfg.lib_name_span,
+            format!("unknown LibName '{}'; valid: {}", cfg.lib_name, LIBRARIES.join(", ")),
+        )]);
     }
     match cfg.sim_object.as_str() {
         mass::Mass::TYPE_NAME => mass::Mass::build(cfg).map(boxed),

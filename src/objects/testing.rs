@@ -293,6 +293,7 @@ pub fn object_config(sim_object: &str, name: &str, params: &[(&str, &str)]) -> O
     let span = Span { line: 1, col: 1 };
     ObjectConfig {
         lib_name: "base".into(),
+        lib_name_span: Span::default(),
         sim_object: sim_object.into(),
         sim_object_span: span,
         name: name.into(),

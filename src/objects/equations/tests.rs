@@ -24,6 +24,7 @@ fn el(name: &str, attrs: &[(&str, &str)], line: u32) -> Element {
 fn lib(children: Vec<Element>) -> ObjectConfig {
     ObjectConfig {
         lib_name: "base".into(),
+        lib_name_span: Span { line: 1, col: 14 },
         sim_object: "Equations".into(),
         sim_object_span: Span { line: 1, col: 20 },
         name: "eq".into(),
