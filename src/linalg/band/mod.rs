@@ -91,20 +91,34 @@ impl BandLu {
     /// `n·ε·max|A|` (the criterion of [`DenseLu`](crate::linalg::DenseLu)) is reported as
     /// singular, with the row of the permuted matrix.
     pub fn factorize(&mut self) -> Result<(), LinearSolverError> {
-        let (n, kl, ku) = (self.n, self.kl, self.ku);
-        let mut scale = 0.0f64;
-        for &v in &self.ab {
-            if !v.is_finite() {
-                return Err(LinearSolverError::NotFinite { solver: SOLVER });
-            }
-            scale = scale.max(v.abs());
-        }
-        let tiny = scale * f64::EPSILON * n as f64;
+        self.factorize_assembling(|_, _| {})
+    }
+
+    /// [`factorize`](Self::factorize) of a matrix that is assembled column by column as the
+    /// elimination reaches it: `fill(j, column)` writes column `j` into its storage (the
+    /// `ldab` rows of [`storage_index`](Self::index), zero on entry) just before the first
+    /// step that touches it. Assembly and elimination are then one pass over the storage
+    /// instead of three (clear, scatter, factorize), which is what keeps the cost linear in
+    /// `n` once the band no longer fits in cache.
+    pub fn factorize_assembling(&mut self, mut fill: impl FnMut(usize, &mut [f64])) -> Result<(), LinearSolverError> {
+        let (n, kl, ku, ldab) = (self.n, self.kl, self.ku, self.ldab);
+        let (mut scale, mut finite) = (0.0f64, true);
+        // Columns below `ready` are assembled; step j touches columns up to j + kl + ku.
+        let mut ready = 0;
         // Last column reached by U so far (grows by the pivot offset, LAPACK's `ju`).
         let mut ju = 0;
         for j in 0..n {
+            while ready < n && ready <= j + kl + ku {
+                let column = &mut self.ab[ready * ldab..(ready + 1) * ldab];
+                fill(ready, column);
+                for &v in column.iter() {
+                    finite &= v.is_finite();
+                    scale = scale.max(v.abs());
+                }
+                ready += 1;
+            }
             let km = kl.min(n - 1 - j);
-            let col = j * self.ldab + kl + ku; // storage index of (j, j)
+            let col = j * ldab + kl + ku; // storage index of (j, j)
             let mut p = 0;
             let mut best = self.ab[col].abs();
             for t in 1..=km {
@@ -115,9 +129,6 @@ impl BandLu {
                 }
             }
             self.ipiv[j] = j + p;
-            if best.is_nan() || best <= tiny {
-                return Err(LinearSolverError::Singular { solver: SOLVER, row: j, pivot: self.ab[col + p] });
-            }
             ju = ju.max((j + ku + p).min(n - 1));
             if p != 0 {
                 for c in j..=ju {
@@ -140,7 +151,17 @@ impl BandLu {
                 }
             }
         }
-        Ok(())
+        if !finite {
+            return Err(LinearSolverError::NotFinite { solver: SOLVER });
+        }
+        // The pivots are U's diagonal; the scale of the whole matrix is known only now, so
+        // they are checked after the elimination (a singular step only fills the later
+        // factors with non-finite values, which are then discarded).
+        let tiny = scale * f64::EPSILON * n as f64;
+        match (0..n).map(|j| (j, self.ab[j * ldab + kl + ku])).find(|&(_, u)| u.is_nan() || u.abs() <= tiny) {
+            Some((row, pivot)) => Err(LinearSolverError::Singular { solver: SOLVER, row, pivot }),
+            None => Ok(()),
+        }
     }
 
     /// Solves `A x = b` in place with the factors (`dgbtrs`, no transpose).
@@ -202,10 +223,12 @@ const DROPPED: usize = usize::MAX;
 pub struct BandSolver {
     lu: BandLu,
     perm: StatePermutation,
-    /// Band storage index of each CSR entry of J, or [`DROPPED`].
-    slots: Vec<usize>,
-    /// Band storage index of each diagonal entry (the identity of `I − γJ`).
-    diagonal: Vec<usize>,
+    /// The CSR entries of J by column of the band storage: column `j` receives
+    /// `(csr index, row in the column)` for the entries `column_entries[column_start[j]..
+    /// column_start[j + 1]]`, in storage order (so the elimination assembles each column as
+    /// it reaches it).
+    column_entries: Vec<(u32, u32)>,
+    column_start: Vec<usize>,
     dropped: usize,
     work: Vec<f64>,
     stats: LinearSolverStats,
@@ -265,8 +288,27 @@ impl BandSolver {
                 }
             }
         }
-        let diagonal = (0..n).map(|i| lu.index(i, i).expect("diagonal is in the band")).collect();
-        Ok(BandSolver { lu, perm, slots, diagonal, dropped, work: vec![0.0; n], stats: LinearSolverStats::default() })
+        let ldab = 2 * lu.lower() + lu.upper() + 1;
+        let mut by_storage: Vec<(usize, u32)> =
+            slots.iter().enumerate().filter(|&(_, &k)| k != DROPPED).map(|(csr, &k)| (k, csr as u32)).collect();
+        by_storage.sort_unstable();
+        let mut column_start = vec![0; n + 1];
+        for &(k, _) in &by_storage {
+            column_start[k / ldab + 1] += 1;
+        }
+        for j in 0..n {
+            column_start[j + 1] += column_start[j];
+        }
+        let column_entries = by_storage.iter().map(|&(k, csr)| (csr, (k % ldab) as u32)).collect();
+        Ok(BandSolver {
+            lu,
+            perm,
+            column_entries,
+            column_start,
+            dropped,
+            work: vec![0.0; n],
+            stats: LinearSolverStats::default(),
+        })
     }
 
     /// The ordering used (`order[new] = old`).
@@ -301,17 +343,16 @@ impl LinearSolver for BandSolver {
 
     fn factorize(&mut self, gamma: f64, jac: &Jacobian<'_>) -> Result<(), LinearSolverError> {
         self.stats.factorizations += 1;
-        self.lu.clear();
-        let ab = self.lu.storage_mut();
-        for (&slot, &v) in self.slots.iter().zip(jac.values) {
-            if slot != DROPPED {
-                ab[slot] = -gamma * v;
+        let (entries, start, values) = (&self.column_entries, &self.column_start, jac.values);
+        let diagonal_row = self.lu.lower() + self.lu.upper();
+        let fill = |j: usize, column: &mut [f64]| {
+            column.fill(0.0);
+            for &(csr, row) in &entries[start[j]..start[j + 1]] {
+                column[row as usize] = -gamma * values[csr as usize];
             }
-        }
-        for &d in &self.diagonal {
-            ab[d] += 1.0;
-        }
-        self.lu.factorize().map_err(|e| match e {
+            column[diagonal_row] += 1.0;
+        };
+        self.lu.factorize_assembling(fill).map_err(|e| match e {
             LinearSolverError::Singular { solver, row, pivot } => {
                 LinearSolverError::Singular { solver, row: self.perm.old_of(row), pivot }
             }

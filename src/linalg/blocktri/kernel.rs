@@ -8,7 +8,7 @@
 //!   solve:      y_i = D'_i⁻¹ (b_i − L_i y_{i−1}),   x_i = y_i − C_i x_{i+1}
 //! ```
 //!
-//! The algorithm is written once ([`Thomas`]) over [`BlockOps`]; [`Fixed<B>`] stores blocks
+//! The algorithm is written once ([`Thomas`]) over [`BlockOps`]; [`Fixed<B, FMA>`] stores blocks
 //! as stack arrays `[[f64; B]; B]` so the compiler sees every trip count (the seed's
 //! `Eigen::Matrix<double, bs, bs>` kernels for bs 1–16), [`Heap`] stores heap blocks of a
 //! runtime size (its `MatrixXd` path). [`new_core`] is the one `match` that dispatches.
@@ -22,37 +22,58 @@ pub(crate) struct TriSlot {
     pub offset: u32,
 }
 
+/// A run of consecutive CSR entries that land on consecutive offsets of one block:
+/// `blocks[block][offset + t] ← −γ·values[csr + t]` for `t < len`. A dense block row of a
+/// CSR row is one run, so assembling it is a scaled copy instead of an index lookup per
+/// entry.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct TriRun {
+    pub csr: u32,
+    pub block: u32,
+    pub offset: u32,
+    pub len: u32,
+}
+
 /// The gather map of a block-tridiagonal matrix, grouped by block row so that the
 /// factorization assembles each block row right before eliminating it (one pass over the
 /// storage instead of three: the difference once it no longer fits in cache).
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub(crate) struct TriGather {
-    slots: Vec<TriSlot>,
-    /// Slots of block row `i`: `slots[row_start[i]..row_start[i + 1]]`.
+    runs: Vec<TriRun>,
+    /// Runs of block row `i`: `runs[row_start[i]..row_start[i + 1]]`.
     row_start: Vec<usize>,
 }
 
 impl TriGather {
-    /// From `(slot, block row)` pairs in any order (a stable counting sort by block row).
+    /// From `(slot, block row)` pairs in any order: grouped by block row, sorted by CSR
+    /// position, and merged into runs.
     pub(crate) fn new(n_blocks: usize, entries: &[(TriSlot, usize)]) -> Self {
+        let mut by_row: Vec<(usize, TriSlot)> = entries.iter().map(|&(slot, row)| (row, slot)).collect();
+        by_row.sort_unstable_by_key(|&(row, slot)| (row, slot.csr));
+        let mut runs: Vec<TriRun> = Vec::new();
         let mut row_start = vec![0; n_blocks + 1];
-        for &(_, row) in entries {
-            row_start[row + 1] += 1;
+        for (k, &(row, s)) in by_row.iter().enumerate() {
+            let extends = k > 0
+                && by_row[k - 1].0 == row
+                && runs
+                    .last()
+                    .is_some_and(|r| r.block == s.block && r.csr + r.len == s.csr && r.offset + r.len == s.offset);
+            match runs.last_mut() {
+                Some(r) if extends => r.len += 1,
+                _ => {
+                    runs.push(TriRun { csr: s.csr, block: s.block, offset: s.offset, len: 1 });
+                    row_start[row + 1] += 1;
+                }
+            }
         }
         for i in 0..n_blocks {
             row_start[i + 1] += row_start[i];
         }
-        let mut next = row_start.clone();
-        let mut slots = vec![TriSlot { csr: 0, block: 0, offset: 0 }; entries.len()];
-        for &(slot, row) in entries {
-            slots[next[row]] = slot;
-            next[row] += 1;
-        }
-        TriGather { slots, row_start }
+        TriGather { runs, row_start }
     }
 
-    fn row(&self, i: usize) -> &[TriSlot] {
-        &self.slots[self.row_start[i]..self.row_start[i + 1]]
+    fn row(&self, i: usize) -> &[TriRun] {
+        &self.runs[self.row_start[i]..self.row_start[i + 1]]
     }
 }
 
@@ -82,14 +103,21 @@ pub(crate) fn pivot_threshold(max_abs: f64, bs: usize) -> f64 {
 pub(crate) trait BlockOps {
     type Block: Clone;
     type Piv: Clone;
+    /// The kernels are built for AVX2 + FMA: [`Thomas`] runs them through [`with_avx2_fma`].
+    const AVX2_FMA: bool = false;
     fn bs(&self) -> usize;
     fn zero_block(&self) -> Self::Block;
     fn zero_piv(&self) -> Self::Piv;
     fn flat_mut(b: &mut Self::Block) -> &mut [f64];
-    /// `blocks[slot] ← −γ·values[slot.csr]`.
-    fn scatter(blocks: &mut [Self::Block], gamma: f64, values: &[f64], slots: &[TriSlot]) {
-        for s in slots {
-            Self::flat_mut(&mut blocks[s.block as usize])[s.offset as usize] = -gamma * values[s.csr as usize];
+    /// `blocks[run] ← −γ·values[run]` for every run.
+    #[inline(always)]
+    fn scatter(blocks: &mut [Self::Block], gamma: f64, values: &[f64], runs: &[TriRun]) {
+        for r in runs {
+            let (csr, offset, len) = (r.csr as usize, r.offset as usize, r.len as usize);
+            let dst = &mut Self::flat_mut(&mut blocks[r.block as usize])[offset..offset + len];
+            for (d, &v) in dst.iter_mut().zip(&values[csr..csr + len]) {
+                *d = -gamma * v;
+            }
         }
     }
     /// In-place partial-pivoting LU. A pivot that is zero, non-finite or below
@@ -112,15 +140,31 @@ use faer::linalg::matmul::matmul;
 use faer::perm::PermRef;
 use faer::{Accum, MatMut, MatRef, Par};
 
-/// Compile-time block size `B`.
-#[derive(Clone, Copy, Debug, Default)]
-pub(crate) struct Fixed<const B: usize>;
+/// Multiply-add of the fixed kernels: `c + a·b`, fused when `FMA` (those kernels only run
+/// inside [`with_avx2_fma`], where `mul_add` is one instruction rather than a libm call).
+#[inline(always)]
+fn madd<const FMA: bool>(a: f64, b: f64, c: f64) -> f64 {
+    if FMA {
+        a.mul_add(b, c)
+    } else {
+        c + a * b
+    }
+}
 
-// Index loops over the constant B are the point of these kernels (fully unrolled).
+/// Compile-time block size `B`; `FMA` selects the build of the kernels for AVX2 + FMA,
+/// chosen by [`new_core`] only where the CPU has both.
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct Fixed<const B: usize, const FMA: bool>;
+
+// Index loops over the constant B are the point of these kernels (fully unrolled). Every
+// method is `inline(always)` so that it is compiled inside the caller's instruction set.
+// Rows being updated are copied into a local array: the accumulator then stays in
+// registers across the whole inner reduction.
 #[allow(clippy::needless_range_loop)]
-impl<const B: usize> BlockOps for Fixed<B> {
+impl<const B: usize, const FMA: bool> BlockOps for Fixed<B, FMA> {
     type Block = [[f64; B]; B];
     type Piv = [usize; B];
+    const AVX2_FMA: bool = FMA;
 
     fn bs(&self) -> usize {
         B
@@ -131,18 +175,11 @@ impl<const B: usize> BlockOps for Fixed<B> {
     fn zero_piv(&self) -> Self::Piv {
         [0; B]
     }
+    #[inline(always)]
     fn flat_mut(b: &mut Self::Block) -> &mut [f64] {
         b.as_flattened_mut()
     }
-    /// Through one flat view of all blocks (they are contiguous arrays).
-    fn scatter(blocks: &mut [Self::Block], gamma: f64, values: &[f64], slots: &[TriSlot]) {
-        let flat = blocks.as_flattened_mut().as_flattened_mut();
-        for s in slots {
-            flat[s.block as usize * (B * B) + s.offset as usize] = -gamma * values[s.csr as usize];
-        }
-    }
-
-    #[inline]
+    #[inline(always)]
     fn lu(&mut self, a: &mut Self::Block, piv: &mut Self::Piv) -> Result<(), BlockFailure> {
         // Column-wise lanes keep both reductions vectorizable; `v · 0` is NaN exactly
         // when v is not finite.
@@ -178,84 +215,92 @@ impl<const B: usize> BlockOps for Fixed<B> {
                 let l = row[k] * inv;
                 row[k] = l;
                 for j in k + 1..B {
-                    row[j] -= l * pivot_row[j];
+                    row[j] = madd::<FMA>(-l, pivot_row[j], row[j]);
                 }
             }
         }
         Ok(())
     }
 
-    #[inline]
+    #[inline(always)]
     fn solve_vec(&mut self, a: &Self::Block, piv: &Self::Piv, x: &mut [f64]) {
         let x: &mut [f64; B] = (&mut x[..B]).try_into().expect("block-length slice");
+        let mut v = *x;
         for k in 0..B {
-            x.swap(k, piv[k]);
+            v.swap(k, piv[k]);
         }
         for i in 1..B {
-            let mut s = x[i];
+            let mut s = v[i];
             for j in 0..i {
-                s -= a[i][j] * x[j];
+                s = madd::<FMA>(-a[i][j], v[j], s);
             }
-            x[i] = s;
+            v[i] = s;
         }
         for i in (0..B).rev() {
-            let mut s = x[i];
+            let mut s = v[i];
             for j in i + 1..B {
-                s -= a[i][j] * x[j];
+                s = madd::<FMA>(-a[i][j], v[j], s);
             }
-            x[i] = s / a[i][i];
+            v[i] = s / a[i][i];
         }
+        *x = v;
     }
 
-    #[inline]
+    #[inline(always)]
     fn solve_block(&mut self, a: &Self::Block, piv: &Self::Piv, x: &mut Self::Block) {
         for k in 0..B {
             x.swap(k, piv[k]);
         }
+        // Forward: row i of L⁻¹X from the rows above it, accumulated in registers.
         for i in 1..B {
-            let (done, rest) = x.split_at_mut(i);
-            let xi = &mut rest[0];
-            for (j, xj) in done.iter().enumerate() {
-                let l = a[i][j];
+            let mut acc = x[i];
+            for j in 0..i {
+                let l = -a[i][j];
+                let xj = &x[j];
                 for c in 0..B {
-                    xi[c] -= l * xj[c];
+                    acc[c] = madd::<FMA>(l, xj[c], acc[c]);
                 }
             }
+            x[i] = acc;
         }
+        // Backward: row i of U⁻¹(L⁻¹X) from the rows below it.
         for i in (0..B).rev() {
-            let (head, done) = x.split_at_mut(i + 1);
-            let xi = &mut head[i];
-            for (t, xj) in done.iter().enumerate() {
-                let u = a[i][i + 1 + t];
+            let mut acc = x[i];
+            for j in i + 1..B {
+                let u = -a[i][j];
+                let xj = &x[j];
                 for c in 0..B {
-                    xi[c] -= u * xj[c];
+                    acc[c] = madd::<FMA>(u, xj[c], acc[c]);
                 }
             }
             let inv = 1.0 / a[i][i];
-            for v in xi.iter_mut() {
+            for v in acc.iter_mut() {
                 *v *= inv;
             }
+            x[i] = acc;
         }
     }
 
-    #[inline]
+    #[inline(always)]
     fn sub_mul_block(&mut self, c: &mut Self::Block, a: &Self::Block, b: &Self::Block) {
         for (ci, ai) in c.iter_mut().zip(a) {
+            let mut acc = *ci;
             for (&aik, bk) in ai.iter().zip(b) {
                 for j in 0..B {
-                    ci[j] -= aik * bk[j];
+                    acc[j] = madd::<FMA>(-aik, bk[j], acc[j]);
                 }
             }
+            *ci = acc;
         }
     }
 
-    #[inline]
+    #[inline(always)]
     fn sub_mul_vec(&mut self, y: &mut [f64], a: &Self::Block, x: &[f64]) {
         let x: &[f64; B] = (&x[..B]).try_into().expect("block-length slice");
         for (yi, ai) in y[..B].iter_mut().zip(a) {
             let mut s = 0.0;
             for j in 0..B {
-                s += ai[j] * x[j];
+                s = madd::<FMA>(ai[j], x[j], s);
             }
             *yi -= s;
         }
@@ -414,12 +459,9 @@ impl<K: BlockOps> Thomas<K> {
     }
 }
 
-impl<K: BlockOps> ThomasCore for Thomas<K> {
-    fn is_fixed(&self) -> bool {
-        self.fixed
-    }
-
-    fn factorize(&mut self, gamma: f64, values: &[f64], gather: &TriGather) -> Result<(), BlockFailure> {
+impl<K: BlockOps> Thomas<K> {
+    #[inline(always)]
+    fn factorize_impl(&mut self, gamma: f64, values: &[f64], gather: &TriGather) -> Result<(), BlockFailure> {
         let bs = self.ops.bs();
         for i in 0..self.n_blocks {
             for b in &mut self.blocks[3 * i..3 * i + 3] {
@@ -449,7 +491,8 @@ impl<K: BlockOps> ThomasCore for Thomas<K> {
         Ok(())
     }
 
-    fn solve_from(&mut self, first_nonzero: usize, x: &mut [f64]) {
+    #[inline(always)]
+    fn solve_impl(&mut self, first_nonzero: usize, x: &mut [f64]) {
         let bs = self.ops.bs();
         // Before the first non-zero block the forward sweep only produces zeros.
         for i in first_nonzero.min(self.n_blocks)..self.n_blocks {
@@ -466,21 +509,68 @@ impl<K: BlockOps> ThomasCore for Thomas<K> {
     }
 }
 
+/// Runs `f` compiled with AVX2 and FMA enabled; everything `f` inlines (the fixed kernels
+/// are `inline(always)`) is compiled for them too. Only called for kernels that
+/// [`new_core`] chose after detecting both features.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+unsafe fn with_avx2_fma<R>(f: impl FnOnce() -> R) -> R {
+    f()
+}
+
+impl<K: BlockOps> ThomasCore for Thomas<K> {
+    fn is_fixed(&self) -> bool {
+        self.fixed
+    }
+
+    fn factorize(&mut self, gamma: f64, values: &[f64], gather: &TriGather) -> Result<(), BlockFailure> {
+        #[cfg(target_arch = "x86_64")]
+        if K::AVX2_FMA {
+            // SAFETY: `AVX2_FMA` kernels are only built by `new_core` on a CPU with both.
+            return unsafe { with_avx2_fma(|| self.factorize_impl(gamma, values, gather)) };
+        }
+        self.factorize_impl(gamma, values, gather)
+    }
+
+    fn solve_from(&mut self, first_nonzero: usize, x: &mut [f64]) {
+        #[cfg(target_arch = "x86_64")]
+        if K::AVX2_FMA {
+            // SAFETY: as in `factorize`.
+            return unsafe { with_avx2_fma(|| self.solve_impl(first_nonzero, x)) };
+        }
+        self.solve_impl(first_nonzero, x)
+    }
+}
+
 /// Largest block size with a compile-time kernel.
 pub(crate) const MAX_FIXED_BLOCK_SIZE: usize = 16;
 
 /// The block Thomas factorization for `n_blocks` blocks of size `bs`: a compile-time
 /// kernel for `bs` in 1–16 unless `force_heap`, else the heap kernel.
 pub(crate) fn new_core(bs: usize, n_blocks: usize, force_heap: bool) -> Box<dyn ThomasCore> {
+    let fma = has_avx2_fma();
     macro_rules! dispatch {
         ($($b:literal)*) => {
             match bs {
-                $($b if !force_heap => Box::new(Thomas::new(Fixed::<$b>, n_blocks, true)),)*
+                $($b if !force_heap && fma => Box::new(Thomas::new(Fixed::<$b, true>, n_blocks, true)),
+                  $b if !force_heap => Box::new(Thomas::new(Fixed::<$b, false>, n_blocks, true)),)*
                 _ => Box::new(Thomas::new(Heap::new(bs), n_blocks, false)),
             }
         };
     }
     dispatch!(1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16)
+}
+
+/// Whether the CPU runs the AVX2 + FMA build of the fixed kernels.
+fn has_avx2_fma() -> bool {
+    #[cfg(target_arch = "x86_64")]
+    {
+        std::is_x86_feature_detected!("avx2") && std::is_x86_feature_detected!("fma")
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        false
+    }
 }
 
 #[cfg(test)]

@@ -58,6 +58,10 @@ struct Component {
     states: Vec<usize>,
     /// Global CSR index of each entry of the local pattern.
     csr: Vec<usize>,
+    /// `Some(k0)` when `csr` is `k0, k0 + 1, …` and `states` is an increasing run too (a
+    /// component in state order, e.g. a whole chain): its values and right-hand side are
+    /// then slices of the global ones, used in place instead of copied.
+    contiguous_from: Option<usize>,
     pattern: CsrPattern,
     values: Vec<f64>,
     rhs: Vec<f64>,
@@ -258,9 +262,12 @@ fn choose_local_solver(
         }
     };
     let LocalSystem { states, csr, structure } = system;
+    let in_order = |v: &[usize]| v.iter().enumerate().all(|(t, &k)| k == v[0] + t);
+    let contiguous_from = (!csr.is_empty() && in_order(&csr) && in_order(&states)).then(|| csr[0]);
     Ok(Component {
-        values: vec![0.0; csr.len()],
-        rhs: vec![0.0; states.len()],
+        contiguous_from,
+        values: if contiguous_from.is_some() { Vec::new() } else { vec![0.0; csr.len()] },
+        rhs: if contiguous_from.is_some() { Vec::new() } else { vec![0.0; states.len()] },
         pattern: structure.pattern,
         states,
         csr,
@@ -302,10 +309,16 @@ impl LinearSolver for ComponentSolver {
     fn factorize(&mut self, gamma: f64, jac: &Jacobian<'_>) -> Result<(), LinearSolverError> {
         self.stats.factorizations += 1;
         for c in &mut self.components {
-            for (v, &k) in c.values.iter_mut().zip(&c.csr) {
-                *v = jac.values[k];
-            }
-            let local = Jacobian { pattern: &c.pattern, values: &c.values, dense: None };
+            let values = match c.contiguous_from {
+                Some(k0) => &jac.values[k0..k0 + c.csr.len()],
+                None => {
+                    for (v, &k) in c.values.iter_mut().zip(&c.csr) {
+                        *v = jac.values[k];
+                    }
+                    &c.values
+                }
+            };
+            let local = Jacobian { pattern: &c.pattern, values, dense: None };
             c.solver.factorize(gamma, &local).map_err(|e| match e {
                 LinearSolverError::Singular { row, pivot, .. } => LinearSolverError::Singular {
                     solver: SOLVER,
@@ -322,6 +335,10 @@ impl LinearSolver for ComponentSolver {
     fn solve_in_place(&mut self, b: &mut [f64]) -> Result<(), LinearSolverError> {
         self.stats.solves += 1;
         for c in &mut self.components {
+            if c.contiguous_from.is_some() {
+                c.solver.solve_in_place(&mut b[c.states[0]..c.states[0] + c.states.len()])?;
+                continue;
+            }
             for (r, &g) in c.rhs.iter_mut().zip(&c.states) {
                 *r = b[g];
             }
