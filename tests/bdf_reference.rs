@@ -127,8 +127,11 @@ fn every_maximum_order_succeeds() {
     }
 }
 
+/// Dense, band and sparse storage hold the same Jacobian, so under the same linear solver
+/// they give the same trajectory: dense = band under the direct solvers, dense = sparse under
+/// SPGMR (sparse storage goes with SPGMR only, the seed's validity table).
 #[test]
-fn dense_and_band_storage_give_the_same_trajectory() {
+fn jacobian_storage_does_not_change_the_trajectory() {
     let band = run(&fixture("brusselator1d"));
     let dense = run(&fixture("brusselator1d")
         .replace(r#"Type="band""#, r#"Type="dense""#)
@@ -136,13 +139,26 @@ fn dense_and_band_storage_give_the_same_trajectory() {
     assert_eq!(band.steps, dense.steps);
     let dev = band.x.iter().zip(&dense.x).map(|(a, b)| (a - b).abs() / b.abs().max(1.0)).fold(0.0, f64::max);
     assert!(dev <= 1e-9, "band vs dense: {dev:e}");
-    // Sparse storage goes with SPGMR only (the seed's table): its linear solves stop at
-    // CVODE's ε_lin, so it agrees to the integration tolerance, not to round-off.
+    // Against the direct solve, SPGMR's linear solves stop at CVODE's ε_lin, so sparse+SPGMR
+    // agrees with dense+DENSE to the integration tolerance, not to round-off.
     let sparse = run(&fixture("brusselator1d")
         .replace(r#"Type="band""#, r#"Type="sparse""#)
         .replace(r#"Type="BAND""#, r#"Type="SPGMR" Preconditioner="block_tridiagonal""#));
     let dev = sparse.x.iter().zip(&dense.x).map(|(a, b)| (a - b).abs() / b.abs().max(1.0)).fold(0.0, f64::max);
     assert!(dev <= 1e-5, "sparse+SPGMR vs dense: {dev:e}");
+    // Under the same linear solver, sparse and dense storage give the same trajectory.
+    for precond in ["jacobi", "block_tridiagonal"] {
+        let with_storage = |storage: &str| {
+            run(&fixture("brusselator1d")
+                .replace(r#"Type="band""#, &format!(r#"Type="{storage}""#))
+                .replace(r#"Type="BAND""#, &format!(r#"Type="SPGMR" Preconditioner="{precond}""#)))
+        };
+        let (sparse, dense) = (with_storage("sparse"), with_storage("dense"));
+        assert_eq!(sparse.steps, dense.steps, "{precond}");
+        let dev = sparse.x.iter().zip(&dense.x).map(|(a, b)| (a - b).abs() / b.abs().max(1.0)).fold(0.0, f64::max);
+        eprintln!("SPGMR/{precond}: sparse vs dense storage {dev:e}, {} steps", sparse.steps);
+        assert!(dev <= 1e-9, "SPGMR/{precond}: sparse vs dense storage: {dev:e}");
+    }
 }
 
 #[test]
