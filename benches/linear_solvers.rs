@@ -50,6 +50,11 @@ fn bench_topology(c: &mut Criterion, group: &str, label: &str, s: &SystemStructu
     });
     let rhs: Vec<f64> = (0..s.n()).map(|i| (i as f64 * 0.37).sin()).collect();
     let mut g = c.benchmark_group(group);
+    if group == "chain_bs13" {
+        // Milliseconds per iteration at most, and the targets are ratios of these: a longer
+        // measurement keeps the memory-bound N = 10,000 runs from deciding them by noise.
+        g.measurement_time(Duration::from_secs(3)).sample_size(20);
+    }
     for &name in names {
         let Some(mut solver) = solvers(s, name) else { continue };
         let jac = Jacobian {
