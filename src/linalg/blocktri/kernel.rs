@@ -627,6 +627,39 @@ mod tests {
         }
     }
 
+    /// Both builds of the fixed kernels (`new_core` picks one per CPU, so only one of them
+    /// runs through it here) against the known solution.
+    #[test]
+    fn baseline_and_fma_builds_agree() {
+        fn solve_with<const B: usize, const FMA: bool>(
+            nb: usize,
+            values: &[f64],
+            g: &TriGather,
+            b: &[f64],
+        ) -> Vec<f64> {
+            let mut core = Thomas::new(Fixed::<B, FMA>, nb, true);
+            core.factorize(1.0, values, g).unwrap();
+            let mut y = b.to_vec();
+            core.solve(&mut y);
+            y
+        }
+        let mut rng = XorShift64::new(5);
+        let nb = 4;
+        let (m, slots, values) = random_system(13, nb, &mut rng);
+        let n = 13 * nb;
+        let x: Vec<f64> = (0..n).map(|_| rng.symmetric()).collect();
+        let b: Vec<f64> = (0..n).map(|i| (0..n).map(|j| m[i * n + j] * x[j]).sum()).collect();
+        let mut builds = vec![solve_with::<13, false>(nb, &values, &slots, &b)];
+        // The FMA build may only run where the CPU has AVX2 + FMA.
+        if has_avx2_fma() {
+            builds.push(solve_with::<13, true>(nb, &values, &slots, &b));
+        }
+        for y in builds {
+            let err = y.iter().zip(&x).fold(0.0f64, |e, (a, b)| e.max((a - b).abs()));
+            assert!(err < 1e-9, "error {err:e}");
+        }
+    }
+
     #[test]
     fn zero_block_is_singular() {
         for force_heap in [false, true] {
