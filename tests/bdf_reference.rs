@@ -69,6 +69,11 @@ struct Case {
     mescd: f64,
 }
 
+/// max |a − b| / max(|b|, 1) over the states.
+fn max_relative_deviation(a: &[f64], b: &[f64]) -> f64 {
+    a.iter().zip(b).map(|(a, b)| (a - b).abs() / b.abs().max(1.0)).fold(0.0, f64::max)
+}
+
 fn within(a: u64, b: u64, frac: f64) -> bool {
     (a as f64 - b as f64).abs() <= frac * b as f64
 }
@@ -137,14 +142,14 @@ fn jacobian_storage_does_not_change_the_trajectory() {
         .replace(r#"Type="band""#, r#"Type="dense""#)
         .replace(r#"Type="BAND""#, r#"Type="DENSE""#));
     assert_eq!(band.steps, dense.steps);
-    let dev = band.x.iter().zip(&dense.x).map(|(a, b)| (a - b).abs() / b.abs().max(1.0)).fold(0.0, f64::max);
+    let dev = max_relative_deviation(&band.x, &dense.x);
     assert!(dev <= 1e-9, "band vs dense: {dev:e}");
     // Against the direct solve, SPGMR's linear solves stop at CVODE's ε_lin, so sparse+SPGMR
     // agrees with dense+DENSE to the integration tolerance, not to round-off.
     let sparse = run(&fixture("brusselator1d")
         .replace(r#"Type="band""#, r#"Type="sparse""#)
         .replace(r#"Type="BAND""#, r#"Type="SPGMR" Preconditioner="block_tridiagonal""#));
-    let dev = sparse.x.iter().zip(&dense.x).map(|(a, b)| (a - b).abs() / b.abs().max(1.0)).fold(0.0, f64::max);
+    let dev = max_relative_deviation(&sparse.x, &dense.x);
     assert!(dev <= 1e-5, "sparse+SPGMR vs dense: {dev:e}");
     // Under the same linear solver, sparse and dense storage give the same trajectory.
     for precond in ["jacobi", "block_tridiagonal"] {
@@ -155,7 +160,7 @@ fn jacobian_storage_does_not_change_the_trajectory() {
         };
         let (sparse, dense) = (with_storage("sparse"), with_storage("dense"));
         assert_eq!(sparse.steps, dense.steps, "{precond}");
-        let dev = sparse.x.iter().zip(&dense.x).map(|(a, b)| (a - b).abs() / b.abs().max(1.0)).fold(0.0, f64::max);
+        let dev = max_relative_deviation(&sparse.x, &dense.x);
         eprintln!("SPGMR/{precond}: sparse vs dense storage {dev:e}, {} steps", sparse.steps);
         assert!(dev <= 1e-9, "SPGMR/{precond}: sparse vs dense storage: {dev:e}");
     }
