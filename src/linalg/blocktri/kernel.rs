@@ -42,12 +42,15 @@ pub(crate) struct TriGather {
     runs: Vec<TriRun>,
     /// Runs of block row `i`: `runs[row_start[i]..row_start[i + 1]]`.
     row_start: Vec<usize>,
+    /// Bit `b` of `holes[i]`: block `3i + b` has entries no run writes, so it is cleared
+    /// before the runs are copied in; a dense block is overwritten without being cleared.
+    holes: Vec<u8>,
 }
 
 impl TriGather {
-    /// From `(slot, block row)` pairs in any order: grouped by block row, sorted by CSR
-    /// position, and merged into runs.
-    pub(crate) fn new(n_blocks: usize, entries: &[(TriSlot, usize)]) -> Self {
+    /// From `(slot, block row)` pairs (distinct slots, in any order) of blocks of size
+    /// `bs`: grouped by block row, sorted by CSR position, and merged into runs.
+    pub(crate) fn new(n_blocks: usize, bs: usize, entries: &[(TriSlot, usize)]) -> Self {
         let mut by_row: Vec<(usize, TriSlot)> = entries.iter().map(|&(slot, row)| (row, slot)).collect();
         by_row.sort_unstable_by_key(|&(row, slot)| (row, slot.csr));
         let mut runs: Vec<TriRun> = Vec::new();
@@ -69,7 +72,13 @@ impl TriGather {
         for i in 0..n_blocks {
             row_start[i + 1] += row_start[i];
         }
-        TriGather { runs, row_start }
+        let mut covered = vec![[0usize; 3]; n_blocks];
+        for &(row, s) in &by_row {
+            covered[row][s.block as usize - 3 * row] += 1;
+        }
+        let holes =
+            covered.iter().map(|c| (0..3).filter(|&b| c[b] < bs * bs).fold(0u8, |bits, b| bits | 1 << b)).collect();
+        TriGather { runs, row_start, holes }
     }
 
     fn row(&self, i: usize) -> &[TriRun] {
@@ -103,7 +112,8 @@ pub(crate) fn pivot_threshold(max_abs: f64, bs: usize) -> f64 {
 pub(crate) trait BlockOps {
     type Block: Clone;
     type Piv: Clone;
-    /// The kernels are built for AVX2 + FMA: [`Thomas`] runs them through [`with_avx2_fma`].
+    /// The kernels are built for AVX2 + FMA: [`Thomas`] runs them through its `*_avx2_fma`
+    /// entry points.
     const AVX2_FMA: bool = false;
     fn bs(&self) -> usize;
     fn zero_block(&self) -> Self::Block;
@@ -141,7 +151,8 @@ use faer::perm::PermRef;
 use faer::{Accum, MatMut, MatRef, Par};
 
 /// Multiply-add of the fixed kernels: `c + a·b`, fused when `FMA` (those kernels only run
-/// inside [`with_avx2_fma`], where `mul_add` is one instruction rather than a libm call).
+/// inside [`Thomas`]'s AVX2 + FMA entry points, where `mul_add` is one instruction rather
+/// than a libm call).
 #[inline(always)]
 fn madd<const FMA: bool>(a: f64, b: f64, c: f64) -> f64 {
     if FMA {
@@ -209,14 +220,20 @@ impl<const B: usize, const FMA: bool> BlockOps for Fixed<B, FMA> {
                 return Err(BlockFailure::Singular { row: k, pivot: a[p][k] });
             }
             a.swap(k, p);
-            let pivot_row = a[k];
-            let inv = 1.0 / pivot_row[k];
+            let inv = 1.0 / a[k][k];
+            // The pivot row with its first k+1 entries zeroed: each row below is then
+            // updated over its whole (fixed) length, which compiles to full vectors
+            // instead of a loop over the shrinking tail (the kernel ran 10% faster).
+            let mut pivot_row = a[k];
+            for j in 0..B {
+                pivot_row[j] = if j > k { pivot_row[j] } else { 0.0 };
+            }
             for row in a.iter_mut().skip(k + 1) {
                 let l = row[k] * inv;
-                row[k] = l;
-                for j in k + 1..B {
+                for j in 0..B {
                     row[j] = madd::<FMA>(-l, pivot_row[j], row[j]);
                 }
+                row[k] = l;
             }
         }
         Ok(())
@@ -464,8 +481,11 @@ impl<K: BlockOps> Thomas<K> {
     fn factorize_impl(&mut self, gamma: f64, values: &[f64], gather: &TriGather) -> Result<(), BlockFailure> {
         let bs = self.ops.bs();
         for i in 0..self.n_blocks {
-            for b in &mut self.blocks[3 * i..3 * i + 3] {
-                K::flat_mut(b).fill(0.0);
+            let holes = gather.holes[i];
+            for (b, block) in self.blocks[3 * i..3 * i + 3].iter_mut().enumerate() {
+                if holes & 1 << b != 0 {
+                    K::flat_mut(block).fill(0.0);
+                }
             }
             K::scatter(&mut self.blocks, gamma, values, gather.row(i));
             let d = K::flat_mut(&mut self.blocks[3 * i + 1]);
@@ -509,13 +529,28 @@ impl<K: BlockOps> Thomas<K> {
     }
 }
 
-/// Runs `f` compiled with AVX2 and FMA enabled; everything `f` inlines (the fixed kernels
-/// are `inline(always)`) is compiled for them too. Only called for kernels that
-/// [`new_core`] chose after detecting both features.
+// The entry points compiled with AVX2 and FMA enabled; everything they inline (the
+// algorithm and the fixed kernels are `inline(always)`) is compiled for them too. They are
+// methods rather than a wrapper taking a closure: a closure LLVM chose not to inline was
+// compiled without the features, and `mul_add` in it became a call to the software `fma`
+// (seen once while changing the kernels: 16× slower). Only called for kernels that
+// [`new_core`] chose after detecting both features.
 #[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-unsafe fn with_avx2_fma<R>(f: impl FnOnce() -> R) -> R {
-    f()
+impl<K: BlockOps> Thomas<K> {
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn factorize_avx2_fma(
+        &mut self,
+        gamma: f64,
+        values: &[f64],
+        gather: &TriGather,
+    ) -> Result<(), BlockFailure> {
+        self.factorize_impl(gamma, values, gather)
+    }
+
+    #[target_feature(enable = "avx2,fma")]
+    unsafe fn solve_avx2_fma(&mut self, first_nonzero: usize, x: &mut [f64]) {
+        self.solve_impl(first_nonzero, x)
+    }
 }
 
 impl<K: BlockOps> ThomasCore for Thomas<K> {
@@ -527,7 +562,7 @@ impl<K: BlockOps> ThomasCore for Thomas<K> {
         #[cfg(target_arch = "x86_64")]
         if K::AVX2_FMA {
             // SAFETY: `AVX2_FMA` kernels are only built by `new_core` on a CPU with both.
-            return unsafe { with_avx2_fma(|| self.factorize_impl(gamma, values, gather)) };
+            return unsafe { self.factorize_avx2_fma(gamma, values, gather) };
         }
         self.factorize_impl(gamma, values, gather)
     }
@@ -536,7 +571,7 @@ impl<K: BlockOps> ThomasCore for Thomas<K> {
         #[cfg(target_arch = "x86_64")]
         if K::AVX2_FMA {
             // SAFETY: as in `factorize`.
-            return unsafe { with_avx2_fma(|| self.solve_impl(first_nonzero, x)) };
+            return unsafe { self.solve_avx2_fma(first_nonzero, x) };
         }
         self.solve_impl(first_nonzero, x)
     }
@@ -602,7 +637,7 @@ mod tests {
                 }
             }
         }
-        (m, TriGather::new(nb, &slots), j_values)
+        (m, TriGather::new(nb, bs, &slots), j_values)
     }
 
     #[test]
@@ -660,6 +695,50 @@ mod tests {
         }
     }
 
+    /// A block the pattern does not fill holds the previous factorization's fill-in until
+    /// it is cleared: refactorizing with new values must give the new system's solution.
+    #[test]
+    fn refactorization_clears_blocks_the_pattern_leaves_open() {
+        let (bs, nb) = (4, 5);
+        let mut rng = XorShift64::new(23);
+        let (m_dense, _, _) = random_system(bs, nb, &mut rng);
+        let n = bs * nb;
+        // Keep the diagonal blocks dense and one entry of each off-diagonal block.
+        let keep = |i: usize, j: usize| i / bs == j / bs || (i % bs == 0 && j % bs == 1);
+        let (mut slots, mut entries) = (Vec::new(), Vec::new());
+        let mut m = vec![0.0; n * n];
+        for i in 0..n {
+            for j in 0..n {
+                if (i / bs).abs_diff(j / bs) <= 1 && keep(i, j) {
+                    let slot = TriSlot {
+                        csr: slots.len() as u32,
+                        block: block_index(i / bs, j / bs) as u32,
+                        offset: ((i % bs) * bs + j % bs) as u32,
+                    };
+                    slots.push((slot, i / bs));
+                    entries.push((i, j));
+                    m[i * n + j] = m_dense[i * n + j];
+                }
+            }
+        }
+        let gather = TriGather::new(nb, bs, &slots);
+        // γ = 1: J = I − M.
+        let values_of =
+            |m: &[f64]| -> Vec<f64> { entries.iter().map(|&(i, j)| f64::from(i == j) - m[i * n + j]).collect() };
+        for force_heap in [false, true] {
+            let mut core = new_core(bs, nb, force_heap);
+            core.factorize(1.0, &values_of(&m), &gather).unwrap();
+            // New values in the same pattern.
+            let m2: Vec<f64> = m.iter().map(|&v| if v != 0.0 { v * 1.5 } else { 0.0 }).collect();
+            core.factorize(1.0, &values_of(&m2), &gather).unwrap();
+            let x: Vec<f64> = (0..n).map(|_| rng.symmetric()).collect();
+            let mut y: Vec<f64> = (0..n).map(|i| (0..n).map(|j| m2[i * n + j] * x[j]).sum()).collect();
+            core.solve(&mut y);
+            let err = y.iter().zip(&x).fold(0.0f64, |e, (a, b)| e.max((a - b).abs()));
+            assert!(err < 1e-9, "heap {force_heap}: error {err:e}");
+        }
+    }
+
     #[test]
     fn zero_block_is_singular() {
         for force_heap in [false, true] {
@@ -671,7 +750,7 @@ mod tests {
                     (TriSlot { csr: i, block: block_index(b, b) as u32, offset: (i % 3) * 4 }, b)
                 })
                 .collect();
-            let gather = TriGather::new(2, &slots);
+            let gather = TriGather::new(2, 3, &slots);
             assert_eq!(core.factorize(0.5, &[2.0; 6], &gather), Err(BlockFailure::Singular { row: 0, pivot: 0.0 }));
             assert_eq!(core.factorize(0.5, &[f64::INFINITY; 6], &gather), Err(BlockFailure::NotFinite));
         }

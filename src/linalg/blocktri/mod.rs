@@ -259,7 +259,7 @@ pub(crate) fn classify_entries(
         };
         slots.push((slot, bi));
     }
-    Ok((TriGather::new(n_blocks, &slots), outside))
+    Ok((TriGather::new(n_blocks, bs, &slots), outside))
 }
 
 /// Assembles `I − γJ` into `core` and factorizes it, with the errors in the numbering of
