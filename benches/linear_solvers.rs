@@ -1,8 +1,10 @@
 //! Factorize and solve times of the Engine linear solvers (issue 3's targets):
 //! chains of N bodies with 13 states (N = 10 … 10,000), a ring of 20 bodies, 2D net meshes
 //! (10×10 … 50×50 nodes of 6 states), the bs = 13 fixed-size kernel against the heap path,
-//! and the solver `auto` picks on each topology. `tools/bench_summary.py` turns criterion's
-//! estimates into the README table and the target ratios.
+//! the solver `auto` picks on each topology, and a plain scaled copy of the chain's
+//! Jacobian values at N = 1,000 and 10,000 (the memory side of the growth target).
+//! `tools/bench_summary.py` turns criterion's estimates into the README table and the
+//! target ratios.
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use fhsim::linalg::band::{BandParams, BandSolver};
@@ -118,6 +120,29 @@ fn meshes(c: &mut Criterion) {
     }
 }
 
+/// A scaled copy `dst = −γ·src` of as many values as the bs = 13 chain's Jacobian has at
+/// N = 1,000 and N = 10,000 (what a block Thomas factorization reads, and about what it
+/// writes): how this machine's memory alone grows between the two sizes the growth target
+/// compares.
+fn memory(c: &mut Criterion) {
+    let mut g = c.benchmark_group("memory");
+    g.measurement_time(Duration::from_secs(3)).sample_size(20);
+    for n in [1000, 10_000] {
+        let nnz = testing::chain(n, 13, true).pattern.nnz();
+        let src: Vec<f64> = (0..nnz).map(|i| i as f64).collect();
+        let mut dst = vec![0.0; nnz];
+        g.bench_function(BenchmarkId::new("copy/scaled", format!("N={n}")), |b| {
+            b.iter(|| {
+                for (d, s) in dst.iter_mut().zip(&src) {
+                    *d = -GAMMA * s;
+                }
+                std::hint::black_box(&mut dst);
+            })
+        });
+    }
+    g.finish();
+}
+
 fn config() -> Criterion {
     Criterion::default()
         .sample_size(10)
@@ -126,5 +151,5 @@ fn config() -> Criterion {
         .without_plots()
 }
 
-criterion_group! { name = benches; config = config(); targets = chains, ring, meshes }
+criterion_group! { name = benches; config = config(); targets = chains, ring, meshes, memory }
 criterion_main!(benches);

@@ -74,6 +74,9 @@ def main():
         a, b = t("chain_bs13", s, "N=1000"), t("chain_bs13", s, "N=10000")
         if a and b:
             print(f"- {s} factorize time(N=10000)/time(N=1000): {b / a:.1f} (target 8..12)")
+    a, b = t("memory", "scaled", "N=1000", "copy"), t("memory", "scaled", "N=10000", "copy")
+    if a and b:
+        print(f"- scaled copy of the chain's Jacobian values, time(N=10000)/time(N=1000): {b / a:.1f} (memory alone)")
     for lbl in ("30x30", "50x50"):
         nd, co = t("net_mesh_6dof", "sparse_nd", lbl), t("net_mesh_6dof", "sparse_colamd", lbl)
         if nd and co:
