@@ -8,6 +8,11 @@ fn fhsim(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_fhsim")).args(args).output().expect("run fhsim")
 }
 
+/// `fhsim run FILE -o DIR --stats STATS --quiet`.
+fn run_with_stats(file: &Path, dir: &Path, stats: &Path) -> Output {
+    fhsim(&["run", file.to_str().unwrap(), "-o", dir.to_str().unwrap(), "--stats", stats.to_str().unwrap(), "--quiet"])
+}
+
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
 }
@@ -67,15 +72,7 @@ fn bad_input_suite_reports_line_and_column() {
 fn quickstart_runs_and_writes_csv_and_stats() {
     let out_dir = temp_dir("quickstart");
     let stats = out_dir.join("stats.json");
-    let out = fhsim(&[
-        "run",
-        root().join("fixtures/quickstart.xml").to_str().unwrap(),
-        "-o",
-        out_dir.to_str().unwrap(),
-        "--stats",
-        stats.to_str().unwrap(),
-        "--quiet",
-    ]);
+    let out = run_with_stats(&root().join("fixtures/quickstart.xml"), &out_dir, &stats);
     assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
     let csv = std::fs::read_to_string(out_dir.join("positions.csv")).unwrap();
     let mut lines = csv.lines();
@@ -213,15 +210,7 @@ fn solver_failure_exits_1_and_keeps_the_output_so_far() {
     )
     .unwrap();
     let stats = dir.join("stats.json");
-    let out = fhsim(&[
-        "run",
-        file.to_str().unwrap(),
-        "-o",
-        dir.to_str().unwrap(),
-        "--stats",
-        stats.to_str().unwrap(),
-        "--quiet",
-    ]);
+    let out = run_with_stats(&file, &dir, &stats);
     assert_eq!(out.status.code(), Some(1), "{}", String::from_utf8_lossy(&out.stderr));
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stderr.contains("integration failed at t = 0.9"), "{stderr}");
