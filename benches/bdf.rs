@@ -1,6 +1,6 @@
-//! Method="BDF" on the anchors' reference problems (fixtures/bdf/), integration only: the
+//! Method="BDF" on the reference problems of the CVODE 6.4.1 reference runs (fixtures/bdf/), integration only: the
 //! simulation is built outside the timed part, so the times compare with CVODE's solve
-//! times from `../shared/anchors` (`cvode_anchor --problem … --reps 5`, run back to back).
+//! times from the CVODE 6.4.1 reference runs' harness (`fixtures/reference_runs/README.md`; `cvode_anchor --problem … --reps 5`, run back to back).
 
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
 use fhsim::config;

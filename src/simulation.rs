@@ -400,7 +400,7 @@ fn build_bdf(
                         build_engine_solver(&SolverChoice::Component, &structure).map_err(ty_err)?.solver,
                     ),
                     Preconditioner::Auto => {
-                        // The seed: the structural preconditioner of the resolved solver type
+                        // As the FhSim 3.1 manual says: the structural preconditioner of the resolved solver type
                         // when it has one, otherwise the Jacobi diagonal.
                         let sel = select(&structure);
                         let structural = match sel.solver {

@@ -1,6 +1,6 @@
-//! Method="BDF" on the reference problems of `../shared/anchors/` (fixtures/bdf/), against
+//! Method="BDF" on the reference problems of the CVODE 6.4.1 reference runs (fixtures/bdf/, fixtures/reference_runs/), against
 //! the reference final states (fixtures/bdf/refs/, copied from the anchors) and CVODE 6.4.1's
-//! counts on the same problems and tolerances (anchors/results.md, rtol 1e-6 / atol 1e-10
+//! counts on the same problems and tolerances (fixtures/reference_runs/results.md, rtol 1e-6 / atol 1e-10
 //! unless noted).
 
 mod common;
@@ -31,7 +31,7 @@ fn run(text: &str) -> Run {
     }
 }
 
-/// The anchors' reference final state; the chain's z components flipped (NED).
+/// The reference runs' final state; the chain's z components flipped (NED).
 fn reference(name: &str) -> Vec<f64> {
     let text = std::fs::read_to_string(format!("{}/fixtures/bdf/refs/{name}.txt", env!("CARGO_MANIFEST_DIR"))).unwrap();
     let v: Vec<f64> = text
@@ -46,7 +46,7 @@ fn reference(name: &str) -> Vec<f64> {
     }
 }
 
-/// (scd, mescd) as the anchors define them.
+/// (scd, mescd) as the CVODE 6.4.1 reference runs define them.
 fn digits(x: &[f64], r: &[f64], atol: &[f64], rtol: f64) -> (f64, f64) {
     let rel = x.iter().zip(r).filter(|(_, r)| **r != 0.0).map(|(x, r)| (x - r).abs() / r.abs()).fold(0.0, f64::max);
     let mixed = x.iter().zip(r).zip(atol).map(|((x, r), a)| (x - r).abs() / (a / rtol + r.abs())).fold(0.0, f64::max);
@@ -134,7 +134,7 @@ fn every_maximum_order_succeeds() {
 
 /// Dense, band and sparse storage hold the same Jacobian, so under the same linear solver
 /// they give the same trajectory: dense = band under the direct solvers, dense = sparse under
-/// SPGMR (sparse storage goes with SPGMR only, the seed's validity table).
+/// SPGMR (sparse storage goes with SPGMR only, the FhSim 3.1 manual's validity table).
 #[test]
 fn jacobian_storage_does_not_change_the_trajectory() {
     let band = run(&fixture("brusselator1d"));
@@ -229,7 +229,7 @@ fn structured_preconditioner_makes_spgmr_converge_in_about_one_iteration() {
 #[test]
 fn difference_quotient_runs_reproduce_cvode_exactly() {
     // Through the whole XML pipeline with CVODE's difference-quotient Jacobian (so the
-    // Jacobian's round-off is CVODE's too): every counter of anchors/results.md's DQ rows,
+    // Jacobian's round-off is CVODE's too): every counter of fixtures/reference_runs/results.md's DQ rows,
     // (steps, nfe, nfe_ls, nje, nlu, nni, ncfn, netf).
     let cases = [
         (

@@ -33,12 +33,14 @@ fn chain_input(n: usize) -> String {
     s
 }
 
-/// Peak resident memory of this process in MB (Linux), if known.
-fn peak_rss_mb() -> Option<f64> {
-    let status = std::fs::read_to_string("/proc/self/status").ok()?;
-    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
-    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kb / 1024.0)
+/// Peak resident memory of this process in MB, from Linux's `/proc/self/status`; a
+/// missing or unreadable entry fails the test rather than skipping the memory check.
+#[cfg(target_os = "linux")]
+fn peak_rss_mb() -> f64 {
+    let status = std::fs::read_to_string("/proc/self/status").expect("/proc/self/status");
+    let line = status.lines().find(|l| l.starts_with("VmHWM:")).expect("VmHWM in /proc/self/status");
+    let kb: f64 = line.split_whitespace().nth(1).and_then(|v| v.parse().ok()).expect("VmHWM value in kB");
+    kb / 1024.0
 }
 
 #[test]
@@ -52,8 +54,10 @@ fn ten_thousand_masses_with_block_tridiagonal() {
     // offset) and down by gravity; everything stays finite and moves.
     let x = &out[1].1;
     assert!(x.iter().all(|v| v.is_finite()));
-    if let Some(mb) = peak_rss_mb() {
-        // A dense 60,000² Jacobian alone would need 28.8 GB.
+    // A dense 60,000² Jacobian alone would need 28.8 GB.
+    #[cfg(target_os = "linux")]
+    {
+        let mb = peak_rss_mb();
         assert!(mb < 500.0, "peak memory {mb:.0} MB");
     }
 }

@@ -1,6 +1,6 @@
 //! Every Engine linear solver, inside full BackwardEuler_i runs on every topology it
 //! accepts, reproduces the dense-LU trajectory to 1e-9; the topologies it does not accept
-//! are clear errors; and `auto` picks the seed's solver for each topology.
+//! are clear errors; and `auto` picks the FhSim 3.1 manual's solver for each topology.
 
 mod common;
 

@@ -1,9 +1,9 @@
 #!/usr/bin/env python3
-"""Writes fixtures/bdf/*.xml: the reference problems of ../shared/anchors/README.md as
+"""Writes fixtures/bdf/*.xml: the reference problems of fixtures/reference_runs/README.md as
 `Equations` objects (python3 tools/gen_bdf_fixtures.py).
 
 The chain is written North-East-Down (gravity along +z), so its z components are the
-negatives of the anchors' z-up reference.
+negatives of the reference runs' z-up reference.
 """
 import os
 
@@ -35,7 +35,7 @@ def doc(objects, t_end, jac, ls, rtol, atol, extra="", per_state_atol="", output
 
 
 def robertson():
-    # The operation order of the anchors' problems.c (y2' = -f1 - f3 conserves the sum),
+    # The operation order of the reference runs' problems.c (y2' = -f1 - f3 conserves the sum),
     # so that the round-off, and with it CVODE's step sequence, is the same.
     return """    <Lib LibName="base" SimObject="Equations" Name="rober">
       <State Name="y1" Initial="1" Rate="-0.04*y1 + 1e4*y2*y3"/>
@@ -123,7 +123,7 @@ def write(name, text):
 
 
 if __name__ == "__main__":
-    # One output, at t_final, as the anchors' protocol (one CVode call with the stop time).
+    # One output, at t_final, as the reference runs' protocol (one CVode call with the stop time).
     write("robertson.xml", doc(robertson(), "4e10", "dense", "DENSE", "1e-6", "1e-10", output="robertson.csv"))
     write(
         "robertson_classic.xml",

@@ -2,7 +2,7 @@
 """Generate src/config/butcher_names.rs from the ARKODE Butcher-table data.
 
 Usage: python3 tools/gen_butcher_names.py [TABLES_JSON] [OUTPUT_RS]
-Defaults: ../shared/butcher/tables.json (relative to the crate root) and
+Defaults: fixtures/butcher/tables.json (relative to the crate root) and
 src/config/butcher_names.rs. Standard library only.
 
 The names, stage counts and orders are SUNDIALS v7.5.0 data (BSD-3-Clause, see
@@ -33,9 +33,7 @@ def literal(ty, fields):
 
 
 def main():
-    src = sys.argv[1] if len(sys.argv) > 1 else os.path.join(ROOT, "..", "shared", "butcher", "tables.json")
-    if not os.path.exists(src):
-        src = "/work/shared/butcher/tables.json"
+    src = sys.argv[1] if len(sys.argv) > 1 else os.path.join(ROOT, "fixtures", "butcher", "tables.json")
     out = sys.argv[2] if len(sys.argv) > 2 else os.path.join(ROOT, "src", "config", "butcher_names.rs")
     with open(src, encoding="utf-8") as f:
         data = json.load(f)

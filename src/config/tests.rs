@@ -253,7 +253,7 @@ fn sundials_extra_values_are_typed() {
 
 #[test]
 fn generated_butcher_names_match_the_seed_table() {
-    // The seed lists 27 DIRK tables; SUNDIALS v7.5.0 ships 27 ERK tables and 6 ARK pairs.
+    // The FhSim 3.1 manual lists 27 DIRK tables; SUNDIALS v7.5.0 ships 27 ERK tables and 6 ARK pairs.
     assert_eq!(butcher_names::DIRK_TABLES.len(), 27);
     assert_eq!(butcher_names::ERK_TABLES.len(), 27);
     assert_eq!(butcher_names::ARK_PAIRS.len(), 6);

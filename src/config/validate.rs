@@ -1,5 +1,5 @@
 //! Rules that span several elements of `<Integrator>`: the backend of the method decides what
-//! `<Jacobian>`, `<LinearSolver>`, `<Newton>` and `<SundialsExtra>` mean, and the seed's
+//! `<Jacobian>`, `<LinearSolver>`, `<Newton>` and `<SundialsExtra>` mean, and the FhSim 3.1 manual's
 //! `<Jacobian Type>`/`<LinearSolver Type>` table says which pairs are valid.
 
 use super::diag::Ctx;
@@ -212,7 +212,7 @@ fn preconditioner_keyword(p: Preconditioner) -> &'static str {
     }
 }
 
-/// The seed's note for an invalid (`<Jacobian Type>`, resolved `<LinearSolver Type>`) pair;
+/// The FhSim 3.1 manual's note (section "Valid <Jacobian Type> / <LinearSolver Type> combinations") for an invalid (`<Jacobian Type>`, resolved `<LinearSolver Type>`) pair;
 /// `None` for the five valid pairs.
 fn table_note(jac: JacobianType, ls: LinearSolverType) -> Option<&'static str> {
     use JacobianType as J;

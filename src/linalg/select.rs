@@ -1,4 +1,4 @@
-//! `Type="auto"`: the seed's nine-priority linear-solver selection, computed once from the
+//! `Type="auto"`: the FhSim 3.1 manual's nine-priority (section "Automatic Selection") linear-solver selection, computed once from the
 //! cached sparsity pattern and the SimObject graph.
 //!
 //! | rule | condition | solver |

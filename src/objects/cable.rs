@@ -285,7 +285,7 @@ mod tests {
         let interior_nnz: usize = (12..18).map(|i| p.row(i).len()).sum();
         assert_eq!(interior_nnz, 3 + 3 * 3 * 4);
         let (lo, up) = p.bandwidths();
-        // As the anchors' chain: row vz_i → column x_{i−1}, row vx_i → column vx_{i+1}.
+        // As the chain of the CVODE 6.4.1 reference runs: row vz_i → column x_{i−1}, row vx_i → column vx_{i+1}.
         assert_eq!((lo, up), (11, 6));
     }
 

@@ -11,7 +11,7 @@
 //!   ∂F_a/∂v_b = c I                                              ∂F_a/∂v_a = −c I
 //! ```
 //!
-//! (the isotropic dashpot of the anchors' `chain` problem, `/work/shared/anchors/README.md`).
+//! (the isotropic dashpot of `chain` problem of the CVODE 6.4.1 reference runs).
 //!
 //! Short links: with `L0 > 0` the direction `d/L` is undefined at `L = 0` and `K` grows like
 //! `k L0/L`. Below `L_min = MIN_LENGTH_FRACTION · L0` the law uses `L_min` in place of `L` in

@@ -186,7 +186,7 @@ pub enum BdfPrecond {
 pub enum BdfLinear {
     Direct(Box<dyn LinearSolver>),
     /// SUNDIALS' SPGMR (modified Gram–Schmidt, no restarts) with Krylov dimension `maxl`
-    /// (CVODE's default 5) and the preconditioner on `side` (the anchors use `Left`).
+    /// (CVODE's default 5) and the preconditioner on `side` (the CVODE 6.4.1 reference runs use `Left`).
     Spgmr {
         maxl: usize,
         side: PrecSide,
@@ -1337,7 +1337,7 @@ impl Core {
             }
         } else {
             // Matrix-free: the preconditioner setup decides about J (cvLsPSetup with
-            // jok = !jbad). Jacobi, like the anchors' psetup, re-reads the diagonal every
+            // jok = !jbad). Jacobi, like the reference runs' psetup, re-reads the diagonal every
             // time and reports jcur = true.
             let refresh = jbad || jacobi;
             if refresh {
@@ -1847,7 +1847,7 @@ impl Integrator for Bdf {
             lin_setups: c.nsetups,
             newton_iters: c.nni,
             // SUNDIALS 6.4.1's CVodeGetNumNonlinSolvConvFails (nnf): failed solves plus the
-            // bad-Jacobian retries inside them; the anchors' ncfn.
+            // bad-Jacobian retries inside them; CVODE's ncfn in the reference runs.
             newton_conv_fails: self.nls_conv_fails(),
             err_test_fails: c.netf,
             lin_iters: c.nli,

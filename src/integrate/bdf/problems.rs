@@ -1,7 +1,7 @@
-//! The anchors' reference problems (`shared/anchors/README.md`, `src/problems.c`) as
+//! The reference problems of the CVODE 6.4.1 reference runs (`fixtures/reference_runs/README.md`, their `src/problems.c`) as
 //! hand-written [`OdeSystem`]s with analytical Jacobians, for tests and benches:
 //! Robertson, Van der Pol μ = 1000, the 1-D Brusselator (N = 500, interleaved, band 2/2)
-//! and the 200-node hanging chain (written z-up like the anchors).
+//! and the 200-node hanging chain (written z-up like the CVODE 6.4.1 reference runs).
 
 use crate::integrate::{JacobianStorage, OdeSystem, RhsError};
 use crate::linalg::{CsrPattern, SystemStructure};
@@ -197,7 +197,7 @@ impl OdeSystem for Brusselator {
 type Mat3 = [[f64; 3]; 3];
 
 /// Hanging spring–mass chain (K nodes, 6 states each), z-up with gravity along −z as in the
-/// anchors; block-tridiagonal Jacobian (pattern: full 6×6 blocks), band ml = 11, mu = 6
+/// reference runs; block-tridiagonal Jacobian (pattern: full 6×6 blocks), band ml = 11, mu = 6
 /// for the exact structure; t_final = 10.
 pub struct Chain {
     structure: SystemStructure,
@@ -264,7 +264,7 @@ impl Chain {
         }
     }
 
-    /// Add F_ab (the force on a from the link to b) to `f`, with the anchors' operation
+    /// Add F_ab (the force on a from the link to b) to `f`, with the reference runs' operation
     /// order (`chain_link_force` in problems.c), so that round-off matches.
     fn add_link_force(&self, y: &[f64], a: isize, b: isize, f: &mut [f64; 3]) {
         let (pa, pb, wa, wb) = (Self::pos(y, a), Self::pos(y, b), Self::vel(y, a), Self::vel(y, b));

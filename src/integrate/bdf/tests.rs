@@ -1,5 +1,5 @@
-//! BDF tests: the anchors' reference problems against CVODE 6.4.1's numbers
-//! (`shared/anchors/results.md`), order of accuracy, analytical vs DQ Jacobians, fixed point.
+//! BDF tests: the reference problems of the CVODE 6.4.1 reference runs against CVODE 6.4.1's numbers
+//! (`fixtures/reference_runs/results.md`), order of accuracy, analytical vs DQ Jacobians, fixed point.
 
 use super::problems::{Brusselator, Chain, Robertson, VanDerPol};
 use super::*;
@@ -8,19 +8,23 @@ use crate::linalg::dense::DenseSolver;
 use crate::linalg::krylov::PrecSide;
 use crate::linalg::{CsrPattern, SystemStructure};
 
-const REFS: &str = "/work/shared/anchors/refs";
+/// The reference final states of the CVODE 6.4.1 reference runs, kept in the repository.
+const REFS: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/fixtures/bdf/refs");
 
-fn read_ref(name: &str) -> Option<Vec<f64>> {
-    let text = std::fs::read_to_string(format!("{REFS}/{name}.txt")).ok()?;
-    Some(
-        text.lines()
-            .filter(|l| !l.starts_with('#') && !l.trim().is_empty())
-            .map(|l| l.trim().parse().unwrap())
-            .collect(),
-    )
+/// A reference final state; a missing or unreadable file fails the test.
+fn read_ref(name: &str) -> Vec<f64> {
+    let path = format!("{REFS}/{name}.txt");
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("reference {path}: {e}"));
+    let values: Vec<f64> = text
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.trim().is_empty())
+        .map(|l| l.trim().parse().unwrap_or_else(|e| panic!("reference {path}: {l:?}: {e}")))
+        .collect();
+    assert!(!values.is_empty(), "reference {path} holds no values");
+    values
 }
 
-/// (scd, mescd) as the anchors define them.
+/// (scd, mescd) as the CVODE 6.4.1 reference runs define them.
 fn digits(y: &[f64], r: &[f64], rtol: f64, atol: &[f64]) -> (f64, f64) {
     let mut rel: f64 = 0.0;
     let mut mixed: f64 = 0.0;
@@ -131,10 +135,7 @@ fn rob_atol4() -> AbsTol {
 
 #[test]
 fn robertson_matches_cvode() {
-    let Some(r) = read_ref("robertson") else {
-        println!("skipped: {REFS}/robertson.txt is missing");
-        return;
-    };
+    let r = read_ref("robertson");
     for (label, o, c) in [
         ("robertson 1e-4 dense an", opts(1e-4, rob_atol4()), ROB_4),
         ("robertson 1e-6 dense an", opts(1e-6, AbsTol::Scalar(1e-10)), ROB_6),
@@ -151,10 +152,7 @@ fn robertson_matches_cvode() {
 
 #[test]
 fn van_der_pol_matches_cvode() {
-    let Some(r) = read_ref("vdp1000") else {
-        println!("skipped: {REFS}/vdp1000.txt is missing");
-        return;
-    };
+    let r = read_ref("vdp1000");
     let label = "vdp1000 1e-6 dense an";
     let run = run_case(
         label,
@@ -173,10 +171,7 @@ fn van_der_pol_matches_cvode() {
 
 #[test]
 fn dq_dense_jacobian_runs_match_cvode_dq_rows() {
-    let (Some(rr), Some(rv)) = (read_ref("robertson"), read_ref("vdp1000")) else {
-        println!("skipped: references missing");
-        return;
-    };
+    let (rr, rv) = (read_ref("robertson"), read_ref("vdp1000"));
     let dq = |mut o: BdfOptions| {
         o.jacobian = JacobianSource::DqDense;
         o
@@ -216,10 +211,7 @@ fn dq_dense_jacobian_runs_match_cvode_dq_rows() {
 
 #[test]
 fn max_order_1_to_5_succeeds() {
-    let (Some(rr), Some(rv)) = (read_ref("robertson"), read_ref("vdp1000")) else {
-        println!("skipped: references missing");
-        return;
-    };
+    let (rr, rv) = (read_ref("robertson"), read_ref("vdp1000"));
     for q in 1..=5 {
         let mut o = opts(1e-6, AbsTol::Scalar(1e-10));
         o.max_order = q;
@@ -246,10 +238,7 @@ fn max_order_1_to_5_succeeds() {
 
 #[test]
 fn brusselator_dense_matches_cvode() {
-    let Some(r) = read_ref("brusselator1d") else {
-        println!("skipped: {REFS}/brusselator1d.txt is missing");
-        return;
-    };
+    let r = read_ref("brusselator1d");
     let mut sys = Brusselator::new(500);
     let y0 = sys.y0();
     let label = "brusselator1d 1e-6 dense an";
@@ -284,10 +273,7 @@ fn brusselator_dense_matches_cvode() {
 
 #[test]
 fn chain_dense_matches_cvode() {
-    let Some(r) = read_ref("chain") else {
-        println!("skipped: {REFS}/chain.txt is missing");
-        return;
-    };
+    let r = read_ref("chain");
     let mut sys = Chain::new(200);
     let y0 = sys.y0();
     let label = "chain 1e-6 dense an";
@@ -582,14 +568,11 @@ fn assert_identical(label: &str, r: &Run, c: &Cvode) {
     assert!((r.scd - c.scd).abs() < 0.006 && (r.mescd - c.mescd).abs() < 0.006, "{label}: digits");
 }
 
-/// With SUNDIALS' dense LU (same round-off as the anchors' build), every counter of the
+/// With SUNDIALS' dense LU (same round-off as the CVODE 6.4.1 reference runs' build), every counter of the
 /// CVODE 6.4.1 runs is reproduced exactly, with analytical and DQ Jacobians.
 #[test]
 fn identical_to_cvode_with_sundials_lu() {
-    let (Some(rr), Some(rv)) = (read_ref("robertson"), read_ref("vdp1000")) else {
-        println!("skipped: references missing");
-        return;
-    };
+    let (rr, rv) = (read_ref("robertson"), read_ref("vdp1000"));
     let sdense = |n| BdfLinear::Direct(Box::new(SundialsDense::new(n)));
     let dq = |mut o: BdfOptions| {
         o.jacobian = JacobianSource::DqDense;
@@ -724,10 +707,7 @@ fn krylov_counts(s: &IntegratorStats) -> (u64, u64, u64, u64, u64, u64, u64, u64
 
 #[test]
 fn spgmr_brusselator_reproduces_cvode() {
-    let Some(r) = read_ref("brusselator1d") else {
-        println!("skipped: {REFS}/brusselator1d.txt is missing");
-        return;
-    };
+    let r = read_ref("brusselator1d");
     let mut sys = Brusselator::new(500);
     let y0 = sys.y0();
     let none = CvodeKrylov {
@@ -760,10 +740,7 @@ fn spgmr_brusselator_reproduces_cvode() {
 
 #[test]
 fn spgmr_chain_reproduces_cvode() {
-    let Some(r) = read_ref("chain") else {
-        println!("skipped: {REFS}/chain.txt is missing");
-        return;
-    };
+    let r = read_ref("chain");
     let mut sys = Chain::new(200);
     let y0 = sys.y0();
     let none = CvodeKrylov {

@@ -9,7 +9,7 @@
 //! ```
 //!
 //! The algorithm is written once ([`Thomas`]) over [`BlockOps`]; [`Fixed<B, FMA>`] stores blocks
-//! as stack arrays `[[f64; B]; B]` so the compiler sees every trip count (the seed's
+//! as stack arrays `[[f64; B]; B]` so the compiler sees every trip count (the FhSim 3.1 manual's
 //! `Eigen::Matrix<double, bs, bs>` kernels for bs 1–16), [`Heap`] stores heap blocks of a
 //! runtime size (its `MatrixXd` path). [`new_core`] is the one `match` that dispatches.
 
@@ -326,7 +326,7 @@ impl<const B: usize, const FMA: bool> BlockOps for Fixed<B, FMA> {
 
 /// Runtime block size: every block a separate heap allocation of `bs²` values, handled by
 /// faer's general dense kernels (its partial-pivoting LU, triangular solves and matmul), as
-/// the seed's `MatrixXd` / `PartialPivLU<MatrixXd>` path. Those are blocked and use the
+/// the FhSim 3.1 manual's `MatrixXd` / `PartialPivLU<MatrixXd>` path. Those are blocked and use the
 /// SIMD width detected at run time, which is what large blocks need; for small blocks
 /// their per-call overhead is what the fixed-size kernels avoid.
 pub(crate) struct Heap {

@@ -1,17 +1,17 @@
 //! `block_tridiagonal`: block Thomas on a detected block-tridiagonal partition.
 //!
-//! Detection follows the seed's four steps:
+//! Detection follows the FhSim 3.1 manual's four steps:
 //! 1. **object chain** (two or more stateful SimObjects) — the objects and their
 //!    port-Jacobian couplings form a path graph; walk it from an endpoint (the
 //!    lowest-numbered one). All objects must have the same size, which becomes the block
 //!    size; when the chain order differs from the state order the solver permutes the blocks.
-//! 2. **intra-object** (a single SimObject) — a uniform block size in state order. The seed scans for
+//! 2. **intra-object** (a single SimObject) — a uniform block size in state order. The FhSim 3.1 manual scans for
 //!    "the largest block size that divides the state count and matches the sparsity
 //!    pattern"; taken literally the largest is always `n` (one dense block), so we take the
 //!    *smallest* block size `bs ≤ 16` under which every entry lies in the block tridiagonal
 //!    band: block Thomas costs ∝ `n·bs²`, so the smallest valid size is the fastest, and the
 //!    cap keeps a 2D mesh (block tridiagonal only with one block per mesh row, whose size
-//!    grows with the mesh) out of this solver, as the seed routes meshes to `sparse`. When
+//!    grows with the mesh) out of this solver, as the FhSim 3.1 manual routes meshes to `sparse`. When
 //!    `bs` does not divide `n`, the last block is padded with identity rows.
 //! 3. the partition is validated against the CSR pattern;
 //! 4. otherwise [`StructureError::NotBlockTridiagonal`] names what broke it.
@@ -219,10 +219,10 @@ fn detect_intra_object(structure: &SystemStructure) -> Result<BlockPartition, St
     }
 }
 
-/// The seed's detection: the object chain for two or more stateful SimObjects, the
+/// The FhSim 3.1 manual's detection: the object chain for two or more stateful SimObjects, the
 /// intra-object scan for a single one, validated against the pattern. (The intra-object
 /// scan is not applied to several objects: independent groups laid out one after the other
-/// would pass it although they are no chain, and the seed routes them to `component`.)
+/// would pass it although they are no chain, and the FhSim 3.1 manual routes them to `component`.)
 pub fn detect_block_tridiagonal(structure: &SystemStructure) -> Result<BlockPartition, StructureError> {
     let found =
         if structure.objects.len() >= 2 { detect_object_chain(structure) } else { detect_intra_object(structure) };

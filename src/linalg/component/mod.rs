@@ -9,7 +9,7 @@
 //! which is itself bandwidth-reducing: a chain comes out in chain order, a ring or junction
 //! as a band of two or three objects per level.
 //!
-//! Per component the local solver is one of the seed's table:
+//! Per component the local solver is one of the FhSim 3.1 manual's solver table:
 //! - dense LU ([`DenseSolver`] on the CSR values), always for a single SimObject or
 //!   ≤ `dense_max` (64) states;
 //! - block Thomas when a correction-free block partition exists in the breadth-first
@@ -42,7 +42,7 @@ const SOLVER: &str = "component";
 pub struct ComponentParams {
     /// Use the runtime-size Thomas kernel in block-Thomas and Woodbury components.
     pub force_heap: bool,
-    /// Components of at most this many states use dense LU (the seed's 64).
+    /// Components of at most this many states use dense LU (the FhSim 3.1 manual's 64).
     pub dense_max: usize,
 }
 
@@ -209,11 +209,11 @@ impl LocalSystem {
     }
 }
 
-/// Per component, the local solvers of the seed's table that its sparsity allows — dense LU
+/// Per component, the local solvers of the FhSim 3.1 manual's solver table that its sparsity allows — dense LU
 /// (always, and alone for a single SimObject or ≤ `dense_max` states), block Thomas on a
 /// correction-free partition of the breadth-first layout (at least three blocks), and the
 /// Woodbury-corrected block Thomas in the breadth-first or the state-order layout — and,
-/// among those, the one with the lowest factorization cost estimate. (The seed only says
+/// among those, the one with the lowest factorization cost estimate. (The FhSim 3.1 manual only says
 /// which kinds may serve a component; picking by cost matters for rings: of 6-state bodies
 /// the breadth-first band with blocks of two bodies is 1.5× faster than the Woodbury path,
 /// of 13-state bodies the Woodbury path in ring order is 1.4× faster than that band.)

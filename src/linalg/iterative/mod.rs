@@ -48,7 +48,7 @@ pub struct IterativeParams {
     pub max_iter: usize,
     /// Relative residual ‖b − M x‖₂/‖b‖₂ to reach (default 1e-10).
     pub tol: f64,
-    /// GMRES Krylov dimension per cycle (default 30, the seed's `Restart`); BiCGSTAB
+    /// GMRES Krylov dimension per cycle (default 30, the FhSim 3.1 manual's `Restart`); BiCGSTAB
     /// ignores it.
     pub restart: usize,
     /// ILUT fill factor (default 2, see [`IlutParams`]).

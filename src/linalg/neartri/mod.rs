@@ -4,7 +4,7 @@
 //! `M = T + U Vᵀ`: `T` holds the three block diagonals; for every extra block `(i, j)`
 //! (`|i − j| > 1`) with entries, `U` gets that block `E_ij` of `M` at block row `i` and `V`
 //! the identity at block row `j`, so the correction rank is `k = bs × #extra blocks`
-//! (the seed's count). At factorization `Z = T⁻¹U` (k Thomas solves) and the LU of the
+//! (the FhSim 3.1 manual's count). At factorization `Z = T⁻¹U` (k Thomas solves) and the LU of the
 //! k×k capacitance matrix `S = I + VᵀZ`; a solve is
 //!
 //! ```text
@@ -14,7 +14,7 @@
 //! Detection works on the CSR pattern in state order: every block size 1–16 (and the
 //! common object size of a multi-object system) is tried, the extra blocks counted, and the
 //! partition with the lowest flop estimate (`woodbury_flops`) among the viable ones (the
-//! seed's rule `k < n/4`) is taken.
+//! FhSim 3.1 manual's rule `k < n/4`) is taken.
 
 use std::collections::HashSet;
 
@@ -52,7 +52,7 @@ pub(crate) fn woodbury_flops(n_blocks: usize, bs: usize, rank: usize) -> f64 {
     thomas_flops(n_blocks, bs) + 2.0 * 4.0 * k * n_blocks as f64 * (bs as f64).powi(2) + 2.0 / 3.0 * k.powi(3)
 }
 
-/// The seed's `DetectStructure`: the cheapest viable near-tridiagonal partition.
+/// The FhSim 3.1 manual's `DetectStructure`: the cheapest viable near-tridiagonal partition.
 pub fn detect_near_tridiagonal(structure: &SystemStructure) -> Result<NearTriStructure, StructureError> {
     let n = structure.n();
     if n == 0 {

@@ -1,6 +1,6 @@
 //! Reverse Cuthill–McKee: the bandwidth-reducing ordering of the `band` solver.
 //!
-//! As the seed describes it: per connected component of the symmetrized pattern,
+//! As the FhSim 3.1 manual describes it: per connected component of the symmetrized pattern,
 //! 1. a pseudo-peripheral start node by repeated breadth-first search (George & Liu,
 //!    "Computer Solution of Large Sparse Positive Definite Systems", 1981, SPARSPAK `FNROOT`),
 //! 2. a breadth-first (Cuthill–McKee) traversal that appends each node's unnumbered

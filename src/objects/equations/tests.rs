@@ -1,5 +1,5 @@
 //! Tests of `Equations` against independent references: direct Rust formulas, central
-//! differences, the Robertson Jacobian of the anchors, hand-derived dependency sets.
+//! differences, the Robertson Jacobian of the CVODE 6.4.1 reference runs, hand-derived dependency sets.
 
 use super::*;
 use crate::config::{Attr, Element, ObjectConfig, Span};
@@ -310,7 +310,7 @@ fn folded_terms_leave_the_pattern_and_cancelled_ones_stay() {
     assert_eq!(v, [0.0, 0.0]);
 }
 
-/// The anchors' Robertson problem (shared/anchors/README.md, problem a).
+/// The Robertson problem of the CVODE 6.4.1 reference runs (fixtures/reference_runs/README.md, problem a).
 const ROBERTSON: &[(&str, &[(&str, &str)])] = &[
     ("Parameter", &[("Name", "k1"), ("Value", "0.04")]),
     ("Parameter", &[("Name", "k2"), ("Value", "3e7")]),
