@@ -1,14 +1,17 @@
 //! The Engine method `BackwardEuler_i`: fixed-step implicit Euler,
 //! `x_{n+1} = x_n + h f(t_{n+1}, x_{n+1})`, solved by Newton on `(I − hJ) δ = −F`.
 //!
-//! The Jacobian and its factorization are reused across steps: J is refreshed when Newton
-//! converges slowly (contraction rate above 0.2) or fails, and the step is halved, never
-//! below `StepMin`, when it still fails. Steps are shortened to land exactly on every
-//! output time; after a halving the next step returns to `FixedStep`.
+//! The Newton matrix `I − hJ` comes from the linear-system layer every implicit method
+//! shares ([`LinearSystem`]), with its one Jacobian-reuse policy: the matrix is rebuilt when
+//! h changed by more than `dgmax` or after `msbp` steps, J is refreshed after `msbj` steps
+//! or when Newton failed with a stale J, and a step that still fails is halved, never below
+//! `StepMin`. Steps are shortened to land exactly on every output time; after a halving the
+//! next step returns to `FixedStep`.
 
+use super::linsys::{ConvFail, JacobianSource, LinearMethod, LinearSystem, Point, ReusePolicy};
 use super::nonlinear::Newton;
 use super::nonlinear::{ConvTest, NewtonParams, NlsError, NonlinearSystem, SysFail};
-use super::{FailReason, IntegrationError, Integrator, IntegratorStats, JacobianStorage, OdeSystem, RhsError};
+use super::{FailReason, IntegrationError, Integrator, IntegratorStats, OdeSystem, RhsError};
 use crate::linalg::LinearSolver;
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -34,8 +37,7 @@ impl BackwardEulerOptions {
 /// The Newton system of one implicit Euler step.
 struct Stage<'a> {
     sys: &'a mut dyn OdeSystem,
-    lin: &'a mut dyn LinearSolver,
-    jac: &'a mut JacobianStorage,
+    ls: &'a mut LinearSystem,
     /// x_n.
     x_n: &'a [f64],
     t1: f64,
@@ -43,43 +45,36 @@ struct Stage<'a> {
     /// Scratch: the iterate x_n + ycor, and f at it.
     x1: &'a mut [f64],
     f: &'a mut [f64],
-    jac_state: &'a mut JacState,
-    stats: &'a mut IntegratorStats,
+    /// Unit weights: the Engine's Newton test is in the max norm, not SUNDIALS' WRMS.
+    ewt: &'a [f64],
+    nst: u64,
+    convfail: ConvFail,
+    rhs_evals: &'a mut u64,
     tol: f64,
     prev_norm: f64,
     /// Set when the right-hand side was not finite (the step is then cut).
     rhs_failure: &'a mut Option<RhsError>,
 }
 
-/// A factorization at γ serves a step of h when they agree to this relative tolerance: the
-/// last step before an output time differs from `FixedStep` by rounding only.
-const SAME_GAMMA: f64 = 1e-8;
-
-/// Contraction rate ‖δ_m‖/‖δ_{m−1}‖ above which the Jacobian is refreshed for the next step.
-const SLOW_RATE: f64 = 0.2;
-
-#[derive(Clone, Copy, Debug, Default)]
-struct JacState {
-    /// J has been evaluated at least once.
-    have_jac: bool,
-    /// The factorization is of I − γJ at this γ (None: no valid factorization).
-    factored_gamma: Option<f64>,
-    /// Convergence was slow: refresh J before the next step.
-    refresh: bool,
-}
-
-impl JacState {
-    fn factored_at(&self, h: f64) -> bool {
-        self.factored_gamma.is_some_and(|g| (g - h).abs() <= SAME_GAMMA * h)
+impl Stage<'_> {
+    fn note_rhs_failure(&mut self) {
+        if let Some(e) = self.ls.take_rhs_fail() {
+            *self.rhs_failure = Some(e);
+        }
     }
 }
+
+/// The Engine's reuse policy: SUNDIALS' rules with its default frequencies (a Newton matrix
+/// rebuilt every 20 steps or when h changes by 20 %, J refreshed every 51 steps or after a
+/// failure with a stale J).
+const ENGINE_POLICY: ReusePolicy = ReusePolicy::ARKODE;
 
 impl NonlinearSystem for Stage<'_> {
     fn residual(&mut self, ycor: &[f64], r: &mut [f64]) -> Result<(), SysFail> {
         for ((x1, xn), y) in self.x1.iter_mut().zip(self.x_n).zip(ycor) {
             *x1 = xn + y;
         }
-        self.stats.rhs_evals += 1;
+        *self.rhs_evals += 1;
         if let Err(e) = self.sys.rhs(self.t1, self.x1, self.f) {
             let msg = e.to_string();
             *self.rhs_failure = Some(e);
@@ -92,25 +87,17 @@ impl NonlinearSystem for Stage<'_> {
     }
 
     fn lsetup(&mut self, jbad: bool) -> Result<bool, SysFail> {
-        let fresh = jbad || !self.jac_state.have_jac || self.jac_state.refresh;
-        if fresh {
-            self.sys.jacobian(self.t1, self.x1, self.jac).map_err(|e| SysFail::Recoverable(e.to_string()))?;
-            self.stats.jac_evals += 1;
-            self.jac_state.have_jac = true;
-            self.jac_state.refresh = false;
-        }
-        if fresh || !self.jac_state.factored_at(self.h) {
-            self.jac_state.factored_gamma = None;
-            self.stats.lin_setups += 1;
-            let view = self.jac.view(self.sys.structure());
-            self.lin.factorize(self.h, &view).map_err(|e| SysFail::Recoverable(e.to_string()))?;
-            self.jac_state.factored_gamma = Some(self.h);
-        }
-        Ok(fresh)
+        let p = Point { t: self.t1, y: self.x1, fy: self.f, ewt: self.ewt, h: self.h, gamma: self.h };
+        let r = self.ls.setup(self.sys, &p, self.nst, self.convfail, jbad);
+        self.note_rhs_failure();
+        r
     }
 
     fn lsolve(&mut self, b: &mut [f64]) -> Result<(), SysFail> {
-        self.lin.solve_in_place(b).map_err(|e| SysFail::Recoverable(e.to_string()))
+        let p = Point { t: self.t1, y: self.x1, fy: self.f, ewt: self.ewt, h: self.h, gamma: self.h };
+        let r = self.ls.solve(self.sys, &p, b, self.tol, 0);
+        self.note_rhs_failure();
+        r
     }
 
     fn conv_test(&mut self, m: usize, ycor: &[f64], delta: &[f64]) -> ConvTest {
@@ -124,14 +111,16 @@ impl NonlinearSystem for Stage<'_> {
         if dnorm <= self.tol * (1.0 + xnorm) {
             return ConvTest::Converged;
         }
-        if m > 0 && dnorm > SLOW_RATE * prev {
-            // Slow contraction: a stale Jacobian is the likely cause.
-            self.jac_state.refresh = true;
-            if dnorm > 2.0 * prev {
-                return ConvTest::Diverged;
-            }
+        // Growing corrections: the (possibly stale) matrix does not contract; the Newton
+        // solver retries once with a fresh J before the step is cut.
+        if m > 0 && dnorm > 2.0 * prev {
+            return ConvTest::Diverged;
         }
         ConvTest::Continue
+    }
+
+    fn has_lsetup(&self) -> bool {
+        self.ls.has_setup()
     }
 }
 
@@ -143,9 +132,8 @@ pub struct BackwardEuler {
     x1: Vec<f64>,
     f: Vec<f64>,
     ycor: Vec<f64>,
-    lin: Box<dyn LinearSolver>,
-    jac: JacobianStorage,
-    jac_state: JacState,
+    ewt: Vec<f64>,
+    ls: LinearSystem,
     newton: Newton,
     stats: IntegratorStats,
     rhs_failure: Option<RhsError>,
@@ -161,7 +149,8 @@ impl BackwardEuler {
         lin: Box<dyn LinearSolver>,
     ) -> Self {
         let n = sys.n_states();
-        let jac = JacobianStorage::new(sys.structure(), lin.needs_dense_jacobian());
+        let ls = LinearSystem::new(sys, LinearMethod::Direct(lin), JacobianSource::Analytical, ENGINE_POLICY, 0.05)
+            .expect("a direct solver with an analytical Jacobian is always a valid linear system");
         BackwardEuler {
             opts,
             t: t0,
@@ -170,9 +159,8 @@ impl BackwardEuler {
             x1: vec![0.0; n],
             f: vec![0.0; n],
             ycor: vec![0.0; n],
-            lin,
-            jac,
-            jac_state: JacState::default(),
+            ewt: vec![1.0; n],
+            ls,
             newton: Newton::new(n, NewtonParams { max_iters: opts.newton_max_iters }),
             stats: IntegratorStats::default(),
             rhs_failure: None,
@@ -184,21 +172,28 @@ impl BackwardEuler {
     }
 
     /// One implicit Euler step of size h from (t, x). On success x and t advance.
-    fn try_step(&mut self, sys: &mut dyn OdeSystem, h: f64) -> Result<(), NlsError> {
+    /// `first_attempt`: false on a retry after a failure (the setup is then due, and the
+    /// policy refreshes J).
+    fn try_step(&mut self, sys: &mut dyn OdeSystem, h: f64, first_attempt: bool) -> Result<(), NlsError> {
         self.ycor.fill(0.0);
         self.rhs_failure = None;
-        let call_lsetup = !self.jac_state.factored_at(h) || self.jac_state.refresh;
+        let nst = self.stats.steps;
+        if nst == 0 && first_attempt {
+            self.ls.set_gammap(h);
+        }
+        let call_lsetup = self.ls.setup_due(first_attempt, nst, h);
         let mut stage = Stage {
             sys,
-            lin: self.lin.as_mut(),
-            jac: &mut self.jac,
+            ls: &mut self.ls,
             x_n: &self.x,
             t1: self.t + h,
             h,
             x1: &mut self.x1,
             f: &mut self.f,
-            jac_state: &mut self.jac_state,
-            stats: &mut self.stats,
+            ewt: &self.ewt,
+            nst,
+            convfail: if first_attempt { ConvFail::NoFailures } else { ConvFail::Other },
+            rhs_evals: &mut self.stats.rhs_evals,
             tol: self.opts.newton_tol,
             prev_norm: f64::INFINITY,
             rhs_failure: &mut self.rhs_failure,
@@ -240,11 +235,12 @@ impl Integrator for BackwardEuler {
             if tout - self.t - h > eps && tout - self.t - h < 1e-3 * self.opts.h {
                 h = 0.5 * (tout - self.t);
             }
+            let mut first_attempt = true;
             loop {
                 if self.stats.steps >= self.opts.max_steps {
                     return Err(self.fail(FailReason::TooMuchWork { max_steps: self.opts.max_steps }));
                 }
-                match self.try_step(sys, h) {
+                match self.try_step(sys, h, first_attempt) {
                     Ok(()) => break,
                     Err(NlsError::Fatal(m)) => return Err(self.fail(FailReason::LinearSolver(m))),
                     Err(e) => {
@@ -258,8 +254,7 @@ impl Integrator for BackwardEuler {
                             return Err(self.fail(reason));
                         }
                         h = half;
-                        // A new γ: the next setup refactorizes, and refreshes J as well.
-                        self.jac_state.refresh = true;
+                        first_attempt = false;
                     }
                 }
             }
@@ -273,11 +268,16 @@ impl Integrator for BackwardEuler {
     }
 
     fn stats(&self) -> IntegratorStats {
-        let ls = self.lin.stats();
+        let ls = self.ls.stats();
+        let solver = self.ls.solver_stats();
         IntegratorStats {
-            lin_iters: ls.iterations,
-            lin_conv_fails: ls.conv_fails,
-            prec_solves: ls.prec_solves,
+            rhs_evals: self.stats.rhs_evals + ls.rhs_evals_dq,
+            rhs_evals_jac: ls.rhs_evals_dq,
+            jac_evals: ls.jac_evals,
+            lin_setups: ls.setups,
+            lin_iters: solver.iterations,
+            lin_conv_fails: solver.conv_fails,
+            prec_solves: solver.prec_solves,
             ..self.stats
         }
     }

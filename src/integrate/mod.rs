@@ -8,6 +8,7 @@ pub mod backward_euler;
 pub mod bdf;
 pub mod dq;
 pub mod engine;
+pub mod linsys;
 pub mod nonlinear;
 
 use crate::linalg::{DenseMat, Jacobian, SystemStructure};
@@ -41,6 +42,36 @@ impl JacobianStorage {
             }
         }
     }
+}
+
+/// Absolute tolerance: one value or one per state.
+#[derive(Clone, Debug, PartialEq)]
+pub enum AbsTol {
+    Scalar(f64),
+    Vector(Vec<f64>),
+}
+
+impl AbsTol {
+    /// One value per state; `None` when a vector has the wrong length.
+    pub fn per_state(&self, n: usize) -> Option<Vec<f64>> {
+        match self {
+            AbsTol::Scalar(a) => Some(vec![*a; n]),
+            AbsTol::Vector(v) => (v.len() == n).then(|| v.clone()),
+        }
+    }
+}
+
+/// SUNDIALS' error weights `w_i = 1/(rtol·|y_i| + atol_i)`; the first non-positive
+/// denominator is returned as `(index, value)`.
+pub fn error_weights(rtol: f64, atol: &[f64], y: &[f64], ewt: &mut [f64]) -> Result<(), (usize, f64)> {
+    for i in 0..y.len() {
+        let t = rtol * y[i].abs() + atol[i];
+        if t.is_nan() || t <= 0.0 {
+            return Err((i, t));
+        }
+        ewt[i] = 1.0 / t;
+    }
+    Ok(())
 }
 
 /// A right-hand side that could not be evaluated.

@@ -18,16 +18,14 @@ pub mod problems;
 #[cfg(test)]
 mod tests;
 
-use crate::integrate::dq::{wrms_norm, DqJacobian};
+use crate::integrate::dq::wrms_norm;
+use crate::integrate::linsys::{ConvFail, LinearSystem, Point, ReusePolicy};
+pub use crate::integrate::linsys::{JacobianSource, LinearMethod as BdfLinear, Preconditioner as BdfPrecond};
 use crate::integrate::nonlinear::{
     ConvTest, FixedPoint, FixedPointParams, Newton, NewtonParams, NlsError, NonlinearSystem, SysFail,
 };
-use crate::integrate::{
-    FailReason, IntegrationError, Integrator, IntegratorStats, JacobianStorage, OdeSystem, RhsError,
-};
-use crate::linalg::krylov::spgmr::{Spgmr, SpgmrParams};
-use crate::linalg::krylov::{LinOp, PrecSide, Precond};
-use crate::linalg::{newton_matrix_mul, LinearSolver, LinearSolverError};
+pub use crate::integrate::AbsTol;
+use crate::integrate::{FailReason, IntegrationError, Integrator, IntegratorStats, OdeSystem, RhsError};
 use thiserror::Error;
 
 // ---- constants of cvode.c / cvode_impl.h (SUNDIALS 6.4.1) ----
@@ -60,15 +58,6 @@ const ONEPSM: f64 = 1.000001;
 /// cvode_nls.c
 const CRDOWN: f64 = 0.3;
 const RDIV: f64 = 2.0;
-/// cvode_ls_impl.h: CVLS_DGMAX (dgmax_jbad), default msbj.
-const DGMAX_JBAD: f64 = 0.2;
-
-/// Absolute tolerance: one value or one per state.
-#[derive(Clone, Debug, PartialEq)]
-pub enum AbsTol {
-    Scalar(f64),
-    Vector(Vec<f64>),
-}
 
 /// The nonlinear iteration (`NonlinearSolver`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -76,22 +65,6 @@ pub enum NonlinearKind {
     #[default]
     Newton,
     FixedPoint,
-}
-
-/// Where J comes from.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
-pub enum JacobianSource {
-    /// `OdeSystem::jacobian` (CVodeSetJacFn).
-    #[default]
-    Analytical,
-    /// cvLsDenseDQJac.
-    DqDense,
-    /// cvLsBandDQJac with the given half-bandwidths.
-    DqBand { ml: usize, mu: usize },
-    /// Column-coloured DQ over the CSR pattern.
-    DqSparse,
-    /// No matrix (matrix-free SPGMR with DQ J·v).
-    None,
 }
 
 /// CVODE's optional inputs. `Default` gives SUNDIALS 6.4.1's defaults (except `max_steps`,
@@ -157,44 +130,6 @@ impl Default for BdfOptions {
     }
 }
 
-/// SUNLinSolSolve's return as cvLsSolve interprets it.
-#[derive(Clone, Copy, Debug, PartialEq)]
-struct KrylovOutcome {
-    iterations: usize,
-    status: KrylovStatus,
-}
-
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum KrylovStatus {
-    Success,
-    /// SUNLS_RES_REDUCED: the residual went down but not below the tolerance.
-    ResidualReduced,
-    /// SUNLS_CONV_FAIL, SUNLS_QRFACT_FAIL or a recoverable operator failure.
-    Failed,
-}
-
-/// The preconditioner of SPGMR.
-pub enum BdfPrecond {
-    None,
-    /// `P = diag(I − γJ)` from the system's Jacobian diagonal.
-    Jacobi,
-    /// A structured solver used as P (factorize at γ, solve).
-    Solver(Box<dyn LinearSolver>),
-}
-
-/// The linear side of the Newton iteration.
-pub enum BdfLinear {
-    Direct(Box<dyn LinearSolver>),
-    /// SUNDIALS' SPGMR (modified Gram–Schmidt, no restarts) with Krylov dimension `maxl`
-    /// (CVODE's default 5) and the preconditioner on `side` (the CVODE 6.4.1 reference runs use `Left`).
-    Spgmr {
-        maxl: usize,
-        side: PrecSide,
-        precond: BdfPrecond,
-    },
-    FixedPoint,
-}
-
 /// Invalid options or initial data (a configuration error, reported at startup).
 #[derive(Clone, Debug, Error, PartialEq)]
 pub enum BdfError {
@@ -211,13 +146,6 @@ enum NFlag {
     PrevErrFail,
 }
 
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum ConvFail {
-    NoFailures,
-    BadJ,
-    Other,
-}
-
 /// A failed step in CVODE's terms (cvStep return codes).
 #[derive(Clone, Debug)]
 enum StepFail {
@@ -226,31 +154,6 @@ enum StepFail {
     RepeatedRhs(RhsError),
     UnrecoverableRhs(RhsError),
     Linear(String),
-}
-
-struct Jacobi {
-    pinv: Vec<f64>,
-    warned: bool,
-}
-
-enum Precon {
-    None,
-    Jacobi(Jacobi),
-    Solver(Box<dyn LinearSolver>),
-}
-
-// One per integrator: the size difference between variants does not matter.
-#[allow(clippy::large_enum_variant)]
-enum Linear {
-    Direct(Box<dyn LinearSolver>),
-    Spgmr { solver: Spgmr, side: PrecSide, precond: Precon, x: Vec<f64>, work: Vec<f64> },
-    None,
-}
-
-enum Jac {
-    Analytical,
-    Dq(DqJacobian),
-    None,
 }
 
 #[allow(clippy::large_enum_variant)]
@@ -272,11 +175,6 @@ struct Core {
     nlscoef: f64,
     maxnef: u32,
     maxncf: u32,
-    msbj: u64,
-    msbp: u64,
-    dgmax_lsetup: f64,
-    eplifac: f64,
-    nrmfac: f64,
     uround: f64,
 
     zn: Vec<f64>,
@@ -304,19 +202,14 @@ struct Core {
     l: [f64; L_MAX],
     rl1: f64,
     gamma: f64,
-    gammap: f64,
-    gamrat: f64,
     crate_: f64,
     delp: f64,
     acnrm: f64,
     nst: u64,
-    nstlp: u64,
-    nstlj: u64,
     nscon: u64,
     hu: f64,
     qu: usize,
     saved_tq5: f64,
-    jcur: bool,
     convfail: ConvFail,
     tstop: f64,
     tstopset: bool,
@@ -324,30 +217,15 @@ struct Core {
     tau_first: f64,
 
     nfe: u64,
-    nfe_dq: u64,
-    nje: u64,
-    nsetups: u64,
     nni: u64,
     ncfn: u64,
     netf: u64,
-    nli: u64,
-    ncfl: u64,
-    nps: u64,
-    njtimes: u64,
-    npe: u64,
-    /// Bad-Jacobian retries inside the nonlinear solver (SUNDIALS counts them in nnf).
-    nls_retries: u64,
 
-    linear: Linear,
-    jac_src: Jac,
-    /// SPGMR: J·v from the CSR values (a Jacobian source is configured) or by cvLsDQJtimes.
-    jv_from_matrix: bool,
-    jac: JacobianStorage,
+    ls: LinearSystem,
     /// NLS iteration index of the next linear solve (SUNNonlinSolGetCurIter).
     nls_iter: usize,
     /// Why the last nonlinear solve failed, when it was the RHS.
     rhs_fail: Option<RhsError>,
-    warnings: Vec<String>,
 }
 
 /// CVODE's BDF integrator.
@@ -434,68 +312,29 @@ impl Bdf {
             return Err(opt_err("TEnd", format!("stop time {t_stop} must differ from t0 = {t0}")));
         }
 
-        let structure = sys.structure();
-        let (linear, nls, needs_matrix) = match linear {
-            BdfLinear::Direct(s) => {
-                if o.nonlinear == NonlinearKind::FixedPoint {
-                    return Err(opt_err("NonlinearSolver", "fixed_point does not use a linear solver"));
-                }
-                if o.jacobian == JacobianSource::None {
-                    return Err(opt_err("Jacobian", "a direct linear solver needs a Jacobian matrix"));
-                }
-                let dense = s.needs_dense_jacobian();
-                (
-                    Linear::Direct(s),
-                    Nls::Newton(Newton::new(n, NewtonParams { max_iters: o.max_nonlin_iters })),
-                    Some(dense),
-                )
-            }
-            BdfLinear::Spgmr { maxl, side, precond } => {
-                let solver = Spgmr::new(n, SpgmrParams { maxl, max_restarts: 0, side, classical_gs: false });
-                if o.nonlinear == NonlinearKind::FixedPoint {
-                    return Err(opt_err("NonlinearSolver", "fixed_point does not use a linear solver"));
-                }
-                // A matrix is kept when J·v comes from it or a preconditioner reads it.
-                let (precond, needs) = match precond {
-                    BdfPrecond::None => (Precon::None, None),
-                    BdfPrecond::Jacobi => (Precon::Jacobi(Jacobi { pinv: vec![1.0; n], warned: false }), Some(false)),
-                    BdfPrecond::Solver(s) => {
-                        let d = s.needs_dense_jacobian();
-                        (Precon::Solver(s), Some(d))
-                    }
-                };
-                let side = if matches!(precond, Precon::None) { PrecSide::None } else { side };
-                let needs = if o.jacobian == JacobianSource::None { needs } else { needs.or(Some(false)) };
-                (
-                    Linear::Spgmr { solver, side, precond, x: vec![0.0; n], work: vec![0.0; n] },
-                    Nls::Newton(Newton::new(n, NewtonParams { max_iters: o.max_nonlin_iters })),
-                    needs,
-                )
-            }
-            BdfLinear::FixedPoint => {
-                if o.nonlinear != NonlinearKind::FixedPoint {
-                    return Err(opt_err("NonlinearSolver", "newton needs a linear solver"));
-                }
-                (
-                    Linear::None,
-                    Nls::FixedPoint(FixedPoint::new(
-                        n,
-                        FixedPointParams { max_iters: o.max_nonlin_iters, depth: o.fixed_point_depth },
-                    )),
-                    None,
-                )
-            }
+        let newton = !matches!(linear, BdfLinear::FixedPoint);
+        if newton != (o.nonlinear == NonlinearKind::Newton) {
+            return Err(opt_err(
+                "NonlinearSolver",
+                if newton { "fixed_point does not use a linear solver" } else { "newton needs a linear solver" },
+            ));
+        }
+        let nls = if newton {
+            Nls::Newton(Newton::new(n, NewtonParams { max_iters: o.max_nonlin_iters }))
+        } else {
+            Nls::FixedPoint(FixedPoint::new(
+                n,
+                FixedPointParams { max_iters: o.max_nonlin_iters, depth: o.fixed_point_depth },
+            ))
         };
-        let jv_from_matrix = matches!(linear, Linear::Spgmr { .. }) && o.jacobian != JacobianSource::None;
-        let jac_src = match (needs_matrix, o.jacobian) {
-            (None, _) => Jac::None,
-            // Jacobian "none" with a preconditioner: its matrix is read from the model.
-            (Some(_), JacobianSource::Analytical | JacobianSource::None) => Jac::Analytical,
-            (Some(_), JacobianSource::DqDense) => Jac::Dq(DqJacobian::dense(structure)),
-            (Some(_), JacobianSource::DqBand { ml, mu }) => Jac::Dq(DqJacobian::band(structure, ml, mu)),
-            (Some(_), JacobianSource::DqSparse) => Jac::Dq(DqJacobian::sparse(structure)),
+        let policy = ReusePolicy {
+            msbp: o.lsetup_frequency,
+            dgmax_lsetup: o.delta_gamma_max_lsetup,
+            msbj: o.max_steps_between_jac,
+            ..ReusePolicy::CVODE
         };
-        let jac = JacobianStorage::new(structure, needs_matrix.unwrap_or(false));
+        let ls =
+            LinearSystem::new(sys, linear, o.jacobian, policy, o.eps_lin).map_err(|e| opt_err(e.option, e.reason))?;
 
         let qmax = o.max_order;
         let mut core = Core {
@@ -510,11 +349,6 @@ impl Bdf {
             nlscoef: o.nonlin_conv_coef,
             maxnef: o.max_err_test_fails,
             maxncf: o.max_conv_fails,
-            msbj: o.max_steps_between_jac,
-            msbp: o.lsetup_frequency,
-            dgmax_lsetup: o.delta_gamma_max_lsetup,
-            eplifac: o.eps_lin,
-            nrmfac: (n as f64).sqrt(),
             uround: f64::EPSILON,
             zn: vec![0.0; (qmax + 1) * n],
             ewt: vec![0.0; n],
@@ -540,44 +374,26 @@ impl Bdf {
             l: [0.0; L_MAX],
             rl1: 0.0,
             gamma: 0.0,
-            gammap: 0.0,
-            gamrat: 1.0,
             crate_: 1.0,
             delp: 0.0,
             acnrm: 0.0,
             nst: 0,
-            nstlp: 0,
-            nstlj: 0,
             nscon: 0,
             hu: 0.0,
             qu: 0,
             saved_tq5: 0.0,
-            jcur: false,
             convfail: ConvFail::NoFailures,
             tstop: t_stop,
             tstopset: true,
             initialized: false,
             tau_first: 0.0,
             nfe: 0,
-            nfe_dq: 0,
-            nje: 0,
-            nsetups: 0,
             nni: 0,
             ncfn: 0,
             netf: 0,
-            nli: 0,
-            ncfl: 0,
-            nps: 0,
-            njtimes: 0,
-            npe: 0,
-            nls_retries: 0,
-            linear,
-            jac_src,
-            jv_from_matrix,
-            jac,
+            ls,
             nls_iter: 0,
             rhs_fail: None,
-            warnings: Vec::new(),
         };
         core.zn[..n].copy_from_slice(y0);
         if let Err((index, value)) = core.set_ewt_from_zn0() {
@@ -588,7 +404,7 @@ impl Bdf {
 
     /// Warnings raised so far (e.g. the Jacobi preconditioner's non-positive diagonal).
     pub fn warnings(&self) -> &[String] {
-        &self.core.warnings
+        self.core.ls.warnings()
     }
 
     /// Current order and step proposal for the next step (CVodeGetCurrentOrder/Step).
@@ -608,7 +424,7 @@ impl Bdf {
     /// Non-linear solver convergence failures including the bad-Jacobian retries
     /// (SUNDIALS ≥ 6.2's `cv_nnf`, what CVodeGetNumNonlinSolvConvFails reports there).
     pub fn nls_conv_fails(&self) -> u64 {
-        self.core.nls_retries
+        self.core.ls.stats().bad_j_retries
             + match &self.nls {
                 Nls::Newton(n) => n.conv_fails,
                 Nls::FixedPoint(f) => f.conv_fails,
@@ -622,7 +438,7 @@ impl Bdf {
 
     /// Preconditioner setups (CVodeGetNumPrecEvals).
     pub fn prec_evals(&self) -> u64 {
-        self.core.npe
+        self.core.ls.stats().prec_evals
     }
 
     /// `CVodeGetDky(t, 0)`: the interpolating polynomial of the Nordsieck array at `t`
@@ -682,14 +498,7 @@ impl Core {
     }
 
     fn set_ewt_from_zn0(&mut self) -> Result<(), (usize, f64)> {
-        for i in 0..self.n {
-            let t = self.rtol * self.zn[i].abs() + self.atol[i];
-            if t.is_nan() || t <= 0.0 {
-                return Err((i, t));
-            }
-            self.ewt[i] = 1.0 / t;
-        }
-        Ok(())
+        crate::integrate::error_weights(self.rtol, &self.atol, &self.zn[..self.n], &mut self.ewt)
     }
 
     fn rhs(&mut self, sys: &mut dyn OdeSystem, t: f64, which: RhsBuf) -> Result<(), RhsError> {
@@ -1009,33 +818,19 @@ impl Core {
         self.rl1 = 1.0 / self.l[1];
         self.gamma = self.h * self.rl1;
         if self.nst == 0 {
-            self.gammap = self.gamma;
-        }
-        self.gamrat = if self.nst > 0 { self.gamma / self.gammap } else { 1.0 };
-    }
-
-    /// CVODE's `lsetup != NULL`: direct solvers, a preconditioner, or (here) J·v from an
-    /// assembled Jacobian that must be refreshed by the same rules.
-    fn has_lsetup(&self) -> bool {
-        match &self.linear {
-            Linear::Direct(_) => true,
-            Linear::Spgmr { precond, .. } => !matches!(precond, Precon::None) || self.jv_from_matrix,
-            Linear::None => false,
+            self.ls.set_gammap(self.gamma);
         }
     }
 
     /// cvNls: returns Ok(()) on convergence, Err(recoverable?) otherwise.
     fn nls(&mut self, sys: &mut dyn OdeSystem, nls: &mut Nls, nflag: NFlag) -> Result<(), NlsError> {
-        let call_setup = if self.has_lsetup() {
+        let call_setup = if self.ls.has_setup() {
             self.convfail = if matches!(nflag, NFlag::FirstCall | NFlag::PrevErrFail) {
                 ConvFail::NoFailures
             } else {
                 ConvFail::Other
             };
-            nflag != NFlag::FirstCall
-                || self.nst == 0
-                || self.nst >= self.nstlp + self.msbp
-                || (self.gamrat - 1.0).abs() > self.dgmax_lsetup
+            self.ls.setup_due(nflag == NFlag::FirstCall, self.nst, self.gamma)
         } else {
             self.crate_ = 1.0;
             false
@@ -1067,7 +862,7 @@ impl Core {
         for i in 0..n {
             self.y[i] = self.zn[i] + self.acor[i];
         }
-        self.jcur = false;
+        self.ls.mark_jacobian_stale();
         Ok(())
     }
 
@@ -1270,196 +1065,29 @@ impl Core {
 
     // ---------------- linear setup / solve (cvLsSetup, cvLsSolve) ----------------
 
-    fn evaluate_jacobian(&mut self, sys: &mut dyn OdeSystem) -> Result<(), SysFail> {
-        let t = self.tn;
-        match &mut self.jac_src {
-            Jac::Analytical => {
-                let before = sys.jacobian_fd_rhs_evals();
-                let r = sys.jacobian(t, &self.y, &mut self.jac);
-                self.nfe_dq += sys.jacobian_fd_rhs_evals().saturating_sub(before);
-                if let Err(e) = r {
-                    self.rhs_fail = Some(e.clone());
-                    return Err(SysFail::Recoverable(e.to_string()));
-                }
-                if self.jac.values.iter().any(|v| !v.is_finite()) {
-                    return Err(SysFail::Recoverable(format!("the Jacobian is not finite at t = {t}")));
-                }
-            }
-            Jac::Dq(dq) => {
-                let r = dq.evaluate(sys, t, &self.y, &self.ftemp, &self.ewt, self.h, &mut self.jac);
-                match r {
-                    Ok(e) => self.nfe_dq += e,
-                    Err(e) => {
-                        self.nfe_dq += dq.evals_per_jacobian() as u64;
-                        self.rhs_fail = Some(e.clone());
-                        return Err(SysFail::Recoverable(e.to_string()));
-                    }
-                }
-            }
-            Jac::None => {}
-        }
-        self.nje += 1;
-        self.nstlj = self.nst;
-        Ok(())
-    }
-
-    fn lsetup(&mut self, sys: &mut dyn OdeSystem, jbad_nls: bool) -> Result<bool, SysFail> {
-        if jbad_nls {
+    fn lsetup(&mut self, sys: &mut dyn OdeSystem, jbad: bool) -> Result<bool, SysFail> {
+        let p = Point { t: self.tn, y: &self.y, fy: &self.ftemp, ewt: &self.ewt, h: self.h, gamma: self.gamma };
+        let r = self.ls.setup(sys, &p, self.nst, self.convfail, jbad);
+        if jbad {
             self.convfail = ConvFail::BadJ;
-            self.nls_retries += 1;
         }
-        let dgamma = (self.gamma / self.gammap - 1.0).abs();
-        let jbad = self.nst == 0
-            || self.nst >= self.nstlj + self.msbj
-            || (self.convfail == ConvFail::BadJ && dgamma < DGMAX_JBAD)
-            || self.convfail == ConvFail::Other;
-        let (direct, jacobi) = match &self.linear {
-            Linear::Direct(_) => (true, false),
-            Linear::Spgmr { precond, .. } => (false, matches!(precond, Precon::Jacobi(_))),
-            Linear::None => (false, false),
-        };
-        let mut result = Ok(());
-        let jcur;
-        if direct {
-            // cvLsLinSys: refresh J unless jok, then factorize I − γJ.
-            if jbad {
-                result = self.evaluate_jacobian(sys);
-            }
-            jcur = jbad && result.is_ok();
-            if result.is_ok() {
-                let structure = sys.structure();
-                if let Linear::Direct(solver) = &mut self.linear {
-                    let view = self.jac.view(structure);
-                    if let Err(e) = solver.factorize(self.gamma, &view) {
-                        result = Err(SysFail::Recoverable(e.to_string()));
-                    }
-                }
-            }
-        } else {
-            // Matrix-free: the preconditioner setup decides about J (cvLsPSetup with
-            // jok = !jbad). Jacobi, like the reference runs' psetup, re-reads the diagonal every
-            // time and reports jcur = true.
-            let refresh = jbad || jacobi;
-            if refresh {
-                result = self.evaluate_jacobian(sys);
-            }
-            jcur = (refresh && result.is_ok()) || jbad;
-            if refresh && result.is_ok() && !matches!(self.linear, Linear::None) {
-                self.npe += 1;
-            }
-            if result.is_ok() {
-                result = self.setup_preconditioner(sys);
-            }
-        }
-        self.nsetups += 1;
-        self.jcur = jcur;
-        self.gamrat = 1.0;
-        self.gammap = self.gamma;
         self.crate_ = 1.0;
-        self.nstlp = self.nst;
         self.nls_iter = 0;
-        result.map(|()| jcur)
-    }
-
-    fn setup_preconditioner(&mut self, sys: &mut dyn OdeSystem) -> Result<(), SysFail> {
-        let structure = sys.structure();
-        let gamma = self.gamma;
-        let Linear::Spgmr { precond, .. } = &mut self.linear else {
-            return Ok(());
-        };
-        match precond {
-            Precon::None => Ok(()),
-            Precon::Jacobi(jacobi) => {
-                let p = &structure.pattern;
-                let mut bad = 0usize;
-                for i in 0..self.n {
-                    let jii = p.find(i, i).map_or(0.0, |k| self.jac.values[k]);
-                    let d = 1.0 - gamma * jii;
-                    if d > 0.0 && d.is_finite() {
-                        jacobi.pinv[i] = 1.0 / d;
-                    } else {
-                        jacobi.pinv[i] = 1.0;
-                        bad += 1;
-                    }
-                }
-                if bad > 0 && !jacobi.warned {
-                    jacobi.warned = true;
-                    self.warnings.push(format!(
-                        "jacobi preconditioner: {bad} diagonal entries of I − γJ are not positive and finite at t = {}; left at 1",
-                        self.tn
-                    ));
-                }
-                Ok(())
-            }
-            Precon::Solver(s) => {
-                let view = self.jac.view(structure);
-                s.factorize(gamma, &view).map_err(|e| SysFail::Recoverable(e.to_string()))
-            }
+        if let Some(e) = self.ls.take_rhs_fail() {
+            self.rhs_fail = Some(e);
         }
+        r
     }
 
     fn lsolve(&mut self, sys: &mut dyn OdeSystem, b: &mut [f64]) -> Result<(), SysFail> {
         let curiter = self.nls_iter;
         self.nls_iter += 1;
-        match &mut self.linear {
-            Linear::Direct(solver) => {
-                solver.solve_in_place(b).map_err(|e| SysFail::Recoverable(e.to_string()))?;
-                if self.gamrat != 1.0 {
-                    let s = 2.0 / (1.0 + self.gamrat);
-                    b.iter_mut().for_each(|v| *v *= s);
-                }
-                Ok(())
-            }
-            Linear::Spgmr { .. } => self.spgmr_solve(sys, b, curiter),
-            Linear::None => Ok(()),
-        }
-    }
-
-    fn spgmr_solve(&mut self, sys: &mut dyn OdeSystem, b: &mut [f64], curiter: usize) -> Result<(), SysFail> {
-        let deltar = self.eplifac * self.tq[4];
-        let bnorm = wrms_norm(b, &self.ewt);
-        if bnorm <= deltar {
-            if curiter > 0 {
-                b.iter_mut().for_each(|v| *v = 0.0);
-            }
-            return Ok(());
-        }
-        let delta = deltar * self.nrmfac;
-        let Linear::Spgmr { solver, side, precond, x, work } = &mut self.linear else {
-            unreachable!("spgmr_solve without SPGMR")
-        };
-        x.iter_mut().for_each(|v| *v = 0.0);
-        let (outcome, prec_solves, jtimes, dq_evals, failed);
-        if self.jv_from_matrix {
-            let structure = sys.structure();
-            let mut op = NewtonOperator::matrix(self.gamma, self.jac.view(structure));
-            (outcome, prec_solves) = run_krylov(solver, &mut op, precond, *side, &self.ewt, b, x, delta);
-            (jtimes, dq_evals, failed) = (op.jtimes, op.dq_evals, op.failed);
-        } else {
-            let mut op = NewtonOperator::matrix_free(self.gamma, self.tn, &self.y, &self.ftemp, &self.ewt, work, sys);
-            (outcome, prec_solves) = run_krylov(solver, &mut op, precond, *side, &self.ewt, b, x, delta);
-            (jtimes, dq_evals, failed) = (op.jtimes, op.dq_evals, op.failed);
-        }
-        b.copy_from_slice(x);
-        self.njtimes += jtimes;
-        self.nfe_dq += dq_evals;
-        self.nps += prec_solves;
-        self.nli += outcome.iterations as u64;
-        if outcome.status != KrylovStatus::Success {
-            self.ncfl += 1;
-        }
-        if let Some(e) = failed {
-            let m = e.to_string();
+        let p = Point { t: self.tn, y: &self.y, fy: &self.ftemp, ewt: &self.ewt, h: self.h, gamma: self.gamma };
+        let r = self.ls.solve(sys, &p, b, self.tq[4], curiter);
+        if let Some(e) = self.ls.take_rhs_fail() {
             self.rhs_fail = Some(e);
-            return Err(SysFail::Recoverable(m));
         }
-        match outcome.status {
-            KrylovStatus::Success => Ok(()),
-            KrylovStatus::ResidualReduced if curiter == 0 => Ok(()),
-            KrylovStatus::ResidualReduced | KrylovStatus::Failed => {
-                Err(SysFail::Recoverable("SPGMR did not converge".into()))
-            }
-        }
+        r
     }
 
     fn tau_first_set(&mut self) {
@@ -1467,168 +1095,11 @@ impl Core {
     }
 }
 
-/// One SPGMR solve (s1 = s2 = the error weights, x₀ = 0) with the configured
-/// preconditioner; returns the outcome in cvLsSolve's terms and the preconditioner
-/// applications.
-#[allow(clippy::too_many_arguments)]
-fn run_krylov(
-    solver: &mut Spgmr,
-    op: &mut dyn LinOp,
-    precond: &mut Precon,
-    side: PrecSide,
-    ewt: &[f64],
-    b: &[f64],
-    x: &mut [f64],
-    delta: f64,
-) -> (KrylovOutcome, u64) {
-    let params = solver.params();
-    if params.side != side {
-        solver.set_params(SpgmrParams { side, ..params });
-    }
-    solver.set_zero_guess(true);
-    let (result, count) = match precond {
-        Precon::None => (solver.solve(op, None, x, b, Some(ewt), Some(ewt), delta), 0),
-        Precon::Jacobi(j) => {
-            let mut p = JacobiApply { pinv: &j.pinv, count: 0 };
-            let r = solver.solve(op, Some(&mut p), x, b, Some(ewt), Some(ewt), delta);
-            (r, p.count)
-        }
-        Precon::Solver(s) => {
-            let mut p = SolverApply { solver: s.as_mut(), count: 0 };
-            let r = solver.solve(op, Some(&mut p), x, b, Some(ewt), Some(ewt), delta);
-            (r, p.count)
-        }
-    };
-    let outcome = match result {
-        Ok(info) => KrylovOutcome {
-            iterations: info.iterations,
-            status: if info.converged {
-                KrylovStatus::Success
-            } else if info.residual_reduced {
-                KrylovStatus::ResidualReduced
-            } else {
-                KrylovStatus::Failed
-            },
-        },
-        // Operator/preconditioner failures and QR breakdowns are recoverable in cvLsSolve.
-        Err(_) => KrylovOutcome { iterations: 0, status: KrylovStatus::Failed },
-    };
-    (outcome, count)
-}
-
 #[derive(Clone, Copy)]
 enum RhsBuf {
     Zn0ToTempv,
     YToFtemp,
     YToTempv,
-}
-
-/// `M v = v − γ J v`, J·v from the CSR values when there is a matrix, else cvLsDQJtimes.
-struct NewtonOperator<'a> {
-    gamma: f64,
-    t: f64,
-    jac: Option<crate::linalg::Jacobian<'a>>,
-    y: &'a [f64],
-    fy: &'a [f64],
-    ewt: &'a [f64],
-    work: Option<&'a mut [f64]>,
-    sys: Option<&'a mut dyn OdeSystem>,
-    jtimes: u64,
-    dq_evals: u64,
-    failed: Option<RhsError>,
-}
-
-impl<'a> NewtonOperator<'a> {
-    fn matrix(gamma: f64, jac: crate::linalg::Jacobian<'a>) -> Self {
-        NewtonOperator {
-            gamma,
-            t: 0.0,
-            jac: Some(jac),
-            y: &[],
-            fy: &[],
-            ewt: &[],
-            work: None,
-            sys: None,
-            jtimes: 0,
-            dq_evals: 0,
-            failed: None,
-        }
-    }
-
-    fn matrix_free(
-        gamma: f64,
-        t: f64,
-        y: &'a [f64],
-        fy: &'a [f64],
-        ewt: &'a [f64],
-        work: &'a mut [f64],
-        sys: &'a mut dyn OdeSystem,
-    ) -> Self {
-        NewtonOperator {
-            gamma,
-            t,
-            jac: None,
-            y,
-            fy,
-            ewt,
-            work: Some(work),
-            sys: Some(sys),
-            jtimes: 0,
-            dq_evals: 0,
-            failed: None,
-        }
-    }
-}
-
-impl LinOp for NewtonOperator<'_> {
-    fn apply(&mut self, x: &[f64], y: &mut [f64]) -> Result<(), LinearSolverError> {
-        self.jtimes += 1;
-        if let Some(j) = &self.jac {
-            newton_matrix_mul(self.gamma, j, x, y);
-            return Ok(());
-        }
-        let (Some(sys), Some(work)) = (self.sys.as_mut(), self.work.as_mut()) else {
-            return Err(LinearSolverError::NotFinite { solver: "spgmr" });
-        };
-        let (e, r) = crate::integrate::dq::dq_jtimes(&mut **sys, self.t, self.y, self.fy, x, self.ewt, y, work);
-        self.dq_evals += e;
-        if let Err(err) = r {
-            self.failed = Some(err);
-            return Err(LinearSolverError::NotFinite { solver: "spgmr" });
-        }
-        for i in 0..x.len() {
-            y[i] = x[i] - self.gamma * y[i];
-        }
-        Ok(())
-    }
-}
-
-struct JacobiApply<'a> {
-    pinv: &'a [f64],
-    count: u64,
-}
-
-impl Precond for JacobiApply<'_> {
-    fn apply(&mut self, r: &[f64], z: &mut [f64]) -> Result<(), LinearSolverError> {
-        self.count += 1;
-        for i in 0..r.len() {
-            z[i] = self.pinv[i] * r[i];
-        }
-        Ok(())
-    }
-}
-
-struct SolverApply<'a> {
-    solver: &'a mut dyn LinearSolver,
-    count: u64,
-}
-
-impl Precond for SolverApply<'_> {
-    fn apply(&mut self, r: &[f64], z: &mut [f64]) -> Result<(), LinearSolverError> {
-        self.count += 1;
-        z.copy_from_slice(r);
-        self.solver.solve_in_place(z)
-    }
 }
 
 /// The nonlinear system of one step, as the generic solvers see it.
@@ -1687,7 +1158,7 @@ impl NonlinearSystem for StepSystem<'_> {
     }
 
     fn has_lsetup(&self) -> bool {
-        self.core.has_lsetup()
+        self.core.ls.has_setup()
     }
 }
 
@@ -1839,21 +1310,22 @@ impl Integrator for Bdf {
 
     fn stats(&self) -> IntegratorStats {
         let c = &self.core;
+        let ls = c.ls.stats();
         IntegratorStats {
             steps: c.nst,
-            rhs_evals: c.nfe + c.nfe_dq,
-            rhs_evals_jac: c.nfe_dq,
-            jac_evals: c.nje,
-            lin_setups: c.nsetups,
+            rhs_evals: c.nfe + ls.rhs_evals_dq,
+            rhs_evals_jac: ls.rhs_evals_dq,
+            jac_evals: ls.jac_evals,
+            lin_setups: ls.setups,
             newton_iters: c.nni,
             // SUNDIALS 6.4.1's CVodeGetNumNonlinSolvConvFails (nnf): failed solves plus the
             // bad-Jacobian retries inside them; CVODE's ncfn in the reference runs.
             newton_conv_fails: self.nls_conv_fails(),
             err_test_fails: c.netf,
-            lin_iters: c.nli,
-            lin_conv_fails: c.ncfl,
-            prec_solves: c.nps,
-            jtimes_evals: c.njtimes,
+            lin_iters: ls.lin_iters,
+            lin_conv_fails: ls.lin_conv_fails,
+            prec_solves: ls.prec_solves,
+            jtimes_evals: ls.jtimes_evals,
             last_order: c.qu as u32,
             last_step: c.hu,
         }

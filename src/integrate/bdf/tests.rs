@@ -3,7 +3,7 @@
 
 use super::problems::{Brusselator, Chain, Robertson, VanDerPol};
 use super::*;
-use crate::integrate::{OdeSystem, RhsError};
+use crate::integrate::{JacobianStorage, OdeSystem, RhsError};
 use crate::linalg::dense::DenseSolver;
 use crate::linalg::krylov::PrecSide;
 use crate::linalg::{CsrPattern, SystemStructure};
