@@ -1,10 +1,10 @@
 //! `<SundialsExtra>`: the CVODE/ARKODE Set-function names FhSim passes through, with the
 //! values each accepts (ranges from the CVODE and ARKODE user guides, SUNDIALS 7.x).
 
-use super::butcher_names::{ARK_PAIRS, DIRK_TABLES, ERK_TABLES};
 use super::diag::{did_you_mean, Ctx};
 use super::types::{ExtraValue, Method, SundialsExtraEntry};
 use super::xml::{XAttr, XElement};
+use crate::integrate::rk::table::{ark_pair, ark_pairs, dirk_table, dirk_tables, erk_table, erk_tables};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Family {
@@ -167,9 +167,9 @@ fn article(kind: &str) -> &'static str {
 
 /// The highest order among the built-in tables a method can use.
 fn max_order(method: Method) -> i64 {
-    let dirk = DIRK_TABLES.iter().map(|t| t.order).max().unwrap_or(1);
-    let erk = ERK_TABLES.iter().map(|t| t.order).max().unwrap_or(1);
-    let ark = ARK_PAIRS.iter().map(|t| t.order).max().unwrap_or(1);
+    let dirk = dirk_tables().iter().map(|t| t.order).max().unwrap_or(1);
+    let erk = erk_tables().iter().map(|t| t.order).max().unwrap_or(1);
+    let ark = ark_pairs().iter().map(|t| t.order).max().unwrap_or(1);
     i64::from(match method {
         Method::Dirk => dirk,
         Method::Erk => erk,
@@ -178,23 +178,34 @@ fn max_order(method: Method) -> i64 {
     })
 }
 
-/// `ARKodeSetTableNum`: a DIRK table (DIRK), an ERK table (ERK), or for ARK a pair name or
-/// `"DIRKNAME,ERKNAME"`. Stored without the `ARKODE_` prefix; an ARK pair name is stored as
-/// its two table names.
+/// `ARKodeSetTableNum`: a DIRK table (DIRK), an ERK table (ERK), or for ARK a pair name
+/// (`ARK437L2SA` or `ARK437L2SA_7_3_4`) or `"DIRKNAME,ERKNAME"`; each table by name (with
+/// or without the `ARKODE_` prefix) or by ARKODE's numeric id. Stored as table names
+/// without the prefix; an ARK pair is stored as its two table names (implicit, explicit).
 fn table_num(cx: &mut Ctx<'_>, a: &XAttr, method: Option<Method>) -> Option<Vec<String>> {
-    let dirk: Vec<&str> = DIRK_TABLES.iter().map(|t| t.name).collect();
-    let erk: Vec<&str> = ERK_TABLES.iter().map(|t| t.name).collect();
+    let dirk: Vec<&str> = dirk_tables().iter().map(|t| t.name).collect();
+    let erk: Vec<&str> = erk_tables().iter().map(|t| t.name).collect();
     let value = a.attr.value.trim();
-    let one = |cx: &mut Ctx<'_>, name: &str, valid: &[&str], other: &[&str], kind: &str| {
-        let n = strip_prefix(name.trim());
-        if valid.contains(&n) {
-            return Some(n.to_string());
+    let one = |cx: &mut Ctx<'_>, name: &str, kind: &str| {
+        let (found, other, valid, other_valid) = if kind == "DIRK" {
+            (dirk_table(name), erk_table(name), &dirk, &erk)
+        } else {
+            (erk_table(name), dirk_table(name), &erk, &dirk)
+        };
+        if let Some(t) = found {
+            return Some(t.name.to_string());
         }
-        let why = if other.contains(&n) {
-            format!("'{n}' is not {} {kind} table; valid {kind} tables: {}", article(kind), valid.join(", "))
+        let n = strip_prefix(name.trim());
+        let why = if other.is_some() || other_valid.contains(&n) {
+            let use_instead = if kind == "DIRK" { "Method=\"ERK\"" } else { "Method=\"DIRK\"" };
+            format!(
+                "'{n}' is not {} {kind} table (use it with {use_instead}); valid {kind} tables: {}",
+                article(kind),
+                valid.join(", ")
+            )
         } else {
             format!(
-                "unknown {kind} table '{}'; valid {kind} tables: {}{}",
+                "unknown {kind} table '{}'; valid {kind} tables (by name or ARKODE's numeric id): {}{}",
                 name.trim(),
                 valid.join(", "),
                 did_you_mean(n, valid)
@@ -204,21 +215,21 @@ fn table_num(cx: &mut Ctx<'_>, a: &XAttr, method: Option<Method>) -> Option<Vec<
         None
     };
     match method {
-        Some(Method::Dirk) => one(cx, value, &dirk, &erk, "DIRK").map(|n| vec![n]),
-        Some(Method::Erk) => one(cx, value, &erk, &dirk, "ERK").map(|n| vec![n]),
+        Some(Method::Dirk) => one(cx, value, "DIRK").map(|n| vec![n]),
+        Some(Method::Erk) => one(cx, value, "ERK").map(|n| vec![n]),
         Some(Method::Ark) => {
             if let Some((im, ex)) = value.split_once(',') {
-                let im = one(cx, im, &dirk, &erk, "DIRK");
-                let ex = one(cx, ex, &erk, &dirk, "ERK");
+                let im = one(cx, im, "DIRK");
+                let ex = one(cx, ex, "ERK");
                 return Some(vec![im?, ex?]);
             }
-            let n = strip_prefix(value);
-            if let Some(p) = ARK_PAIRS.iter().find(|p| p.name == n) {
-                return Some(vec![p.dirk.to_string(), p.erk.to_string()]);
+            if let Some(p) = ark_pair(value) {
+                return Some(vec![p.implicit.to_string(), p.explicit.to_string()]);
             }
-            let pairs: Vec<&str> = ARK_PAIRS.iter().map(|p| p.name).collect();
+            let n = strip_prefix(value);
+            let pairs: Vec<&str> = ark_pairs().iter().map(|p| p.name).collect();
             let why = format!(
-                "unknown ARK pair '{value}'; valid pairs: {}, or \"DIRKNAME,ERKNAME\"{}",
+                "unknown ARK pair '{value}'; valid pairs: {} (or the family name before the first '_'), or \"DIRKNAME,ERKNAME\"{}",
                 pairs.join(", "),
                 did_you_mean(n, &pairs)
             );

@@ -5,7 +5,6 @@
 //! elements), `validate` (backend rules and the Jacobian/linear-solver table), `extra`
 //! (`<SundialsExtra>` keys), `times` (the `TOutput` grammar), `diag` (message helpers).
 
-pub mod butcher_names;
 pub(crate) mod diag;
 mod extra;
 mod parse;

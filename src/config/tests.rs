@@ -252,18 +252,22 @@ fn sundials_extra_values_are_typed() {
 }
 
 #[test]
-fn generated_butcher_names_match_the_seed_table() {
+fn butcher_tables_match_the_fhsim_manual_list() {
+    use crate::integrate::rk::table::{ark_pair, ark_pairs, dirk_table, dirk_tables, erk_table, erk_tables};
     // The FhSim 3.1 manual lists 27 DIRK tables; SUNDIALS v7.5.0 ships 27 ERK tables and 6 ARK pairs.
-    assert_eq!(butcher_names::DIRK_TABLES.len(), 27);
-    assert_eq!(butcher_names::ERK_TABLES.len(), 27);
-    assert_eq!(butcher_names::ARK_PAIRS.len(), 6);
-    let kv = butcher_names::DIRK_TABLES.iter().find(|t| t.name == "KVAERNO_7_4_5").expect("listed");
+    assert_eq!(dirk_tables().len(), 27);
+    assert_eq!(erk_tables().len(), 27);
+    assert_eq!(ark_pairs().len(), 6);
+    let kv = dirk_table("ARKODE_KVAERNO_7_4_5").expect("listed");
     assert_eq!((kv.stages, kv.order, kv.embedding_order), (7, 5, Some(4)));
-    let be = butcher_names::DIRK_TABLES.iter().find(|t| t.name == "BACKWARD_EULER_1_1").expect("listed");
-    assert_eq!(be.embedding_order, None);
-    for p in butcher_names::ARK_PAIRS {
-        assert!(butcher_names::DIRK_TABLES.iter().any(|t| t.name == p.dirk), "{}", p.dirk);
-        assert!(butcher_names::ERK_TABLES.iter().any(|t| t.name == p.erk), "{}", p.erk);
+    assert_eq!(dirk_table("110"), Some(kv), "ARKODE_KVAERNO_7_4_5 is DIRK id 110");
+    assert_eq!(erk_table("8").map(|t| t.name), Some("DORMAND_PRINCE_7_4_5"));
+    assert_eq!(dirk_table("BACKWARD_EULER_1_1").expect("listed").embedding_order, None);
+    assert_eq!(ark_pair("ARK437L2SA").map(|p| p.name), Some("ARK437L2SA_7_3_4"));
+    assert_eq!(ark_pair("ARK548L2SAb").map(|p| p.name), Some("ARK548L2SAb_8_4_5"));
+    for p in ark_pairs() {
+        let (im, ex) = (dirk_table(p.implicit).expect("implicit half"), erk_table(p.explicit).expect("explicit half"));
+        assert_eq!(im.c, ex.c, "{}: the two halves share their abscissae", p.name);
     }
 }
 
@@ -563,7 +567,7 @@ fn sundials_extra_rules() {
     bad_integrator(
         "DIRK",
         r#"<SundialsExtra ARKodeSetTableNum="@SDIRK_2_1_3"/>"#,
-        "unknown DIRK table 'SDIRK_2_1_3'; valid DIRK tables: BACKWARD_EULER_1_1",
+        "unknown DIRK table 'SDIRK_2_1_3'; valid DIRK tables (by name or ARKODE's numeric id): SDIRK_2_1_2, BILLINGTON_3_3_2",
     );
     bad_integrator("DIRK", r#"<SundialsExtra ARKodeSetTableNum="@SDIRK_2_1_3"/>"#, "did you mean 'SDIRK_2_1_2'?");
     bad_integrator(

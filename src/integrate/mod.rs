@@ -10,6 +10,7 @@ pub mod dq;
 pub mod engine;
 pub mod linsys;
 pub mod nonlinear;
+pub mod rk;
 
 use crate::linalg::{DenseMat, Jacobian, SystemStructure};
 use serde::Serialize;
