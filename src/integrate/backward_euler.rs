@@ -181,7 +181,7 @@ impl BackwardEuler {
         if nst == 0 && first_attempt {
             self.ls.set_gammap(h);
         }
-        let call_lsetup = self.ls.setup_due(first_attempt, nst, h);
+        let call_lsetup = self.ls.setup_due(!first_attempt, nst == 0, nst, h);
         let mut stage = Stage {
             sys,
             ls: &mut self.ls,

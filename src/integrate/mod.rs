@@ -10,6 +10,7 @@ pub mod dq;
 pub mod engine;
 pub mod linsys;
 pub mod nonlinear;
+pub mod problems;
 pub mod rk;
 
 use crate::linalg::{DenseMat, Jacobian, SystemStructure};
@@ -106,6 +107,59 @@ pub trait OdeSystem {
     fn jacobian_fd_rhs_evals(&self) -> u64 {
         0
     }
+
+    /// True when part of f is marked explicit (`ExplicitRate`, `Treatment="explicit"`):
+    /// an IMEX method then splits `f = f_E + f_I`. Every other method uses [`OdeSystem::rhs`],
+    /// the sum.
+    fn has_explicit_part(&self) -> bool {
+        false
+    }
+
+    /// The explicit part `f_E` (zero when there is none).
+    fn rhs_explicit(&mut self, _t: f64, _x: &[f64], f: &mut [f64]) -> Result<(), RhsError> {
+        f.fill(0.0);
+        Ok(())
+    }
+
+    /// The implicit part `f_I = f − f_E` (all of f when there is no explicit part).
+    fn rhs_implicit(&mut self, t: f64, x: &[f64], f: &mut [f64]) -> Result<(), RhsError> {
+        self.rhs(t, x, f)
+    }
+
+    /// ∂f_I/∂x in the same pattern as [`OdeSystem::jacobian`].
+    fn jacobian_implicit(&mut self, t: f64, x: &[f64], jac: &mut JacobianStorage) -> Result<(), RhsError> {
+        self.jacobian(t, x, jac)
+    }
+}
+
+/// The implicit part of a split system seen as a system of its own, so that the linear
+/// layer (Jacobians, difference quotients, J·v) works on `f_I` under an IMEX method.
+pub struct ImplicitPart<'a>(pub &'a mut dyn OdeSystem);
+
+impl OdeSystem for ImplicitPart<'_> {
+    fn n_states(&self) -> usize {
+        self.0.n_states()
+    }
+
+    fn structure(&self) -> &SystemStructure {
+        self.0.structure()
+    }
+
+    fn rhs(&mut self, t: f64, x: &[f64], dxdt: &mut [f64]) -> Result<(), RhsError> {
+        self.0.rhs_implicit(t, x, dxdt)
+    }
+
+    fn jacobian_is_analytical(&self) -> bool {
+        self.0.jacobian_is_analytical()
+    }
+
+    fn jacobian(&mut self, t: f64, x: &[f64], jac: &mut JacobianStorage) -> Result<(), RhsError> {
+        self.0.jacobian_implicit(t, x, jac)
+    }
+
+    fn jacobian_fd_rhs_evals(&self) -> u64 {
+        self.0.jacobian_fd_rhs_evals()
+    }
 }
 
 /// Counters every method fills (zero where a counter does not apply). The field names are
@@ -128,6 +182,12 @@ pub struct IntegratorStats {
     pub jtimes_evals: u64,
     pub last_order: u32,
     pub last_step: f64,
+    /// Step attempts, failed ones included (ARKODE's nst_attempts; BDF: 0).
+    pub step_attempts: u64,
+    /// Evaluations of the explicit and the implicit part (ARKODE's nfe and nfi; the other
+    /// methods count everything in `rhs_evals` and leave these 0).
+    pub rhs_evals_explicit: u64,
+    pub rhs_evals_implicit: u64,
 }
 
 /// Why an integration stopped early, in CVODE's terms.

@@ -14,7 +14,6 @@
 //!  └──────┴──────┴──────┴─────┴──────┘     stored flat: column j at [j·n, (j+1)·n)
 //! ```
 
-pub mod problems;
 #[cfg(test)]
 mod tests;
 
@@ -830,7 +829,7 @@ impl Core {
             } else {
                 ConvFail::Other
             };
-            self.ls.setup_due(nflag == NFlag::FirstCall, self.nst, self.gamma)
+            self.ls.setup_due(nflag != NFlag::FirstCall, self.nst == 0, self.nst, self.gamma)
         } else {
             self.crate_ = 1.0;
             false
@@ -1328,6 +1327,7 @@ impl Integrator for Bdf {
             jtimes_evals: ls.jtimes_evals,
             last_order: c.qu as u32,
             last_step: c.hu,
+            ..IntegratorStats::default()
         }
     }
 }

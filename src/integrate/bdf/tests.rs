@@ -1,8 +1,8 @@
 //! BDF tests: the reference problems of the CVODE 6.4.1 reference runs against CVODE 6.4.1's numbers
 //! (`fixtures/reference_runs/results.md`), order of accuracy, analytical vs DQ Jacobians, fixed point.
 
-use super::problems::{Brusselator, Chain, Robertson, VanDerPol};
 use super::*;
+use crate::integrate::problems::{Brusselator, Chain, Robertson, VanDerPol};
 use crate::integrate::{JacobianStorage, OdeSystem, RhsError};
 use crate::linalg::dense::DenseSolver;
 use crate::linalg::krylov::PrecSide;

@@ -302,14 +302,15 @@ impl LinearSystem {
         self.jcur = false;
     }
 
-    /// The setup decision for the first attempt of a step: `nst == 0`, `nst ≥ nstlp + msbp`
-    /// or `|γ/γ_p − 1| > dgmax`. Retries after a failure always set up.
-    pub fn setup_due(&self, first_attempt: bool, nst: u64, gamma: f64) -> bool {
+    /// The setup decision (cvNls / arkStep_Nls): always after a failed attempt and at
+    /// `startup` (CVODE: `nst == 0`; ARKODE: the first implicit stage ever), else when
+    /// `nst ≥ nstlp + msbp` or `|γ/γ_p − 1| > dgmax`.
+    pub fn setup_due(&self, after_failure: bool, startup: bool, nst: u64, gamma: f64) -> bool {
         if !self.has_setup() {
             return false;
         }
-        !first_attempt
-            || nst == 0
+        after_failure
+            || startup
             || nst >= self.nstlp + self.policy.msbp
             || (self.gamrat(gamma) - 1.0).abs() > self.policy.dgmax_lsetup
     }

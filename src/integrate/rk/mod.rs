@@ -1,9 +1,23 @@
-//! Methods `DIRK`, `ARK` and `ERK`: ARKODE's table-driven Runge–Kutta integrators.
+//! Methods `DIRK`, `ARK` and `ERK`: ARKODE's table-driven Runge–Kutta integrators
+//! (ARKStep fully implicit and IMEX, ERKStep), reproduced from SUNDIALS 6.4.1 with the
+//! defaults of SUNDIALS 7.3 available, and fhsim's own defaults (see
+//! [`RkOptions::fhsim`]) where ARKODE's fail.
+//!
+//! Implicit stages go through the linear-system layer every implicit method shares
+//! ([`crate::integrate::linsys`]), so every linear solver BDF has works here.
 
+mod adapt;
+mod interp;
+pub mod options;
+mod step;
 pub mod table;
 #[rustfmt::skip]
 mod tables;
 #[cfg(test)]
 mod tables_gen;
+#[cfg(test)]
+mod tests;
 
+pub use options::{AdaptParams, Controller, EndOfStepRhs, RkMethod, RkOptions};
+pub use step::{Rk, RkError};
 pub use table::{ArkPair, ButcherTable, DefaultsOf, TableKind};

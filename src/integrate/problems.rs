@@ -1,7 +1,9 @@
-//! The reference problems of the CVODE 6.4.1 reference runs (`fixtures/reference_runs/README.md`, their `src/problems.c`) as
-//! hand-written [`OdeSystem`]s with analytical Jacobians, for tests and benches:
-//! Robertson, Van der Pol μ = 1000, the 1-D Brusselator (N = 500, interleaved, band 2/2)
-//! and the 200-node hanging chain (written z-up like the CVODE 6.4.1 reference runs).
+//! One set of reference problems for every method: those of the SUNDIALS 6.4.1 reference
+//! runs (`fixtures/reference_runs/README.md`, their `src/problems.c`) as hand-written
+//! [`OdeSystem`]s with analytical Jacobians — Robertson, Van der Pol μ = 1000, the 1-D
+//! Brusselator (N = 500, interleaved, band 2/2, with the runs' IMEX split), the 200-node
+//! hanging chain (written z-up like the reference runs), the Arenstorf orbit — and Kaps'
+//! problem, a smooth nonlinear IMEX problem with an exact solution for order tests.
 
 use crate::integrate::{JacobianStorage, OdeSystem, RhsError};
 use crate::linalg::{CsrPattern, SystemStructure};
@@ -114,6 +116,8 @@ pub struct Brusselator {
     structure: SystemStructure,
     pub n_grid: usize,
     c: f64,
+    /// The reference runs' IMEX split: the reaction terms explicit, the diffusion implicit.
+    pub split: bool,
 }
 
 impl Brusselator {
@@ -138,7 +142,20 @@ impl Brusselator {
             structure: SystemStructure::single(CsrPattern::from_entries(n, n, e)),
             n_grid,
             c: alpha * np1 * np1,
+            split: false,
         }
+    }
+
+    /// With the reference runs' IMEX split (reaction explicit, diffusion implicit).
+    pub fn split(n_grid: usize) -> Self {
+        Brusselator { split: true, ..Brusselator::new(n_grid) }
+    }
+
+    /// `(u_{i−1}, v_{i−1}, u_{i+1}, v_{i+1})` with the boundary values u = 1, v = 3.
+    fn neighbours(y: &[f64], k: usize, ng: usize) -> (f64, f64, f64, f64) {
+        let (ul, vl) = if k > 0 { (y[2 * k - 2], y[2 * k - 1]) } else { (1.0, 3.0) };
+        let (ur, vr) = if k + 1 < ng { (y[2 * k + 2], y[2 * k + 3]) } else { (1.0, 3.0) };
+        (ul, vl, ur, vr)
     }
 
     pub fn y0(&self) -> Vec<f64> {
@@ -164,8 +181,7 @@ impl OdeSystem for Brusselator {
         let c = self.c;
         for k in 0..ng {
             let (u, v) = (y[2 * k], y[2 * k + 1]);
-            let (ul, vl) = if k > 0 { (y[2 * k - 2], y[2 * k - 1]) } else { (1.0, 3.0) };
-            let (ur, vr) = if k + 1 < ng { (y[2 * k + 2], y[2 * k + 3]) } else { (1.0, 3.0) };
+            let (ul, vl, ur, vr) = Brusselator::neighbours(y, k, ng);
             let uuv = u * u * v;
             f[2 * k] = 1.0 + uuv - 4.0 * u + c * (ul - 2.0 * u + ur);
             f[2 * k + 1] = 3.0 * u - uuv + c * (vl - 2.0 * v + vr);
@@ -176,21 +192,64 @@ impl OdeSystem for Brusselator {
         true
     }
     fn jacobian(&mut self, _t: f64, y: &[f64], jac: &mut JacobianStorage) -> Result<(), RhsError> {
+        self.fill_jacobian(y, jac, true);
+        Ok(())
+    }
+    fn has_explicit_part(&self) -> bool {
+        self.split
+    }
+    fn rhs_explicit(&mut self, t: f64, y: &[f64], f: &mut [f64]) -> Result<(), RhsError> {
+        if !self.split {
+            f.fill(0.0);
+            return Ok(());
+        }
+        let _ = t;
+        for k in 0..self.n_grid {
+            let (u, v) = (y[2 * k], y[2 * k + 1]);
+            let uuv = u * u * v;
+            f[2 * k] = 1.0 + uuv - 4.0 * u;
+            f[2 * k + 1] = 3.0 * u - uuv;
+        }
+        Ok(())
+    }
+    fn rhs_implicit(&mut self, t: f64, y: &[f64], f: &mut [f64]) -> Result<(), RhsError> {
+        if !self.split {
+            return self.rhs(t, y, f);
+        }
+        let ng = self.n_grid;
         let c = self.c;
+        for k in 0..ng {
+            let (u, v) = (y[2 * k], y[2 * k + 1]);
+            let (ul, vl, ur, vr) = Brusselator::neighbours(y, k, ng);
+            f[2 * k] = c * (ul - 2.0 * u + ur);
+            f[2 * k + 1] = c * (vl - 2.0 * v + vr);
+        }
+        Ok(())
+    }
+    fn jacobian_implicit(&mut self, _t: f64, y: &[f64], jac: &mut JacobianStorage) -> Result<(), RhsError> {
+        self.fill_jacobian(y, jac, !self.split);
+        Ok(())
+    }
+}
+
+impl Brusselator {
+    /// ∂f/∂y, or only the diffusion part's (constant) when `reaction` is false.
+    fn fill_jacobian(&self, y: &[f64], jac: &mut JacobianStorage, reaction: bool) {
+        let c = self.c;
+        let r = if reaction { 1.0 } else { 0.0 };
         fill(&self.structure, jac, |i, j| {
             let k = i / 2;
             let (u, v) = (y[2 * k], y[2 * k + 1]);
             let row_u = i % 2 == 0;
             match (row_u, j as isize - i as isize) {
-                (true, 0) => 2.0 * u * v - 4.0 - 2.0 * c,
-                (true, 1) => u * u,
-                (false, -1) => 3.0 - 2.0 * u * v,
-                (false, 0) => -u * u - 2.0 * c,
+                (true, 0) => r * (2.0 * u * v - 4.0) - 2.0 * c,
+                (true, 1) => r * u * u,
+                (false, -1) => r * (3.0 - 2.0 * u * v),
+                (false, 0) => -r * u * u - 2.0 * c,
                 (_, 2) | (_, -2) => c,
                 _ => 0.0,
             }
         });
-        Ok(())
     }
 }
 
@@ -368,6 +427,140 @@ impl OdeSystem for Chain {
             }
             v / m
         });
+        Ok(())
+    }
+}
+
+/// The Arenstorf orbit (Hairer–Nørsett–Wanner I, Sect. II.0), non-stiff, n = 4; periodic
+/// with period T, so y(T) = y(0) exactly.
+pub struct Arenstorf {
+    structure: SystemStructure,
+}
+
+impl Default for Arenstorf {
+    fn default() -> Self {
+        Arenstorf { structure: SystemStructure::single(CsrPattern::dense(4, 4)) }
+    }
+}
+
+impl Arenstorf {
+    const MU: f64 = 0.012277471;
+    /// The period T = 17.0652165601579625588917206249 (read from its decimal text, so the
+    /// double is the correctly rounded one).
+    pub fn t_final() -> f64 {
+        "17.0652165601579625588917206249".parse().expect("a number")
+    }
+    pub fn y0() -> Vec<f64> {
+        vec![0.994, 0.0, 0.0, "-2.00158510637908252240537862224".parse().expect("a number")]
+    }
+}
+
+impl OdeSystem for Arenstorf {
+    fn n_states(&self) -> usize {
+        4
+    }
+    fn structure(&self) -> &SystemStructure {
+        &self.structure
+    }
+    /// In the operation order of the reference runs' problems.c.
+    fn rhs(&mut self, _t: f64, y: &[f64], f: &mut [f64]) -> Result<(), RhsError> {
+        let (mu, mup) = (Arenstorf::MU, 1.0 - Arenstorf::MU);
+        let (a, b, q) = (y[0] + mu, y[0] - mup, y[1]);
+        let (r1, r2) = (a * a + q * q, b * b + q * q);
+        let (d1, d2) = (r1 * r1.sqrt(), r2 * r2.sqrt());
+        f[0] = y[2];
+        f[1] = y[3];
+        f[2] = y[0] + 2.0 * y[3] - mup * a / d1 - mu * b / d2;
+        f[3] = q - 2.0 * y[2] - mup * q / d1 - mu * q / d2;
+        Ok(())
+    }
+    fn jacobian_is_analytical(&self) -> bool {
+        true
+    }
+    fn jacobian(&mut self, _t: f64, y: &[f64], jac: &mut JacobianStorage) -> Result<(), RhsError> {
+        let (mu, mup) = (Arenstorf::MU, 1.0 - Arenstorf::MU);
+        let (a, b, q) = (y[0] + mu, y[0] - mup, y[1]);
+        let (r1, r2) = (a * a + q * q, b * b + q * q);
+        let (s1, s2) = (1.0 / (r1 * r1.sqrt()), 1.0 / (r2 * r2.sqrt()));
+        let (t1, t2) = (3.0 * s1 / r1, 3.0 * s2 / r2);
+        let cross = mup * t1 * a * q + mu * t2 * b * q;
+        let j = [
+            [0.0, 0.0, 1.0, 0.0],
+            [0.0, 0.0, 0.0, 1.0],
+            [1.0 - mup * (s1 - t1 * a * a) - mu * (s2 - t2 * b * b), cross, 0.0, 2.0],
+            [cross, 1.0 - mup * (s1 - t1 * q * q) - mu * (s2 - t2 * q * q), -2.0, 0.0],
+        ];
+        fill(&self.structure, jac, |r, c| j[r][c]);
+        Ok(())
+    }
+}
+
+/// Kaps' problem with ε = 1: `y1' = −3 y1 + y2²`, `y2' = y1 − y2 − y2²`, exact solution
+/// `y2 = e^{−t}`, `y1 = e^{−2t}`. Split as an IMEX problem: the linear terms implicit, the
+/// quadratic ones explicit, so both parts are non-zero and nonlinear coupling is exercised.
+pub struct Kaps {
+    structure: SystemStructure,
+    pub split: bool,
+}
+
+impl Kaps {
+    pub fn new(split: bool) -> Kaps {
+        Kaps { structure: SystemStructure::single(CsrPattern::dense(2, 2)), split }
+    }
+    pub fn y0() -> Vec<f64> {
+        vec![1.0, 1.0]
+    }
+    pub fn exact(t: f64) -> Vec<f64> {
+        vec![(-2.0 * t).exp(), (-t).exp()]
+    }
+}
+
+impl OdeSystem for Kaps {
+    fn n_states(&self) -> usize {
+        2
+    }
+    fn structure(&self) -> &SystemStructure {
+        &self.structure
+    }
+    fn rhs(&mut self, _t: f64, y: &[f64], f: &mut [f64]) -> Result<(), RhsError> {
+        f[0] = -3.0 * y[0] + y[1] * y[1];
+        f[1] = y[0] - y[1] - y[1] * y[1];
+        Ok(())
+    }
+    fn jacobian_is_analytical(&self) -> bool {
+        true
+    }
+    fn jacobian(&mut self, _t: f64, y: &[f64], jac: &mut JacobianStorage) -> Result<(), RhsError> {
+        let j = [[-3.0, 2.0 * y[1]], [1.0, -1.0 - 2.0 * y[1]]];
+        fill(&self.structure, jac, |r, c| j[r][c]);
+        Ok(())
+    }
+    fn has_explicit_part(&self) -> bool {
+        self.split
+    }
+    fn rhs_explicit(&mut self, _t: f64, y: &[f64], f: &mut [f64]) -> Result<(), RhsError> {
+        if self.split {
+            f[0] = y[1] * y[1];
+            f[1] = -y[1] * y[1];
+        } else {
+            f.fill(0.0);
+        }
+        Ok(())
+    }
+    fn rhs_implicit(&mut self, t: f64, y: &[f64], f: &mut [f64]) -> Result<(), RhsError> {
+        if !self.split {
+            return self.rhs(t, y, f);
+        }
+        f[0] = -3.0 * y[0];
+        f[1] = y[0] - y[1];
+        Ok(())
+    }
+    fn jacobian_implicit(&mut self, t: f64, y: &[f64], jac: &mut JacobianStorage) -> Result<(), RhsError> {
+        if !self.split {
+            return self.jacobian(t, y, jac);
+        }
+        let j = [[-3.0, 0.0], [1.0, -1.0]];
+        fill(&self.structure, jac, |r, c| j[r][c]);
         Ok(())
     }
 }

@@ -1,0 +1,306 @@
+//! The optional inputs of the Runge–Kutta methods, with the defaults of ARKODE 6.4.1
+//! (ARKStep and ERKStep differ), of SUNDIALS 7.3, and fhsim's own.
+
+use super::table::{ButcherTable, DefaultsOf};
+use crate::integrate::linsys::{JacobianSource, ReusePolicy};
+use crate::integrate::AbsTol;
+
+/// The table(s) a run uses.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum RkMethod {
+    /// ARKStep, fully implicit: f is the implicit part.
+    Dirk(&'static ButcherTable),
+    /// ARKStep, IMEX: the system's explicit part with `explicit`, the rest with `implicit`.
+    Ark { implicit: &'static ButcherTable, explicit: &'static ButcherTable },
+    /// ERKStep: explicit.
+    Erk(&'static ButcherTable),
+}
+
+impl RkMethod {
+    pub fn keyword(&self) -> &'static str {
+        match self {
+            RkMethod::Dirk(_) => "DIRK",
+            RkMethod::Ark { .. } => "ARK",
+            RkMethod::Erk(_) => "ERK",
+        }
+    }
+
+    /// The table that sets the stage count, orders and abscissae (ARKODE: the implicit one
+    /// when there is one).
+    pub fn main_table(&self) -> &'static ButcherTable {
+        match self {
+            RkMethod::Dirk(t) | RkMethod::Erk(t) => t,
+            RkMethod::Ark { implicit, .. } => implicit,
+        }
+    }
+
+    /// `ARKODE_NAME` of the table, or `IMPLICIT+EXPLICIT` for a pair.
+    pub fn table_name(&self) -> String {
+        match self {
+            RkMethod::Dirk(t) | RkMethod::Erk(t) => format!("ARKODE_{}", t.name),
+            RkMethod::Ark { implicit, explicit } => format!("ARKODE_{}+ARKODE_{}", implicit.name, explicit.name),
+        }
+    }
+}
+
+/// ARKODE's step-size controllers (`ARKodeSetAdaptController` names; 6.x
+/// `ARKStepSetAdaptivityMethod` numbers 0–5).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Controller {
+    Pid,
+    Pi,
+    I,
+    ExpGus,
+    ImpGus,
+    ImExGus,
+}
+
+impl Controller {
+    /// 6.x `ARKStepSetAdaptivityMethod` integer.
+    pub fn from_adaptivity_method(m: i64) -> Option<Controller> {
+        Some(match m {
+            0 => Controller::Pid,
+            1 => Controller::Pi,
+            2 => Controller::I,
+            3 => Controller::ExpGus,
+            4 => Controller::ImpGus,
+            5 => Controller::ImExGus,
+            _ => return None,
+        })
+    }
+
+    pub fn from_name(name: &str) -> Option<Controller> {
+        let n = name.trim().to_ascii_lowercase();
+        Some(match n.as_str() {
+            "pid" => Controller::Pid,
+            "pi" => Controller::Pi,
+            "i" => Controller::I,
+            "expgus" => Controller::ExpGus,
+            "impgus" => Controller::ImpGus,
+            "imexgus" => Controller::ImExGus,
+            _ => return None,
+        })
+    }
+
+    /// The default gains (arkode_adapt_impl.h, SUNDIALS 6.4.1: AD0_K1 … AD5_K3).
+    pub fn default_gains(self) -> [f64; 3] {
+        match self {
+            Controller::Pid => [0.58, 0.21, 0.1],
+            Controller::Pi => [0.8, 0.31, 0.0],
+            Controller::I => [1.0, 0.0, 0.0],
+            Controller::ExpGus => [0.367, 0.268, 0.0],
+            Controller::ImpGus => [0.98, 0.95, 0.0],
+            Controller::ImExGus => [0.367, 0.268, 0.95],
+        }
+    }
+}
+
+/// Step-size adaptivity (arkode_adapt.c and the `ARKodeSet…` setters of the same names).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AdaptParams {
+    pub controller: Controller,
+    pub gains: [f64; 3],
+    /// ARKodeSetSafetyFactor.
+    pub safety: f64,
+    /// ARKodeSetErrorBias.
+    pub bias: f64,
+    /// ARKodeSetMaxGrowth.
+    pub growth: f64,
+    /// ARKodeSetMaxFirstGrowth (etamx1).
+    pub max_first_growth: f64,
+    /// ARKodeSetMaxEFailGrowth (etamxf), applied from the `small_nef`-th error failure.
+    pub max_efail_growth: f64,
+    /// ARKodeSetSmallNumEFails.
+    pub small_nef: u32,
+    /// ARKodeSetMaxCFailGrowth (etacf).
+    pub max_cfail_growth: f64,
+    /// ARKodeSetMinReduction (etamin).
+    pub min_reduction: f64,
+    /// ARKodeSetFixedStepBounds: a proposed ratio inside (lb, ub) keeps h.
+    pub fixed_lb: f64,
+    pub fixed_ub: f64,
+    /// The controller's order is the embedding's p plus this (6.4.1: 0 with the exponent
+    /// 1/p; 7.3: exponents 1/(p + 1)).
+    pub order_offset: u32,
+    /// 6.4.1 floors the errors fed to the controller at TINY = 1e-10; 7.3 does not.
+    pub error_floor: f64,
+}
+
+/// How the end-of-step f(t_{n+1}, y_{n+1}) is obtained.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum EndOfStepRhs {
+    /// ARKODE 6.4.1: the last stage's f is copied whenever c_s = 1 (for ERKStep this is
+    /// the defect of sundials issue 311 on tables that are not first-same-as-last).
+    CopyWhenLastAbscissaIsOne,
+    /// SUNDIALS ≥ 6.7: copied only when the table is stiffly accurate (last row of A = b).
+    CopyWhenStifflyAccurate,
+}
+
+/// Everything a Runge–Kutta run can set. `Default` is not provided: start from
+/// [`RkOptions::arkode_641`], [`RkOptions::sundials_73`] or [`RkOptions::fhsim`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct RkOptions {
+    pub rtol: f64,
+    pub atol: AbsTol,
+    /// ARKodeSetFixedStep (None = adaptive).
+    pub fixed_step: Option<f64>,
+    /// ARKodeSetInitStep (None = arkHin's estimate).
+    pub h0: Option<f64>,
+    pub h_min: f64,
+    pub h_max: Option<f64>,
+    /// ARKodeSetMaxNumSteps per `advance` call (0 = no limit).
+    pub max_steps: u64,
+    pub max_err_test_fails: u32,
+    pub max_conv_fails: u32,
+    pub adapt: AdaptParams,
+    /// ARKodeSetPredictorMethod 0–5.
+    pub predictor: u8,
+    /// ARKodeSetNonlinConvCoef.
+    pub nonlin_conv_coef: f64,
+    /// ARKodeSetMaxNonlinIters.
+    pub max_nonlin_iters: usize,
+    /// ARKodeSetNonlinCRDown.
+    pub crdown: f64,
+    /// ARKodeSetNonlinRDiv.
+    pub rdiv: f64,
+    /// ARKodeSetLSetupFrequency, ARKodeSetDeltaGammaMax, ARKodeSetJacEvalFrequency.
+    pub reuse: ReusePolicy,
+    /// ARKodeSetEpsLin.
+    pub eps_lin: f64,
+    /// ARKodeSetInterpolantDegree (None = min(5, q − 1)).
+    pub interp_degree: Option<usize>,
+    pub end_of_step_rhs: EndOfStepRhs,
+    /// SUNDIALS ≥ 6.7: an explicit first stage takes f(t_n, y_n) from the end of the last
+    /// step instead of evaluating it again (6.4.1 ARKStep evaluates it).
+    pub reuse_first_stage: bool,
+    /// ARKStepSetDeduceImplicitRhs: the implicit stage derivative from the stage equation,
+    /// `f_i = (z_i − y_n − h Σ a_ij f_j)/(h a_ii)`, instead of one more evaluation of f.
+    pub deduce_implicit_rhs: bool,
+    /// Output exactly at the end of a step is that step's solution, copied (SUNDIALS ≥ 6.6
+    /// at the stop time); 6.4.1 evaluates the interpolant there, which costs right-hand-side
+    /// evaluations for degrees 4 and 5.
+    pub copy_at_step_end: bool,
+    pub jacobian: JacobianSource,
+    /// `NonlinearSolver="fixed_point"` with this Anderson depth.
+    pub fixed_point: Option<usize>,
+}
+
+impl AdaptParams {
+    /// ARKStep 6.4.1 (arkSetDefaults): PID, safety 0.96, bias 1.5, growth 20.
+    pub const ARKSTEP_641: AdaptParams = AdaptParams {
+        controller: Controller::Pid,
+        gains: [0.58, 0.21, 0.1],
+        safety: 0.96,
+        bias: 1.5,
+        growth: 20.0,
+        max_first_growth: 10000.0,
+        max_efail_growth: 0.3,
+        small_nef: 2,
+        max_cfail_growth: 0.25,
+        min_reduction: 0.1,
+        fixed_lb: 1.0,
+        fixed_ub: 1.5,
+        order_offset: 0,
+        error_floor: 1e-10,
+    };
+    /// ERKStep 6.4.1 (ERKStepSetDefaults): PI, safety 0.99, bias 1.2, growth 25.
+    pub const ERKSTEP_641: AdaptParams = AdaptParams {
+        controller: Controller::Pi,
+        gains: [0.8, 0.31, 0.0],
+        safety: 0.99,
+        bias: 1.2,
+        growth: 25.0,
+        ..AdaptParams::ARKSTEP_641
+    };
+    /// SUNDIALS 7.3 ARKStep: the I controller with order p + 1, safety 0.9, bias 1,
+    /// bounds [1, 1], no error floor.
+    pub const ARKSTEP_73: AdaptParams = AdaptParams {
+        controller: Controller::I,
+        gains: [1.0, 0.0, 0.0],
+        safety: 0.9,
+        bias: 1.0,
+        growth: 20.0,
+        fixed_ub: 1.0,
+        order_offset: 1,
+        error_floor: 0.0,
+        ..AdaptParams::ARKSTEP_641
+    };
+    /// SUNDIALS 7.3 ERKStep: as ARKStep, but erkStep_SetDefaults keeps safety 0.99 and
+    /// growth 25.
+    pub const ERKSTEP_73: AdaptParams = AdaptParams { safety: 0.99, growth: 25.0, ..AdaptParams::ARKSTEP_73 };
+}
+
+impl RkOptions {
+    fn common(adapt: AdaptParams) -> RkOptions {
+        RkOptions {
+            rtol: 1e-6,
+            atol: AbsTol::Scalar(1e-10),
+            fixed_step: None,
+            h0: None,
+            h_min: 0.0,
+            h_max: None,
+            max_steps: 500,
+            max_err_test_fails: 7,
+            max_conv_fails: 10,
+            adapt,
+            predictor: 0,
+            nonlin_conv_coef: 0.1,
+            max_nonlin_iters: 3,
+            crdown: 0.3,
+            rdiv: 2.3,
+            reuse: ReusePolicy::ARKODE,
+            eps_lin: 0.05,
+            interp_degree: None,
+            end_of_step_rhs: EndOfStepRhs::CopyWhenLastAbscissaIsOne,
+            reuse_first_stage: false,
+            deduce_implicit_rhs: false,
+            copy_at_step_end: false,
+            jacobian: JacobianSource::Analytical,
+            fixed_point: None,
+        }
+    }
+
+    /// ARKODE 6.4.1 exactly (ARKStep's defaults, or ERKStep's when `erk`), the settings of
+    /// the reference runs.
+    ///
+    /// One departure: ERKStep 6.4.1 copied the last stage's f into the next step's first
+    /// stage whenever c_s = 1, also for tables that are not first-same-as-last (sundials
+    /// issue 311), which computes a different method with a lower order. fhsim never does;
+    /// none of the reference runs' ERK tables is affected.
+    pub fn arkode_641(erk: bool) -> RkOptions {
+        let mut o = RkOptions::common(if erk { AdaptParams::ERKSTEP_641 } else { AdaptParams::ARKSTEP_641 });
+        if erk {
+            o.end_of_step_rhs = EndOfStepRhs::CopyWhenStifflyAccurate;
+        }
+        o
+    }
+
+    /// SUNDIALS 7.3's defaults: the I controller, the corrected first-same-as-last test,
+    /// explicit first stages taken from the previous step.
+    pub fn sundials_73(erk: bool) -> RkOptions {
+        RkOptions {
+            end_of_step_rhs: EndOfStepRhs::CopyWhenStifflyAccurate,
+            reuse_first_stage: true,
+            copy_at_step_end: true,
+            ..RkOptions::common(if erk { AdaptParams::ERKSTEP_73 } else { AdaptParams::ARKSTEP_73 })
+        }
+    }
+
+    /// fhsim's defaults: SUNDIALS 7.3's, with implicit stage derivatives deduced from the
+    /// stage equations. An evaluated f at an inexactly solved stage carries J times the
+    /// stage's Newton error into the error estimate; on stiff problems (h‖J‖ ≫ 1) that
+    /// pollution, not the truncation error, fails the error test (ARKODE's failures on
+    /// Robertson and Van der Pol in the 6.4.1 reference runs, rescued there only by
+    /// tightening the Newton tolerance to 1e-7). The deduced derivative is consistent with
+    /// the stage as solved, so the estimate stays the embedding's.
+    pub fn fhsim(erk: bool) -> RkOptions {
+        RkOptions { deduce_implicit_rhs: !erk, ..RkOptions::sundials_73(erk) }
+    }
+
+    pub fn defaults_of(of: DefaultsOf, erk: bool) -> RkOptions {
+        match of {
+            DefaultsOf::Sundials641 => RkOptions::arkode_641(erk),
+            DefaultsOf::Sundials73 => RkOptions::sundials_73(erk),
+        }
+    }
+}
