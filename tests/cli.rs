@@ -60,10 +60,10 @@ fn bad_input_suite_reports_line_and_column() {
     let dir = root().join("tests/bad_input");
     let mut total = 0;
     for table in ["cases.tsv", "model_cases.tsv"] {
+        // Both catalogues are part of the repository: a missing one fails, never skips.
         let p = dir.join(table);
-        if p.exists() {
-            total += run_cases(&p);
-        }
+        assert!(p.exists(), "{} is missing", p.display());
+        total += run_cases(&p);
     }
     assert!(total >= 25, "only {total} bad-input cases");
 }

@@ -24,6 +24,8 @@ enum Kind {
     Order,
     /// `ARKodeSetTableNum`: Butcher table name(s).
     Table,
+    /// One of these keywords (case-insensitive); stored as listed.
+    Keyword(&'static [&'static str]),
 }
 
 const POS: Kind = Kind::Int(1, i64::MAX);
@@ -58,9 +60,17 @@ const KEYS: &[(&str, Family, Kind)] = &[
     ("ARKodeSetMaxConvFails", Family::Arkode, POS),
     ("ARKodeSetLSetupFrequency", Family::Arkode, POS),
     ("ARKodeSetJacEvalFrequency", Family::Arkode, POS),
-    // ARKodeSetPredictorMethod: methods 0..=4 (trivial, maximum order, variable order,
-    // cutoff order, bootstrap; 5 was removed in SUNDIALS 6).
-    ("ARKodeSetPredictorMethod", Family::Arkode, Kind::Int(0, 4)),
+    // ARKodeSetPredictorMethod: 0 trivial, 1 maximum order, 2 variable order, 3 cutoff
+    // order, 4 bootstrap and 5 minimum correction (4 and 5 deprecated in SUNDIALS 6, still
+    // accepted by 6.4.1).
+    ("ARKodeSetPredictorMethod", Family::Arkode, Kind::Int(0, 5)),
+    // SUNAdaptController by name (SUNDIALS 7), or the 6.x ARKStepSetAdaptivityMethod number.
+    ("ARKodeSetAdaptController", Family::Arkode, Kind::Keyword(&["PID", "PI", "I", "ExpGus", "ImpGus", "ImExGus"])),
+    ("ARKodeSetAdaptivityMethod", Family::Arkode, Kind::Int(0, 5)),
+    ("ARKodeSetSmallNumEFails", Family::Arkode, POS),
+    ("ARKodeSetInterpolantType", Family::Arkode, Kind::Keyword(&["Hermite", "Lagrange"])),
+    ("ARKodeSetInterpolantDegree", Family::Arkode, Kind::Int(0, 5)),
+    ("ARKodeSetDeduceImplicitRhs", Family::Arkode, Kind::Int(0, 1)),
     ("ARKodeSetNonlinConvCoef", Family::Arkode, Kind::PositiveReal),
     ("ARKodeSetNonlinCRDown", Family::Arkode, Kind::PositiveReal),
     ("ARKodeSetNonlinRDiv", Family::Arkode, Kind::PositiveReal),
@@ -74,6 +84,24 @@ const KEYS: &[(&str, Family, Kind)] = &[
     ("ARKodeSetMaxEFailGrowth", Family::Arkode, Kind::PositiveReal),
     ("ARKodeSetMaxCFailGrowth", Family::Arkode, Kind::PositiveReal),
 ];
+
+/// The same setting in the other package (`CVodeSetMaxNumSteps` ↔ `ARKodeSetMaxNumSteps`,
+/// and the two whose names differ).
+fn counterpart(key: &str) -> Option<&'static str> {
+    let other = match key {
+        "CVodeSetDeltaGammaMaxLSetup" => "ARKodeSetDeltaGammaMax",
+        "ARKodeSetDeltaGammaMax" => "CVodeSetDeltaGammaMaxLSetup",
+        "CVodeSetMaxStepsBetweenJac" => "ARKodeSetJacEvalFrequency",
+        "ARKodeSetJacEvalFrequency" => "CVodeSetMaxStepsBetweenJac",
+        k => {
+            let (from, to) =
+                if k.starts_with("CVodeSet") { ("CVodeSet", "ARKodeSet") } else { ("ARKodeSet", "CVodeSet") };
+            let name = format!("{to}{}", k.strip_prefix(from)?);
+            return KEYS.iter().map(|(k, _, _)| *k).find(|k| *k == name);
+        }
+    };
+    Some(other)
+}
 
 fn family_of(method: Method) -> Option<Family> {
     match method {
@@ -127,14 +155,16 @@ pub(crate) fn sundials_extra(cx: &mut Ctx<'_>, el: &XElement, method: Option<Met
         };
         if let (Some(m), Some(fam)) = (method, family) {
             if key_family != fam && key_family != Family::Both {
+                let counterpart = counterpart(key).filter(|k| valid.contains(k));
                 let message = format!(
-                    "<SundialsExtra> key '{key}' is {} setting, but Method=\"{}\" runs on {}; valid keys: {}",
+                    "<SundialsExtra> key '{key}' is {} setting, but Method=\"{}\" runs on {}; {}valid keys: {}",
                     match key_family {
                         Family::Arkode => "an ARKODE",
                         _ => "a CVODE",
                     },
                     m.keyword(),
                     family_name(fam),
+                    counterpart.map_or(String::new(), |k| format!("use '{k}' instead; ")),
                     valid.join(", ")
                 );
                 cx.err(a.attr.span, message);
@@ -149,6 +179,17 @@ pub(crate) fn sundials_extra(cx: &mut Ctx<'_>, el: &XElement, method: Option<Met
                 cx.int_in("SundialsExtra", a, 1, max).map(ExtraValue::Int)
             }
             Kind::Table => table_num(cx, a, method).map(ExtraValue::Names),
+            Kind::Keyword(words) => {
+                let v = a.attr.value.trim();
+                match words.iter().find(|w| w.eq_ignore_ascii_case(v)) {
+                    Some(w) => Some(ExtraValue::Keyword((*w).to_string())),
+                    None => {
+                        let why = format!("valid values: {}{}", words.join(", "), did_you_mean(v, words));
+                        cx.bad_value("SundialsExtra", a, why);
+                        None
+                    }
+                }
+            }
         };
         if let Some(value) = value {
             entries.push(SundialsExtraEntry { key: key.to_string(), value, span: a.attr.span });

@@ -304,7 +304,7 @@ const METHODS: &[(&str, Method)] = &[
 ];
 
 fn integrator(cx: &mut Ctx<'_>, el: &XElement) -> Option<IntegratorConfig> {
-    cx.check_attrs(el, &["Method"]);
+    cx.check_attrs(el, &["Method", "Defaults"]);
     cx.check_children(
         el,
         &[
@@ -319,6 +319,30 @@ fn integrator(cx: &mut Ctx<'_>, el: &XElement) -> Option<IntegratorConfig> {
     );
     let method_attr = cx.required(el, "Method");
     let method = method_attr.and_then(|a| cx.keyword("Integrator", a, METHODS));
+    let rk_defaults = match el.attr("Defaults") {
+        None => RkDefaults::Fhsim,
+        Some(a) => {
+            let value = cx.keyword(
+                "Integrator",
+                a,
+                &[
+                    ("fhsim", RkDefaults::Fhsim),
+                    ("SUNDIALS-7.3", RkDefaults::Sundials73),
+                    ("SUNDIALS-6.4.1", RkDefaults::Sundials641),
+                ],
+            );
+            if let Some(m @ (Method::Bdf | Method::BackwardEulerI)) = method {
+                cx.err(
+                    a.attr.span,
+                    format!(
+                        "<Integrator Defaults> selects the defaults of the Runge–Kutta methods (DIRK, ARK, ERK); Method=\"{}\" has its own",
+                        m.keyword()
+                    ),
+                );
+            }
+            value.unwrap_or_default()
+        }
+    };
     let jacobian = jacobian(cx, child(el, "Jacobian"), el.span);
     let linear_solver = linear_solver(cx, child(el, "LinearSolver"), el.span);
     let step_control = step_control(cx, child(el, "StepControl"), el.span);
@@ -341,6 +365,7 @@ fn integrator(cx: &mut Ctx<'_>, el: &XElement) -> Option<IntegratorConfig> {
         el,
         method,
         method_span: method_attr.map_or(el.span, |a| a.attr.value_span),
+        rk_defaults,
         jacobian,
         linear_solver,
         step_control,

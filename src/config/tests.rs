@@ -597,7 +597,7 @@ fn sundials_extra_rules() {
         r#"<StepControl MaxSteps="500"/><SundialsExtra @CVodeSetMaxNumSteps="600"/>"#,
         "contradicts <StepControl MaxSteps=\"500\">",
     );
-    bad_integrator("DIRK", r#"<SundialsExtra ARKodeSetPredictorMethod="@5"/>"#, "from 0 to 4");
+    bad_integrator("DIRK", r#"<SundialsExtra ARKodeSetPredictorMethod="@6"/>"#, "from 0 to 5");
     bad_integrator("DIRK", r#"<SundialsExtra ARKodeSetOrder="@7"/>"#, "from 1 to 5");
     // Equal values in both places are fine.
     ok(&with_integrator("BDF", r#"<StepControl StepMax="1"/><SundialsExtra CVodeSetMaxStep="1.0"/>"#));
@@ -708,7 +708,7 @@ fn bad_input_fixtures_match_cases_tsv() {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/bad_input");
     let tsv = std::fs::read_to_string(dir.join("cases.tsv")).expect("cases.tsv");
     let model_cases: Vec<String> = std::fs::read_to_string(dir.join("model_cases.tsv"))
-        .unwrap_or_default()
+        .expect("model_cases.tsv")
         .lines()
         .filter_map(|l| l.split('\t').next().map(str::to_string))
         .collect();

@@ -314,6 +314,8 @@ pub enum ExtraValue {
     Real(f64),
     /// Butcher table names (`ARKodeSetTableNum`: one, or "implicit,explicit" for ARK).
     Names(Vec<String>),
+    /// A keyword (`ARKodeSetAdaptController="PID"`), as written.
+    Keyword(String),
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -341,10 +343,26 @@ pub struct JacobianVerifyConfig {
     pub span: Span,
 }
 
+/// `<Integrator Defaults>`: whose defaults a Runge–Kutta method starts from (keys in
+/// `<SundialsExtra>` then override single values).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum RkDefaults {
+    /// fhsim's own (SUNDIALS 7.3's, with deduced implicit stage derivatives and the
+    /// maximum-order stage predictor).
+    #[default]
+    Fhsim,
+    /// SUNDIALS 7.3 and later.
+    Sundials73,
+    /// SUNDIALS 6.4.1 (the reference runs).
+    Sundials641,
+}
+
 #[derive(Clone, Debug, PartialEq)]
 pub struct IntegratorConfig {
     pub method: Method,
     pub method_span: Span,
+    /// `Defaults` (DIRK, ARK, ERK only).
+    pub rk_defaults: RkDefaults,
     pub jacobian: JacobianConfig,
     pub linear_solver: LinearSolverConfig,
     pub step_control: StepControl,

@@ -72,6 +72,7 @@ pub(crate) struct IntegratorRaw<'e> {
     pub el: &'e XElement,
     pub method: Option<Method>,
     pub method_span: Span,
+    pub rk_defaults: RkDefaults,
     pub jacobian: Option<JacobianRaw<'e>>,
     pub linear_solver: Option<LinearSolverRaw<'e>>,
     pub step_control: Option<StepControlRaw<'e>>,
@@ -119,6 +120,7 @@ pub(crate) fn integrator(cx: &mut Ctx<'_>, raw: IntegratorRaw<'_>) -> Option<Int
     Some(IntegratorConfig {
         method,
         method_span: raw.method_span,
+        rk_defaults: raw.rk_defaults,
         jacobian: jacobian.config,
         linear_solver,
         step_control: raw.step_control?.config,
@@ -165,7 +167,7 @@ fn contradictions(cx: &mut Ctx<'_>, method: Method, sc: &StepControlRaw<'_>, ext
         let theirs = match &entry.value {
             ExtraValue::Int(i) => *i as f64,
             ExtraValue::Real(r) => *r,
-            ExtraValue::Names(_) => continue,
+            ExtraValue::Names(_) | ExtraValue::Keyword(_) => continue,
         };
         if (theirs - ours).abs() > 1e-12 * theirs.abs().max(ours.abs()) {
             cx.err(

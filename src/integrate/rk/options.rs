@@ -293,8 +293,13 @@ impl RkOptions {
     /// Robertson and Van der Pol in the 6.4.1 reference runs, rescued there only by
     /// tightening the Newton tolerance to 1e-7). The deduced derivative is consistent with
     /// the stage as solved, so the estimate stays the embedding's.
+    ///
+    /// The stage predictor is ARKODE's maximum-order one (the Hermite interpolant of the last
+    /// step, predictor 1) rather than y_n: with y_n, three Newton iterations often do not
+    /// reach a stage across Van der Pol's fast transitions (hundreds of convergence
+    /// failures in the 6.4.1 reference runs of the ESDIRK tables).
     pub fn fhsim(erk: bool) -> RkOptions {
-        RkOptions { deduce_implicit_rhs: !erk, ..RkOptions::sundials_73(erk) }
+        RkOptions { deduce_implicit_rhs: !erk, predictor: if erk { 0 } else { 1 }, ..RkOptions::sundials_73(erk) }
     }
 
     pub fn defaults_of(of: DefaultsOf, erk: bool) -> RkOptions {

@@ -586,3 +586,61 @@ fn arkode_641_settings_reproduce_the_reference_runs() {
     }
     assert!(failures.is_empty(), "{} of {} rows off:\n{}", failures.len(), rows.len(), failures.join("\n"));
 }
+
+/// fhsim's defaults succeed where ARKODE's fail: DIRK with the SUNDIALS 7.x default
+/// order-4 table at rtol 1e-6 on Robertson to 4e10 and on Van der Pol μ = 1000. With
+/// ARKODE 6.4.1's settings the same table fails the error test repeatedly on Robertson (as
+/// in the reference runs, flag −3) and takes hundreds of stage-solve failures on Van der
+/// Pol; with fhsim's the runs finish and are as accurate as CVODE's BDF (scd 3.16 and 4.38
+/// in the reference runs).
+#[test]
+fn fhsim_defaults_succeed_where_arkode_fails() {
+    let t = super::table::default_dirk(4, DefaultsOf::Sundials73).unwrap();
+    assert_eq!(t.name, "ESDIRK436L2SA_6_3_4");
+    let opts = |mut o: RkOptions| {
+        o.max_steps = 10_000_000;
+        o
+    };
+    let arkode = run(
+        &mut Robertson::default(),
+        &Robertson::y0(),
+        Robertson::T_FINAL,
+        RkMethod::Dirk(t),
+        opts(RkOptions::arkode_641(false)),
+        dense(3),
+    );
+    let e = arkode.expect_err("ARKODE 6.4.1's settings fail on Robertson with ESDIRK436L2SA");
+    assert!(matches!(e.reason, crate::integrate::FailReason::ErrorTestFailures { .. }), "{e}");
+    let (s, y) = run(
+        &mut Robertson::default(),
+        &Robertson::y0(),
+        Robertson::T_FINAL,
+        RkMethod::Dirk(t),
+        opts(RkOptions::fhsim(false)),
+        dense(3),
+    )
+    .expect("fhsim's defaults finish Robertson");
+    let r = scd(&y, &read_ref("robertson"));
+    println!(
+        "robertson: steps {} attempts {} nfi {} netf {} scd {r:.2}",
+        s.steps, s.step_attempts, s.rhs_evals_implicit, s.err_test_fails
+    );
+    assert!(r >= 3.0, "Robertson scd {r:.2}");
+    let (s, y) = run(
+        &mut VanDerPol::default(),
+        &VanDerPol::y0(),
+        VanDerPol::T_FINAL,
+        RkMethod::Dirk(t),
+        opts(RkOptions::fhsim(false)),
+        dense(2),
+    )
+    .expect("fhsim's defaults finish Van der Pol");
+    let r = scd(&y, &read_ref("vdp1000"));
+    println!(
+        "vdp1000: steps {} attempts {} nfi {} netf {} nnf {} scd {r:.2}",
+        s.steps, s.step_attempts, s.rhs_evals_implicit, s.err_test_fails, s.newton_conv_fails
+    );
+    assert!(r >= 4.4, "Van der Pol scd {r:.2}");
+    // ARKODE 6.4.1 with this table: 5284 steps, 1181 error-test failures (reference runs).
+    assert!(s.steps < 2000 && s.err_test_fails < 200, "{s:?}");
+}

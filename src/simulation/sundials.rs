@@ -1,0 +1,478 @@
+//! The SUNDIALS-side methods (BDF, DIRK, ARK, ERK): their options from `<Tolerances>`,
+//! `<StepControl>` and `<SundialsExtra>`, and the Jacobian and linear solver they share.
+
+use super::not_supported;
+use crate::config::{
+    ExtraValue, InputError, JacobianPolicy, JacobianType, LinearSolverType, Method, NonlinearSolverKind,
+    Preconditioner, RkDefaults, SimConfig, Warning,
+};
+use crate::integrate::bdf::{Bdf, BdfOptions, NonlinearKind};
+use crate::integrate::linsys::{JacobianSource, LinearMethod, Preconditioner as LinearPreconditioner};
+use crate::integrate::rk::table::{
+    ark_pair, default_ark, default_dirk, default_erk, dirk_table, erk_table, DefaultsOf,
+};
+use crate::integrate::rk::{AdaptParams, Controller, Rk, RkMethod, RkOptions};
+use crate::integrate::{AbsTol, OdeSystem};
+use crate::linalg::band::{BandParams, BandSolver};
+use crate::linalg::factory::{build_engine_solver, BuildError, SolverChoice};
+use crate::linalg::krylov::PrecSide;
+use crate::linalg::select::{select, EngineSolverKind};
+use crate::linalg::sundials_dense::SundialsDenseSolver;
+use crate::model::Model;
+
+/// What the SUNDIALS-side setup resolved, for the statistics.
+pub(super) struct SundialsLinearInfo {
+    pub(super) jacobian_type: String,
+    pub(super) linear_solver: String,
+    pub(super) preconditioner: Option<String>,
+    pub(super) auto_rule: Option<u8>,
+    pub(super) auto_reason: Option<String>,
+    pub(super) band: Option<(usize, usize)>,
+}
+
+fn extra_int(cfg: &SimConfig, key: &str) -> Option<i64> {
+    match cfg.integrator.extra(key)?.value {
+        ExtraValue::Int(v) => Some(v),
+        ExtraValue::Real(v) => Some(v as i64),
+        ExtraValue::Names(_) | ExtraValue::Keyword(_) => None,
+    }
+}
+
+fn extra_real(cfg: &SimConfig, key: &str) -> Option<f64> {
+    match cfg.integrator.extra(key)?.value {
+        ExtraValue::Int(v) => Some(v as f64),
+        ExtraValue::Real(v) => Some(v),
+        ExtraValue::Names(_) | ExtraValue::Keyword(_) => None,
+    }
+}
+
+/// Method="BDF": CVODE's options from <Tolerances>, <StepControl> and <SundialsExtra>,
+/// and the SUNDIALS-side Jacobian and linear solver.
+pub(super) fn build_bdf(
+    cfg: &SimConfig,
+    model: &mut Model,
+    warnings: &mut Vec<Warning>,
+) -> Result<(Bdf, SundialsLinearInfo), Vec<InputError>> {
+    let ic = &cfg.integrator;
+    let ls = &ic.linear_solver;
+    let sc = &ic.step_control;
+    let mut o = BdfOptions { rtol: ic.tolerances.rel_tol, ..BdfOptions::default() };
+    o.atol = if ic.tolerances.per_state.is_empty() {
+        AbsTol::Scalar(ic.tolerances.abs_tol)
+    } else {
+        AbsTol::Vector(model.abs_tol_vector(&ic.tolerances)?)
+    };
+    // <StepControl> and the CVODE keys set the same options; the config has already
+    // rejected the two disagreeing.
+    if let Some(v) = extra_int(cfg, "CVodeSetMaxOrd") {
+        o.max_order = v as usize;
+    }
+    if let Some(v) = sc.max_steps.or(extra_int(cfg, "CVodeSetMaxNumSteps").map(|v| v as u64)) {
+        o.max_steps = v;
+    }
+    o.h0 = sc.step0.or(extra_real(cfg, "CVodeSetInitStep"));
+    if let Some(v) = sc.step_min.or(extra_real(cfg, "CVodeSetMinStep")) {
+        o.h_min = v;
+    }
+    o.h_max = sc.step_max.or(extra_real(cfg, "CVodeSetMaxStep"));
+    if let Some(v) = extra_int(cfg, "CVodeSetMaxNonlinIters") {
+        o.max_nonlin_iters = v as usize;
+    }
+    if let Some(v) = extra_real(cfg, "CVodeSetNonlinConvCoef") {
+        o.nonlin_conv_coef = v;
+    }
+    if let Some(v) = extra_int(cfg, "CVodeSetMaxErrTestFails") {
+        o.max_err_test_fails = v as u32;
+    }
+    if let Some(v) = extra_int(cfg, "CVodeSetMaxConvFails") {
+        o.max_conv_fails = v as u32;
+    }
+    if let Some(v) = extra_int(cfg, "CVodeSetMaxStepsBetweenJac") {
+        o.max_steps_between_jac = v as u64;
+    }
+    if let Some(v) = extra_int(cfg, "CVodeSetLSetupFrequency") {
+        o.lsetup_frequency = v as u64;
+    }
+    if let Some(v) = extra_real(cfg, "CVodeSetDeltaGammaMaxLSetup") {
+        o.delta_gamma_max_lsetup = v;
+    }
+    if let Some(v) = extra_real(cfg, "CVodeSetEpsLin") {
+        o.eps_lin = v;
+    }
+    if let Some(v) = ls.tol {
+        // <LinearSolver Tol> on SPGMR is CVODE's linear tolerance factor.
+        if extra_real(cfg, "CVodeSetEpsLin").is_some_and(|e| e != v) {
+            return Err(vec![InputError::new(
+                ls.span,
+                "<LinearSolver Tol> contradicts CVodeSetEpsLin; give one of them",
+            )]);
+        }
+        o.eps_lin = v;
+    }
+    if let Some(v) = extra_int(cfg, "SUNNonlinSol_FixedPoint") {
+        o.fixed_point_depth = v as usize;
+    }
+    o.nonlinear = match ls.nonlinear {
+        NonlinearSolverKind::Newton => NonlinearKind::Newton,
+        NonlinearSolverKind::FixedPoint => NonlinearKind::FixedPoint,
+    };
+    let (jacobian, linear, out) = sundials_linear(cfg, model, warnings)?;
+    o.jacobian = jacobian;
+    let x0 = model.initial_state().to_vec();
+    let bdf = Bdf::new(model, cfg.timing.t_start, &x0, cfg.timing.t_end, o, linear)
+        .map_err(|e| vec![InputError::new(ic.span, e.to_string())])?;
+    Ok((bdf, out))
+}
+
+/// The SUNDIALS-side Jacobian and linear solver of `<Jacobian>` and `<LinearSolver>`, the
+/// same for BDF, DIRK and ARK: analytical when every block is, else SUNDIALS' difference
+/// quotients in the storage `<Jacobian Type>` names (or none at all: matrix-free).
+fn sundials_linear(
+    cfg: &SimConfig,
+    model: &Model,
+    warnings: &mut Vec<Warning>,
+) -> Result<(JacobianSource, LinearMethod, SundialsLinearInfo), Vec<InputError>> {
+    let ic = &cfg.integrator;
+    let ls = &ic.linear_solver;
+    if ls.max_iter.is_some() {
+        return Err(not_supported(
+            ls.span,
+            "<LinearSolver MaxIter> on SPGMR (SPGMR restarts are not configurable yet)",
+        ));
+    }
+    let structure = model.structure().clone();
+    let exact_bw = model.exact_pattern().bandwidths();
+    let (ml, mu) = match (ls.band_lower, ls.band_upper) {
+        (Some(l), Some(u)) => (l, u),
+        (None, Some(u)) => (u, u),
+        _ => exact_bw,
+    };
+    let analytical = model.jacobian_is_fully_analytical() && ic.jacobian.policy != JacobianPolicy::Fd;
+    let jty = ic.jacobian.ty;
+    let jacobian = match (jty, analytical) {
+        (JacobianType::None, _) => JacobianSource::None,
+        (_, true) => JacobianSource::Analytical,
+        (JacobianType::Dense, false) => JacobianSource::DqDense,
+        (JacobianType::Band, false) => JacobianSource::DqBand { ml, mu },
+        (JacobianType::Sparse, false) => JacobianSource::DqSparse,
+    };
+    let mut out = SundialsLinearInfo {
+        jacobian_type: match jty {
+            JacobianType::Dense => "dense",
+            JacobianType::Band => "band",
+            JacobianType::Sparse => "sparse",
+            JacobianType::None => "none",
+        }
+        .into(),
+        linear_solver: String::new(),
+        preconditioner: None,
+        auto_rule: None,
+        auto_reason: None,
+        band: None,
+    };
+    let ty_err = |e: BuildError| match e {
+        BuildError::NotSupported(what) => not_supported(ls.ty_span, what),
+        BuildError::Structure(s) => vec![InputError::new(ls.preconditioner_span, s.to_string())],
+    };
+    let linear = if ls.nonlinear == NonlinearSolverKind::FixedPoint {
+        out.linear_solver = "none (fixed point)".into();
+        LinearMethod::FixedPoint
+    } else {
+        match ls.ty.expect("validated: the SUNDIALS linear solver is resolved") {
+            LinearSolverType::Dense => {
+                out.linear_solver = "DENSE".into();
+                LinearMethod::Direct(Box::new(SundialsDenseSolver::new(structure.n())))
+            }
+            LinearSolverType::Band => {
+                out.linear_solver = "BAND".into();
+                out.band = Some((ml, mu));
+                // SUNDIALS' BAND: the given bandwidths, no reordering, entries outside dropped.
+                let params = BandParams { reorder: false, lower: Some(ml), upper: Some(mu), allow_outside_band: true };
+                LinearMethod::Direct(Box::new(BandSolver::analyse(&structure, params).map_err(|e| ty_err(e.into()))?))
+            }
+            LinearSolverType::Spgmr => {
+                out.linear_solver = "SPGMR".into();
+                let maxl = ls.restart.unwrap_or(5);
+                let requested = ls.preconditioner.unwrap_or(Preconditioner::Auto);
+                let precond = match requested {
+                    Preconditioner::None => LinearPreconditioner::None,
+                    Preconditioner::Jacobi | Preconditioner::Iterative | Preconditioner::IterativeGmres => {
+                        LinearPreconditioner::Jacobi
+                    }
+                    Preconditioner::BlockTridiagonal => LinearPreconditioner::Solver(
+                        build_engine_solver(&SolverChoice::BlockTridiagonal, &structure).map_err(ty_err)?.solver,
+                    ),
+                    Preconditioner::NearTridiagonal => LinearPreconditioner::Solver(
+                        build_engine_solver(&SolverChoice::NearTridiagonal, &structure).map_err(ty_err)?.solver,
+                    ),
+                    Preconditioner::Component => LinearPreconditioner::Solver(
+                        build_engine_solver(&SolverChoice::Component, &structure).map_err(ty_err)?.solver,
+                    ),
+                    Preconditioner::Auto => {
+                        // As the FhSim 3.1 manual says: the structural preconditioner of the resolved solver type
+                        // when it has one, otherwise the Jacobi diagonal.
+                        let sel = select(&structure);
+                        let structural = match sel.solver {
+                            EngineSolverKind::BlockTridiagonal => Some(SolverChoice::BlockTridiagonal),
+                            EngineSolverKind::NearTridiagonal => Some(SolverChoice::NearTridiagonal),
+                            EngineSolverKind::Component => Some(SolverChoice::Component),
+                            _ => None,
+                        };
+                        out.auto_rule = Some(sel.rule);
+                        out.auto_reason = Some(sel.reason);
+                        match structural {
+                            Some(choice) => LinearPreconditioner::Solver(
+                                build_engine_solver(&choice, &structure).map_err(ty_err)?.solver,
+                            ),
+                            None => LinearPreconditioner::Jacobi,
+                        }
+                    }
+                };
+                out.preconditioner = Some(match &precond {
+                    LinearPreconditioner::None => "none".to_string(),
+                    LinearPreconditioner::Jacobi => "jacobi".to_string(),
+                    LinearPreconditioner::Solver(s) => s.describe().name,
+                });
+                if matches!(precond, LinearPreconditioner::Jacobi) && !model.jacobian_is_fully_analytical() {
+                    // The diagonal comes from the model's Jacobian (object blocks, differences
+                    // where an object has no analytical block).
+                    if requested == Preconditioner::Jacobi
+                        && model.objects().iter().all(|o| o.analytical() == crate::objects::Analytical::NONE)
+                    {
+                        return Err(vec![InputError::new(
+                            ls.preconditioner_span,
+                            "Preconditioner=\"jacobi\" needs a Jacobian diagonal, and no SimObject supplies a Jacobian",
+                        )]);
+                    }
+                    if requested == Preconditioner::Auto
+                        && model.objects().iter().all(|o| o.analytical() == crate::objects::Analytical::NONE)
+                    {
+                        warnings.push(Warning {
+                            span: ls.span,
+                            message: "no SimObject supplies a Jacobian: SPGMR runs unpreconditioned".into(),
+                        });
+                    }
+                }
+                LinearMethod::Spgmr { maxl, side: PrecSide::Left, precond }
+            }
+            other => unreachable!("validated: {other:?} is not a SUNDIALS linear solver"),
+        }
+    };
+    Ok((jacobian, linear, out))
+}
+
+fn extra_keyword<'c>(cfg: &'c SimConfig, key: &str) -> Option<&'c str> {
+    match &cfg.integrator.extra(key)?.value {
+        ExtraValue::Keyword(k) => Some(k),
+        _ => None,
+    }
+}
+
+/// The error for a key's value, at the key.
+fn key_err(cfg: &SimConfig, key: &str, message: String) -> Vec<InputError> {
+    let span = cfg.integrator.extra(key).map_or(cfg.integrator.span, |e| e.span);
+    vec![InputError::new(span, message)]
+}
+
+/// Method="DIRK", "ARK", "ERK": ARKODE's options from `<Integrator Defaults>`,
+/// `<Tolerances>`, `<StepControl>` and `<SundialsExtra>`, the table(s), and (implicit
+/// methods) the SUNDIALS-side Jacobian and linear solver.
+pub(super) fn build_rk(
+    cfg: &SimConfig,
+    model: &mut Model,
+    warnings: &mut Vec<Warning>,
+) -> Result<(Rk, SundialsLinearInfo), Vec<InputError>> {
+    let ic = &cfg.integrator;
+    let sc = &ic.step_control;
+    let ls = &ic.linear_solver;
+    let erk = ic.method == Method::Erk;
+    let (mut o, of) = match ic.rk_defaults {
+        RkDefaults::Fhsim => (RkOptions::fhsim(erk), DefaultsOf::Sundials73),
+        RkDefaults::Sundials73 => (RkOptions::sundials_73(erk), DefaultsOf::Sundials73),
+        RkDefaults::Sundials641 => (RkOptions::arkode_641(erk), DefaultsOf::Sundials641),
+    };
+    o.rtol = ic.tolerances.rel_tol;
+    o.atol = if ic.tolerances.per_state.is_empty() {
+        AbsTol::Scalar(ic.tolerances.abs_tol)
+    } else {
+        AbsTol::Vector(model.abs_tol_vector(&ic.tolerances)?)
+    };
+    let method = rk_method(cfg, of)?;
+    if ic.method == Method::Ark && !model.has_explicit_part() {
+        warnings.push(Warning {
+            span: ic.method_span,
+            message: "no state has an explicit part (ExplicitRate or Treatment=\"explicit\"): ARK integrates everything with its implicit table".into(),
+        });
+    }
+    // <StepControl> and the ARKODE keys set the same options; the config has already
+    // rejected the two disagreeing.
+    o.fixed_step = sc.fixed_step.or(extra_real(cfg, "ARKodeSetFixedStep"));
+    o.h0 = sc.step0.or(extra_real(cfg, "ARKodeSetInitStep"));
+    if let Some(v) = sc.step_min.or(extra_real(cfg, "ARKodeSetMinStep")) {
+        o.h_min = v;
+    }
+    o.h_max = sc.step_max.or(extra_real(cfg, "ARKodeSetMaxStep"));
+    if let Some(v) = sc.max_steps.or(extra_int(cfg, "ARKodeSetMaxNumSteps").map(|v| v as u64)) {
+        o.max_steps = v;
+    }
+    apply_adaptivity_keys(cfg, &mut o.adapt);
+    let int = |key: &str| extra_int(cfg, key);
+    let real = |key: &str| extra_real(cfg, key);
+    if let Some(v) = int("ARKodeSetMaxErrTestFails") {
+        o.max_err_test_fails = v as u32;
+    }
+    if let Some(v) = int("ARKodeSetMaxConvFails") {
+        o.max_conv_fails = v as u32;
+    }
+    if let Some(v) = int("ARKodeSetPredictorMethod") {
+        o.predictor = v as u8;
+    }
+    if let Some(v) = real("ARKodeSetNonlinConvCoef") {
+        o.nonlin_conv_coef = v;
+    }
+    if let Some(v) = int("ARKodeSetMaxNonlinIters") {
+        o.max_nonlin_iters = v as usize;
+    }
+    if let Some(v) = real("ARKodeSetNonlinCRDown") {
+        o.crdown = v;
+    }
+    if let Some(v) = real("ARKodeSetNonlinRDiv") {
+        o.rdiv = v;
+    }
+    if let Some(v) = real("ARKodeSetDeltaGammaMax") {
+        o.reuse.dgmax_lsetup = v;
+    }
+    if let Some(v) = int("ARKodeSetLSetupFrequency") {
+        o.reuse.msbp = v as u64;
+    }
+    if let Some(v) = int("ARKodeSetJacEvalFrequency") {
+        o.reuse.msbj = v as u64;
+    }
+    if let Some(v) = real("ARKodeSetEpsLin") {
+        o.eps_lin = v;
+    }
+    if let Some(v) = ls.tol {
+        if real("ARKodeSetEpsLin").is_some_and(|e| e != v) {
+            return Err(vec![InputError::new(
+                ls.span,
+                "<LinearSolver Tol> contradicts ARKodeSetEpsLin; give one of them",
+            )]);
+        }
+        o.eps_lin = v;
+    }
+    if let Some(v) = int("ARKodeSetInterpolantDegree") {
+        o.interp_degree = Some(v as usize);
+    }
+    if let Some(v) = int("ARKodeSetDeduceImplicitRhs") {
+        o.deduce_implicit_rhs = v == 1;
+    }
+    if extra_keyword(cfg, "ARKodeSetInterpolantType") == Some("Lagrange") {
+        return Err(key_err(
+            cfg,
+            "ARKodeSetInterpolantType",
+            "ARKodeSetInterpolantType=\"Lagrange\" is not supported yet (the Hermite interpolant is)".into(),
+        ));
+    }
+    let (linear, out) = if erk {
+        let out = SundialsLinearInfo {
+            jacobian_type: "none".into(),
+            linear_solver: "none (explicit)".into(),
+            preconditioner: None,
+            auto_rule: None,
+            auto_reason: None,
+            band: None,
+        };
+        (None, out)
+    } else {
+        let (jacobian, linear, out) = sundials_linear(cfg, model, warnings)?;
+        o.jacobian = jacobian;
+        if matches!(linear, LinearMethod::FixedPoint) {
+            o.fixed_point = Some(extra_int(cfg, "SUNNonlinSol_FixedPoint").unwrap_or(0) as usize);
+        }
+        (Some(linear), out)
+    };
+    let x0 = model.initial_state().to_vec();
+    let rk = Rk::new(model, cfg.timing.t_start, &x0, cfg.timing.t_end, method, o, linear).map_err(|e| {
+        // At the key the option came from, when it came from one.
+        let span = match &e {
+            crate::integrate::rk::RkError::InvalidOption { option, .. } => ic.extra(option).map_or(ic.span, |x| x.span),
+            _ => ic.span,
+        };
+        vec![InputError::new(span, e.to_string())]
+    })?;
+    Ok((rk, out))
+}
+
+/// The controller keys: `ARKodeSetAdaptController` by name or the 6.x
+/// `ARKodeSetAdaptivityMethod` number (each with its default gains), then the bounds.
+fn apply_adaptivity_keys(cfg: &SimConfig, a: &mut AdaptParams) {
+    let controller = extra_keyword(cfg, "ARKodeSetAdaptController")
+        .and_then(Controller::from_name)
+        .or_else(|| extra_int(cfg, "ARKodeSetAdaptivityMethod").and_then(Controller::from_adaptivity_method));
+    if let Some(c) = controller {
+        a.controller = c;
+        a.gains = c.default_gains();
+    }
+    let real = |key: &str| extra_real(cfg, key);
+    for (key, field) in [
+        ("ARKodeSetSafetyFactor", &mut a.safety),
+        ("ARKodeSetErrorBias", &mut a.bias),
+        ("ARKodeSetMaxGrowth", &mut a.growth),
+        ("ARKodeSetMinReduction", &mut a.min_reduction),
+        ("ARKodeSetMaxFirstGrowth", &mut a.max_first_growth),
+        ("ARKodeSetMaxEFailGrowth", &mut a.max_efail_growth),
+        ("ARKodeSetMaxCFailGrowth", &mut a.max_cfail_growth),
+    ] {
+        if let Some(v) = real(key) {
+            *field = v;
+        }
+    }
+    if let Some(v) = extra_int(cfg, "ARKodeSetSmallNumEFails") {
+        a.small_nef = v as u32;
+    }
+}
+
+/// The table(s): `ARKodeSetTableNum` (already checked against the method by the
+/// configuration), else the default of `ARKodeSetOrder` (4 when absent) in the release
+/// whose defaults the run follows.
+fn rk_method(cfg: &SimConfig, of: DefaultsOf) -> Result<RkMethod, Vec<InputError>> {
+    let ic = &cfg.integrator;
+    let names = match &ic.extra("ARKodeSetTableNum").map(|e| &e.value) {
+        Some(ExtraValue::Names(n)) => Some(n.clone()),
+        _ => None,
+    };
+    let lookup = |n: &str, dirk: bool| {
+        let t = if dirk { dirk_table(n) } else { erk_table(n) };
+        t.ok_or_else(|| key_err(cfg, "ARKodeSetTableNum", format!("unknown table '{n}'")))
+    };
+    if let Some(names) = names {
+        return Ok(match ic.method {
+            Method::Dirk => RkMethod::Dirk(lookup(&names[0], true)?),
+            Method::Erk => RkMethod::Erk(lookup(&names[0], false)?),
+            _ => RkMethod::Ark { implicit: lookup(&names[0], true)?, explicit: lookup(&names[1], false)? },
+        });
+    }
+    let order = extra_int(cfg, "ARKodeSetOrder").unwrap_or(4) as u32;
+    let release = match of {
+        DefaultsOf::Sundials641 => "SUNDIALS 6.4.1",
+        DefaultsOf::Sundials73 => "SUNDIALS 7.3",
+    };
+    let none = |kind: &str| {
+        key_err(
+            cfg,
+            "ARKodeSetOrder",
+            format!("{release} has no default {kind} table of order {order}; name one with ARKodeSetTableNum"),
+        )
+    };
+    Ok(match ic.method {
+        Method::Dirk => RkMethod::Dirk(default_dirk(order, of).ok_or_else(|| none("DIRK"))?),
+        Method::Erk => RkMethod::Erk(default_erk(order, of).ok_or_else(|| none("ERK"))?),
+        _ => {
+            let p = default_ark(order, of).ok_or_else(|| none("ARK"))?;
+            let implicit = dirk_table(p.implicit).expect("a pair's tables exist");
+            let explicit = erk_table(p.explicit).expect("a pair's tables exist");
+            let _ = ark_pair;
+            RkMethod::Ark { implicit, explicit }
+        }
+    })
+}
