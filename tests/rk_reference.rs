@@ -74,3 +74,105 @@ fn arkode_641_defaults_as_keys_reproduce_the_reference_runs() {
     within("robertson nfi", r.stats.rhs_evals_implicit, 44414);
     assert!(r.scd >= 4.17 - 0.3, "scd {:.2}", r.scd);
 }
+
+#[test]
+fn ark_on_the_split_brusselator_reproduces_the_reference_runs() {
+    // ARKODE 6.4.1's ImEx default of order 4 (ARK436L2SA) on the Brusselator with the
+    // reaction explicit and the diffusion implicit: 161 steps, 981 f_E and 1978 f_I
+    // evaluations, scd 3.88.
+    let r = run(&common::fixture("rk/brusselator1d_ark.xml"), "brusselator1d");
+    assert_eq!(r.table.as_deref(), Some("ARKODE_ARK436L2SA_DIRK_6_3_4+ARKODE_ARK436L2SA_ERK_6_3_4"));
+    within("steps", r.stats.steps, 161);
+    within("nfe", r.stats.rhs_evals_explicit, 981);
+    within("nfi", r.stats.rhs_evals_implicit, 1978);
+    assert!(r.scd >= 3.88 - 0.3, "scd {:.2}", r.scd);
+}
+
+/// The model's split: f_E + f_I = f, and ∂f_I/∂x (analytical, in J's pattern) against
+/// central differences of f_I.
+#[test]
+fn the_model_splits_f_and_its_implicit_jacobian() {
+    use fhsim::integrate::{JacobianStorage, OdeSystem};
+    let text = common::fixture("rk/brusselator1d_ark.xml");
+    let cfg = common::parse(&text);
+    let mut sim = fhsim::simulation::Simulation::new(&cfg).expect("builds");
+    let m = &mut sim.model;
+    assert!(m.has_explicit_part());
+    let n = m.n_states();
+    let x: Vec<f64> = (0..n).map(|i| 1.0 + 0.3 * ((i as f64) * 0.7).sin()).collect();
+    let (mut f, mut fe, mut fi) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+    m.rhs(0.0, &x, &mut f).unwrap();
+    m.rhs_explicit(0.0, &x, &mut fe).unwrap();
+    m.rhs_implicit(0.0, &x, &mut fi).unwrap();
+    for i in 0..n {
+        assert!((fe[i] + fi[i] - f[i]).abs() <= 1e-12 * f[i].abs().max(1.0), "state {i}");
+        assert!(fe[i] != 0.0 && fi[i] != 0.0, "both parts are non-zero at state {i}");
+    }
+    let mut jac = JacobianStorage::new(m.structure(), false);
+    m.jacobian_implicit(0.0, &x, &mut jac).unwrap();
+    let pattern = m.structure().pattern.clone();
+    let (mut fp, mut fm) = (vec![0.0; n], vec![0.0; n]);
+    let mut worst: f64 = 0.0;
+    for j in 0..n {
+        let h = 1e-6;
+        let (mut xp, mut xm) = (x.clone(), x.clone());
+        xp[j] += h;
+        xm[j] -= h;
+        m.rhs_implicit(0.0, &xp, &mut fp).unwrap();
+        m.rhs_implicit(0.0, &xm, &mut fm).unwrap();
+        for i in 0..n {
+            let fd = (fp[i] - fm[i]) / (2.0 * h);
+            let an = pattern.find(i, j).map_or(0.0, |k| jac.values[k]);
+            worst = worst.max((fd - an).abs() / fd.abs().max(1.0));
+        }
+    }
+    // The diffusion part is linear: its differences are exact up to round-off.
+    assert!(worst < 1e-6, "implicit Jacobian vs differences: {worst:e}");
+}
+
+/// `Treatment="explicit"` moves a whole SimObject's right-hand side into the explicit part;
+/// ARK then integrates the fast decay implicitly and the slow one explicitly, to the exact
+/// solution's accuracy.
+#[test]
+fn treatment_explicit_marks_a_whole_object_explicit() {
+    use fhsim::integrate::{JacobianStorage, OdeSystem};
+    let text = r#"<Contents>
+  <OBJECTS>
+    <Lib LibName="base" SimObject="Equations" Name="slow" Treatment="explicit">
+      <State Name="y" Initial="1" Rate="-y"/>
+    </Lib>
+    <Lib LibName="base" SimObject="Equations" Name="fast">
+      <State Name="z" Initial="1" Rate="-1000*z"/>
+    </Lib>
+  </OBJECTS>
+  <SIMULATION>
+    <Timing TStart="0" TEnd="1"/>
+    <Integrator Method="ARK">
+      <LinearSolver Type="DENSE"/>
+      <Tolerances RelTol="1e-8" AbsTol="1e-14"></Tolerances>
+      <SundialsExtra ARKodeSetMaxNumSteps="1000000"/>
+    </Integrator>
+  </SIMULATION>
+</Contents>"#;
+    let cfg = common::parse(text);
+    let mut sim = fhsim::simulation::Simulation::new(&cfg).expect("builds");
+    let m = &mut sim.model;
+    assert!(m.has_explicit_part());
+    let x = [0.5, 0.25];
+    let (mut fe, mut fi) = ([0.0; 2], [0.0; 2]);
+    m.rhs_explicit(0.0, &x, &mut fe).unwrap();
+    m.rhs_implicit(0.0, &x, &mut fi).unwrap();
+    assert_eq!(fe, [-0.5, 0.0]);
+    assert_eq!(fi, [0.0, -250.0]);
+    let mut jac = JacobianStorage::new(m.structure(), false);
+    m.jacobian_implicit(0.0, &x, &mut jac).unwrap();
+    let p = m.structure().pattern.clone();
+    assert_eq!(p.find(0, 0).map(|k| jac.values[k]), Some(0.0), "the explicit object's row is 0 in ∂f_I/∂x");
+    assert_eq!(p.find(1, 1).map(|k| jac.values[k]), Some(-1000.0));
+    let (sim, out) = common::run_recorded(text, vec![1.0]);
+    let y = &out.last().unwrap().1;
+    assert!((y[0] - (-1.0f64).exp()).abs() < 1e-6, "slow: {}", y[0]);
+    assert!(y[1].abs() < 1e-12, "fast: {}", y[1]);
+    let s = sim.integrator.stats();
+    assert!(s.rhs_evals_explicit > 0 && s.rhs_evals_implicit > 0);
+}

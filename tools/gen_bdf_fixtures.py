@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Writes fixtures/bdf/*.xml: the reference problems of fixtures/reference_runs/README.md as
+"""Writes fixtures/bdf/*.xml (and fixtures/rk/brusselator1d_ark.xml): the reference problems of fixtures/reference_runs/README.md as
 `Equations` objects (python3 tools/gen_bdf_fixtures.py).
 
 The chain is written North-East-Down (gravity along +z), so its z components are the
@@ -54,7 +54,8 @@ def vdp():
 """
 
 
-def brusselator(n=500):
+def brusselator(n=500, split=False):
+    """With `split`, the reference runs' IMEX split: reaction in ExplicitRate, diffusion in Rate."""
     # problems.c's BR_ALPHA * (BR_N + 1.0) * (BR_N + 1.0), rounded in the same order.
     c = repr((1.0 / 50.0) * (n + 1.0) * (n + 1.0))
     lines = ['    <Lib LibName="base" SimObject="Equations" Name="bruss">', f'      <Parameter Name="c" Value="{c}"/>']
@@ -66,6 +67,14 @@ def brusselator(n=500):
         vl = f"v{i-1}" if i > 1 else "3"
         vr = f"v{i+1}" if i < n else "3"
         u0 = repr(1.0 + math.sin(2 * math.pi * x))
+        if split:
+            lines.append(
+                f'      <State Name="u{i}" Initial="{u0}" Rate="c*({ul} - 2*u{i} + {ur})" ExplicitRate="1 + u{i}*u{i}*v{i} - 4*u{i}"/>'
+            )
+            lines.append(
+                f'      <State Name="v{i}" Initial="3" Rate="c*({vl} - 2*v{i} + {vr})" ExplicitRate="3*u{i} - u{i}*u{i}*v{i}"/>'
+            )
+            continue
         lines.append(
             f'      <State Name="u{i}" Initial="{u0}" Rate="1 + u{i}*u{i}*v{i} - 4*u{i} + c*({ul} - 2*u{i} + {ur})"/>'
         )
@@ -133,3 +142,9 @@ if __name__ == "__main__":
     write("vdp1000.xml", doc(vdp(), "3000", "dense", "DENSE", "1e-6", "1e-10", output="vdp1000.csv"))
     write("brusselator1d.xml", doc(brusselator(), "10", "band", "BAND", "1e-6", "1e-10", output="brusselator1d.csv"))
     write("chain200.xml", doc(chain(), "10", "band", "BAND", "1e-6", "1e-10", output="chain200.csv"))
+    # Method="ARK" with ARKODE 6.4.1's defaults (order 4: ARK436L2SA), as the reference runs' ImEx rows.
+    ark = doc(brusselator(split=True), "10", "band", "BAND", "1e-6", "1e-10", output="brusselator1d_ark.csv")
+    ark = ark.replace('<Integrator Method="BDF">', '<Integrator Method="ARK" Defaults="SUNDIALS-6.4.1">')
+    ark = ark.replace("CVodeSetMaxNumSteps", "ARKodeSetMaxNumSteps")
+    with open(os.path.join(HERE, "..", "fixtures", "rk", "brusselator1d_ark.xml"), "w") as f:
+        f.write(ark)

@@ -121,6 +121,10 @@ fn objects(cx: &mut Ctx<'_>, el: &XElement) -> Vec<ObjectConfig> {
             continue;
         }
         seen.insert(n.to_string(), name.attr.value_span);
+        let explicit = lib
+            .attr("Treatment")
+            .and_then(|a| cx.keyword("Lib", a, &[("implicit", false), ("explicit", true)]))
+            .unwrap_or(false);
         out.push(ObjectConfig {
             lib_name: lib_name.attr.value.trim().to_string(),
             lib_name_span: lib_name.attr.value_span,
@@ -129,10 +133,11 @@ fn objects(cx: &mut Ctx<'_>, el: &XElement) -> Vec<ObjectConfig> {
             name: n.to_string(),
             name_span: name.attr.value_span,
             span: lib.span,
+            explicit,
             params: lib
                 .attrs
                 .iter()
-                .filter(|a| !matches!(a.attr.name.as_str(), "LibName" | "SimObject" | "Name"))
+                .filter(|a| !matches!(a.attr.name.as_str(), "LibName" | "SimObject" | "Name" | "Treatment"))
                 .map(|a| a.attr.clone())
                 .collect(),
             children: lib.children.iter().map(XElement::to_element).collect(),

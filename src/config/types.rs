@@ -76,6 +76,9 @@ pub struct ObjectConfig {
     pub name_span: Span,
     /// Position of the `<Lib` tag.
     pub span: Span,
+    /// `Treatment="explicit"`: under an IMEX method (ARK) the object's whole right-hand side
+    /// is the explicit part (default: implicit).
+    pub explicit: bool,
     /// All other attributes: the object's parameters, checked by the object.
     pub params: Vec<Attr>,
     /// Child elements, interpreted by the object (an error if the object takes none).

@@ -51,6 +51,17 @@ pub struct Model {
     fd_rhs_per_jac: u64,
     verify: Option<verify::VerifySettings>,
     blocks: Vec<blocks::JacobianBlock>,
+    /// Per object: `Treatment="explicit"` (its whole right-hand side is the explicit part).
+    explicit: Vec<bool>,
+}
+
+/// Which part of the right-hand side an evaluation computes (an IMEX split; the other
+/// methods use the sum).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Part {
+    Full,
+    Implicit,
+    Explicit,
 }
 
 #[derive(Clone, Debug)]
@@ -284,6 +295,7 @@ impl Model {
             fd_rhs_per_jac,
             verify: None,
             blocks: Vec::new(),
+            explicit: (0..nobj).map(|i| spec.config.objects.get(i).is_some_and(|o| o.explicit)).collect(),
         })
         .map(|mut m: Model| {
             m.blocks = blocks::jacobian_blocks(&m.structure, &m.plan.exact_pattern);
@@ -459,8 +471,8 @@ impl Model {
     }
 
     /// Fill the object blocks of the arena at the current inputs (after `evaluate_ports`).
-    fn fill_object_blocks(&mut self, t: f64, x: &[f64]) {
-        let Model { objects, plan, arena, fd, input_base, input_offsets, input_buf, state_offset, .. } = self;
+    fn fill_object_blocks(&mut self, t: f64, x: &[f64], implicit: bool) {
+        let Model { objects, plan, arena, fd, input_base, input_offsets, input_buf, state_offset, explicit, .. } = self;
         for b in &plan.blocks {
             let obj = objects[b.object].as_ref();
             let xs: &[f64] = match state_offset[b.object] {
@@ -471,11 +483,15 @@ impl Model {
             let offs = &input_offsets[b.object];
             let u_all = &input_buf[base..base + *offs.last().unwrap()];
             let values = &mut arena[b.offset..b.offset + b.pattern.nnz()];
-            if b.analytical {
-                analytical_block(obj, b.kind, &Eval { t, x: xs, u: Inputs::new(u_all, offs) }, values);
+            let ode_block = matches!(b.kind, BlockKind::Fx | BlockKind::Fu(_));
+            if implicit && ode_block && explicit[b.object] {
+                // The implicit part of an explicitly treated object is 0.
+                values.fill(0.0);
+            } else if b.analytical {
+                analytical_block(obj, b.kind, &Eval { t, x: xs, u: Inputs::new(u_all, offs) }, values, implicit);
             } else {
                 let plan_fd = b.fd.as_ref().expect("a block without analytical values has a difference plan");
-                fd_block(obj, b.kind, t, xs, u_all, offs, plan_fd, false, values, fd);
+                fd_block(obj, b.kind, t, xs, u_all, offs, plan_fd, false, values, fd, implicit);
             }
         }
     }
@@ -488,9 +504,12 @@ impl Model {
     }
 }
 
-/// An object's analytical derivative block.
-pub(crate) fn analytical_block(obj: &dyn SimObject, kind: BlockKind, e: &Eval<'_>, values: &mut [f64]) {
+/// An object's analytical derivative block (of the implicit part of its right-hand side
+/// when `implicit`).
+pub(crate) fn analytical_block(obj: &dyn SimObject, kind: BlockKind, e: &Eval<'_>, values: &mut [f64], implicit: bool) {
     match kind {
+        BlockKind::Fx if implicit => obj.jac_x_implicit(e, values),
+        BlockKind::Fu(p) if implicit => obj.jac_u_implicit(p, e, values),
         BlockKind::Fx => obj.jac_x(e, values),
         BlockKind::Fu(p) => obj.jac_u(p, e, values),
         BlockKind::Yx(o) => obj.out_jac_x(o, e, values),
@@ -511,10 +530,12 @@ pub(crate) fn fd_block(
     central: bool,
     values: &mut [f64],
     s: &mut FdScratch,
+    implicit: bool,
 ) {
     let nx = xs.len();
     let FdScratch { vp, f0, f1, f2, u, x: xbuf } = s;
     let call = |e: &Eval<'_>, out: &mut [f64]| match kind {
+        BlockKind::Fx | BlockKind::Fu(_) if implicit => obj.ode_implicit(e, out),
         BlockKind::Fx | BlockKind::Fu(_) => obj.ode(e, out),
         BlockKind::Yx(o) | BlockKind::Yu(o, _) => obj.output(o, e, out),
     };
@@ -612,16 +633,9 @@ fn initial_state(
     x0
 }
 
-impl OdeSystem for Model {
-    fn n_states(&self) -> usize {
-        self.n
-    }
-
-    fn structure(&self) -> &SystemStructure {
-        &self.structure
-    }
-
-    fn rhs(&mut self, t: f64, x: &[f64], dxdt: &mut [f64]) -> Result<(), RhsError> {
+impl Model {
+    /// f, or one part of it, object by object at the current port values.
+    fn eval_rhs(&mut self, part: Part, t: f64, x: &[f64], dxdt: &mut [f64]) -> Result<(), RhsError> {
         self.evaluate_ports(t, x);
         for k in 0..self.stateful.len() {
             let o = self.stateful[k];
@@ -629,7 +643,13 @@ impl OdeSystem for Model {
             let ns = self.objects[o].n_states();
             let e = self.eval_of(t, x, o);
             let out = &mut dxdt[off..off + ns];
-            self.objects[o].ode(&e, out);
+            let obj = self.objects[o].as_ref();
+            match (part, self.explicit[o]) {
+                (Part::Full, _) | (Part::Explicit, true) => obj.ode(&e, out),
+                (Part::Implicit, true) => out.fill(0.0),
+                (Part::Implicit, false) => obj.ode_implicit(&e, out),
+                (Part::Explicit, false) => obj.ode_explicit(&e, out),
+            }
             if out.iter().any(|v| !v.is_finite()) {
                 return Err(RhsError::NonFinite { object: self.objects[o].name().to_string(), t });
             }
@@ -637,14 +657,10 @@ impl OdeSystem for Model {
         Ok(())
     }
 
-    fn jacobian_is_analytical(&self) -> bool {
-        self.jacobian_is_fully_analytical()
-    }
-
-    fn jacobian(&mut self, t: f64, x: &[f64], jac: &mut JacobianStorage) -> Result<(), RhsError> {
-        self.run_diagnostics(t, x);
+    /// J, or the Jacobian of the implicit part, in the fixed pattern.
+    fn eval_jacobian(&mut self, implicit: bool, t: f64, x: &[f64], jac: &mut JacobianStorage) -> Result<(), RhsError> {
         self.evaluate_ports(t, x);
-        self.fill_object_blocks(t, x);
+        self.fill_object_blocks(t, x, implicit);
         let sens_start = self.plan.sens_start;
         self.arena[sens_start..].fill(0.0);
         jacobian::run_ops_in_place(&self.plan.sens_ops, &mut self.arena);
@@ -658,6 +674,45 @@ impl OdeSystem for Model {
         }
         jac.scatter_to_dense(&self.structure);
         Ok(())
+    }
+}
+
+impl OdeSystem for Model {
+    fn n_states(&self) -> usize {
+        self.n
+    }
+
+    fn structure(&self) -> &SystemStructure {
+        &self.structure
+    }
+
+    fn rhs(&mut self, t: f64, x: &[f64], dxdt: &mut [f64]) -> Result<(), RhsError> {
+        self.eval_rhs(Part::Full, t, x, dxdt)
+    }
+
+    fn jacobian_is_analytical(&self) -> bool {
+        self.jacobian_is_fully_analytical()
+    }
+
+    fn jacobian(&mut self, t: f64, x: &[f64], jac: &mut JacobianStorage) -> Result<(), RhsError> {
+        self.run_diagnostics(t, x);
+        self.eval_jacobian(false, t, x, jac)
+    }
+
+    fn has_explicit_part(&self) -> bool {
+        self.stateful.iter().any(|&o| self.explicit[o] || self.objects[o].has_explicit_part())
+    }
+
+    fn rhs_explicit(&mut self, t: f64, x: &[f64], f: &mut [f64]) -> Result<(), RhsError> {
+        self.eval_rhs(Part::Explicit, t, x, f)
+    }
+
+    fn rhs_implicit(&mut self, t: f64, x: &[f64], f: &mut [f64]) -> Result<(), RhsError> {
+        self.eval_rhs(Part::Implicit, t, x, f)
+    }
+
+    fn jacobian_implicit(&mut self, t: f64, x: &[f64], jac: &mut JacobianStorage) -> Result<(), RhsError> {
+        self.eval_jacobian(true, t, x, jac)
     }
 
     fn jacobian_fd_rhs_evals(&self) -> u64 {

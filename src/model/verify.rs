@@ -102,10 +102,10 @@ impl Model {
             };
             let (u_all, offs) = self.inputs_of(b.object);
             let mut exact = vec![0.0; b.pattern.nnz()];
-            analytical_block(obj, b.kind, &Eval { t, x: xs, u: Inputs::new(u_all, offs) }, &mut exact);
+            analytical_block(obj, b.kind, &Eval { t, x: xs, u: Inputs::new(u_all, offs) }, &mut exact, false);
             let dense = CsrPattern::dense(b.pattern.nrows(), b.pattern.ncols());
             let mut fd = vec![0.0; dense.nnz()];
-            fd_block(obj, b.kind, t, xs, u_all, offs, &FdPlan::new(&dense), true, &mut fd, &mut scratch);
+            fd_block(obj, b.kind, t, xs, u_all, offs, &FdPlan::new(&dense), true, &mut fd, &mut scratch, false);
 
             let states = component_names(obj.states());
             let inputs = component_names(obj.inputs());

@@ -187,6 +187,34 @@ pub trait SimObject {
     fn out_jac_u(&self, output: usize, input: usize, e: &Eval<'_>, values: &mut [f64]) {
         let _ = (output, input, e, values);
     }
+
+    /// True when the object marks part of its right-hand side explicit (`Equations`'
+    /// `ExplicitRate`): an IMEX method then integrates `ode = ode_implicit + ode_explicit`
+    /// in two parts; every other method uses `ode`, the sum.
+    fn has_explicit_part(&self) -> bool {
+        false
+    }
+
+    /// The explicit part of `ode` (zero unless [`SimObject::has_explicit_part`]).
+    fn ode_explicit(&self, e: &Eval<'_>, dxdt: &mut [f64]) {
+        let _ = e;
+        dxdt.fill(0.0);
+    }
+
+    /// The implicit part of `ode` (all of it unless [`SimObject::has_explicit_part`]).
+    fn ode_implicit(&self, e: &Eval<'_>, dxdt: &mut [f64]) {
+        self.ode(e, dxdt)
+    }
+
+    /// ∂(implicit part)/∂x in the pattern of [`SimObject::jac_x_pattern`].
+    fn jac_x_implicit(&self, e: &Eval<'_>, values: &mut [f64]) {
+        self.jac_x(e, values)
+    }
+
+    /// ∂(implicit part)/∂u_input in the pattern of [`SimObject::jac_u_pattern`].
+    fn jac_u_implicit(&self, input: usize, e: &Eval<'_>, values: &mut [f64]) {
+        self.jac_u(input, e, values)
+    }
 }
 
 /// The object libraries this build has (`LibName="…"`): all built-in objects are in `base`.

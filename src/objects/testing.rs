@@ -299,6 +299,7 @@ pub fn object_config(sim_object: &str, name: &str, params: &[(&str, &str)]) -> O
         name: name.into(),
         name_span: span,
         span,
+        explicit: false,
         params: params.iter().map(|&(n, v)| Attr { name: n.into(), value: v.into(), span, value_span: span }).collect(),
         children: Vec::new(),
     }

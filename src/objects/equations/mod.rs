@@ -8,8 +8,10 @@
 //!   <Output Name="total" Value="y1+y2+y3"/> <!-- a vector output: Value="y1; y2" -->
 //! </Lib>
 //! ```
-//! - `<State Name Rate [Initial]>`: one state group of width 1 named `Name`, in document
-//!   order. Without `Initial` the model requires an `<InitialCondition>` for it.
+//! - `<State Name Rate [ExplicitRate] [Initial]>`: one state group of width 1 named `Name`,
+//!   in document order. Without `Initial` the model requires an `<InitialCondition>` for it.
+//!   The derivative is `Rate + ExplicitRate`; under an IMEX method (`Method="ARK"`)
+//!   `ExplicitRate` is the explicit part and `Rate` the implicit one.
 //! - `<Parameter Name Value>`: a constant. `Value` and `Initial` are constant expressions:
 //!   numbers, `pi` and the parameters declared before.
 //! - `<Input Name [Width=1]>`: an input port, used as `u` (width 1, also `u[0]`) or `u[i]`
@@ -46,7 +48,7 @@ use crate::linalg::CsrPattern;
 use crate::objects::params::ParamReader;
 use crate::objects::{Analytical, Eval, PortSpec, Signature, SimObject};
 
-use expr::{Analysis, Graph, NodeId, Var};
+use expr::{Analysis, Fn2, Graph, NodeId, Var};
 use parse::{ExprError, Mode, Names, Symbol};
 use program::Program;
 
@@ -66,6 +68,9 @@ pub struct Equations {
     /// First component of each input port in the concatenated inputs, plus the end.
     input_offsets: Vec<usize>,
     rates: Program,
+    /// With an `ExplicitRate`: the two parts, and the implicit part's Jacobian blocks in the
+    /// patterns of the full ones.
+    split: Option<Split>,
     output_programs: Vec<Program>,
     jac_x: Block,
     /// Per input port.
@@ -77,6 +82,16 @@ pub struct Equations {
     feedthrough: Vec<bool>,
     /// Shared scratch of every program, sized for the longest at build time.
     scratch: RefCell<Vec<f64>>,
+}
+
+/// The IMEX parts of an object with an `ExplicitRate`.
+#[derive(Debug)]
+struct Split {
+    implicit: Program,
+    explicit: Program,
+    jac_x: Program,
+    /// Per input port.
+    jac_u: Vec<Program>,
 }
 
 /// A declaration element with a usable name, before its expressions are parsed.
@@ -99,6 +114,10 @@ struct Declarations<'a> {
 struct Parsed {
     initial: Vec<Option<f64>>,
     rates: Vec<NodeId>,
+    /// `ExplicitRate` of each state (node 0, the constant 0, where absent); None when no
+    /// state has one. `rates` are then the sums, `implicit_rates` the `Rate`s alone.
+    explicit: Option<Vec<NodeId>>,
+    implicit_rates: Vec<NodeId>,
     /// Per output, its components.
     outputs: Vec<Vec<NodeId>>,
 }
@@ -155,6 +174,19 @@ impl Equations {
         let jac_x = block(&mut graph, &rate_analysis, n, state_column);
         let jac_u: Vec<Block> =
             (0..n_inputs).map(|p| block(&mut graph, &rate_analysis, input_width(p), input_column(p))).collect();
+        let split = parsed.explicit.as_ref().map(|explicit| {
+            let implicit_roots = &parsed.implicit_rates;
+            let implicit_analysis: Vec<Analysis> = implicit_roots.iter().map(|&r| graph.analyse(r)).collect();
+            let jac_u_programs = (0..n_inputs)
+                .map(|p| block_in_pattern(&mut graph, &rate_analysis, &implicit_analysis, input_column(p)))
+                .collect();
+            Split {
+                implicit: Program::compile(&mut graph, implicit_roots),
+                explicit: Program::compile(&mut graph, explicit),
+                jac_x: block_in_pattern(&mut graph, &rate_analysis, &implicit_analysis, state_column),
+                jac_u: jac_u_programs,
+            }
+        });
         let output_programs: Vec<Program> = parsed.outputs.iter().map(|r| Program::compile(&mut graph, r)).collect();
         let out_jac_x: Vec<Block> = output_analysis.iter().map(|a| block(&mut graph, a, n, state_column)).collect();
         let out_jac_u: Vec<Vec<Block>> = output_analysis
@@ -166,7 +198,10 @@ impl Equations {
             .map(|a| a.iter().any(|c| c.deps.iter().any(|v| matches!(v, Var::Input(_)))))
             .collect();
 
+        let split_programs =
+            split.iter().flat_map(|sp| [&sp.implicit, &sp.explicit, &sp.jac_x].into_iter().chain(&sp.jac_u));
         let programs = std::iter::once(&rates)
+            .chain(split_programs)
             .chain(&output_programs)
             .chain(std::iter::once(&jac_x.program))
             .chain(jac_u.iter().map(|b| &b.program))
@@ -189,6 +224,7 @@ impl Equations {
             initial: parsed.initial,
             input_offsets,
             rates,
+            split,
             output_programs,
             jac_x,
             jac_u,
@@ -218,7 +254,7 @@ fn read_declarations<'a>(reader: &mut ParamReader<'_>, cfg: &'a ObjectConfig) ->
     for el in &cfg.children {
         let (kind, allowed): (&'static str, &[&str]) = match el.name.as_str() {
             "Parameter" => ("parameter", &["Name", "Value"]),
-            "State" => ("state", &["Name", "Initial", "Rate"]),
+            "State" => ("state", &["Name", "Initial", "Rate", "ExplicitRate"]),
             "Input" => ("input", &["Name", "Width"]),
             "Output" => ("output", &["Name", "Value"]),
             other => {
@@ -317,6 +353,7 @@ fn parse_expressions(
     // States: rates and initial values.
     let mut initial = Vec::with_capacity(states.len());
     let mut rate_roots = Vec::with_capacity(states.len());
+    let mut explicit_roots = Vec::with_capacity(states.len());
     for d in states {
         let init = d.element.attr("Initial").and_then(|attr| {
             let context = format!("Initial of state '{}'", d.name);
@@ -329,7 +366,16 @@ fn parse_expressions(
             expression(reader, graph, names, attr, 0..attr.value.chars().count(), &context)
         });
         rate_roots.push(root.unwrap_or(0));
+        let explicit = d.element.attr("ExplicitRate").and_then(|attr| {
+            let context = format!("ExplicitRate of state '{}'", d.name);
+            expression(reader, graph, names, attr, 0..attr.value.chars().count(), &context)
+        });
+        explicit_roots.push(explicit);
     }
+    let has_explicit = explicit_roots.iter().any(Option::is_some);
+    let explicit: Vec<NodeId> = explicit_roots.iter().map(|r| r.unwrap_or(0)).collect();
+    let implicit_rates = rate_roots.clone();
+    let rates: Vec<NodeId> = rate_roots.iter().zip(&explicit).map(|(&r, &e)| graph.binary(Fn2::Add, r, e)).collect();
 
     // Outputs: `;`-separated components.
     let mut output_roots: Vec<Vec<NodeId>> = Vec::with_capacity(outputs.len());
@@ -357,7 +403,7 @@ fn parse_expressions(
         output_roots.push(roots);
     }
 
-    Parsed { initial, rates: rate_roots, outputs: output_roots }
+    Parsed { initial, rates, explicit: has_explicit.then_some(explicit), implicit_rates, outputs: output_roots }
 }
 
 /// Attributes and children of a declaration element.
@@ -506,6 +552,27 @@ fn block(graph: &mut Graph, rows: &[Analysis], ncols: usize, column: impl Fn(Var
     Block { pattern: CsrPattern::new(rows.len(), ncols, row_ptr, col_idx), program }
 }
 
+/// The program of a derivative block in the pattern of `full` (the derivative of the sum
+/// of both parts), with the values of the `part`'s derivatives: entries the part does not
+/// depend on are 0.
+fn block_in_pattern(
+    graph: &mut Graph,
+    full: &[Analysis],
+    part: &[Analysis],
+    column: impl Fn(Var) -> Option<usize>,
+) -> Program {
+    let mut roots = Vec::new();
+    for (f, p) in full.iter().zip(part) {
+        for &v in &f.deps {
+            if column(v).is_some() {
+                let d = p.deps.iter().position(|&w| w == v).map_or(0, |k| p.derivatives[k]);
+                roots.push(d);
+            }
+        }
+    }
+    Program::compile(graph, &roots)
+}
+
 impl SimObject for Equations {
     fn signature(&self) -> &Signature {
         &self.sig
@@ -576,6 +643,29 @@ impl SimObject for Equations {
 
     fn out_jac_u(&self, output: usize, input: usize, e: &Eval<'_>, values: &mut [f64]) {
         self.run(&self.out_jac_u[output][input].program, e, values);
+    }
+
+    fn has_explicit_part(&self) -> bool {
+        self.split.is_some()
+    }
+
+    fn ode_explicit(&self, e: &Eval<'_>, dxdt: &mut [f64]) {
+        match &self.split {
+            Some(sp) => self.run(&sp.explicit, e, dxdt),
+            None => dxdt.fill(0.0),
+        }
+    }
+
+    fn ode_implicit(&self, e: &Eval<'_>, dxdt: &mut [f64]) {
+        self.run(self.split.as_ref().map_or(&self.rates, |sp| &sp.implicit), e, dxdt);
+    }
+
+    fn jac_x_implicit(&self, e: &Eval<'_>, values: &mut [f64]) {
+        self.run(self.split.as_ref().map_or(&self.jac_x.program, |sp| &sp.jac_x), e, values);
+    }
+
+    fn jac_u_implicit(&self, input: usize, e: &Eval<'_>, values: &mut [f64]) {
+        self.run(self.split.as_ref().map_or(&self.jac_u[input].program, |sp| &sp.jac_u[input]), e, values);
     }
 }
 

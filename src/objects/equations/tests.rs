@@ -30,6 +30,7 @@ fn lib(children: Vec<Element>) -> ObjectConfig {
         name: "eq".into(),
         name_span: Span { line: 1, col: 40 },
         span: Span { line: 1, col: 1 },
+        explicit: false,
         params: Vec::new(),
         children,
     }
