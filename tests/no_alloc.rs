@@ -179,3 +179,24 @@ fn model_evaluations_and_steps_do_not_allocate() {
     assert!(sim.integrator.stats().steps > steps_before + 50);
     assert_eq!(a, 0, "BackwardEuler_i steps allocate");
 }
+
+/// DIRK (dense and band), ARK and ERK steps after the first few: stage solves, setups,
+/// error tests, interpolation at the output time.
+#[test]
+fn runge_kutta_steps_do_not_allocate() {
+    let cases = [
+        ("rk/vdp1000_dirk.xml", 700.0, 900.0),
+        ("rk/brusselator1d_ark.xml", 0.5, 2.0),
+        ("rk/arenstorf_erk.xml", 1.0, 5.0),
+    ];
+    for (file, t1, t2) in cases {
+        let cfg = common::parse(&common::fixture(file));
+        let mut sim = fhsim::simulation::Simulation::new(&cfg).unwrap();
+        let mut y = vec![0.0; sim.model.n_states()];
+        sim.integrator.advance(&mut sim.model, t1, &mut y).unwrap();
+        let steps_before = sim.integrator.stats().steps;
+        let a = allocations_in(|| sim.integrator.advance(&mut sim.model, t2, &mut y).unwrap());
+        assert!(sim.integrator.stats().steps > steps_before + 10, "{file}: too few steps to tell");
+        assert_eq!(a, 0, "{file}: Runge–Kutta steps allocate");
+    }
+}

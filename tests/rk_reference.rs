@@ -176,3 +176,61 @@ fn treatment_explicit_marks_a_whole_object_explicit() {
     let s = sim.integrator.stats();
     assert!(s.rhs_evals_explicit > 0 && s.rhs_evals_implicit > 0);
 }
+
+/// Observers never change the step sequence: no output but the end, and 1,000 output times,
+/// give the same steps and the same final state to the bit, for DIRK, ARK and ERK.
+#[test]
+fn output_times_do_not_change_the_steps() {
+    for (file, t_end) in
+        [("rk/vdp1000_dirk.xml", 3000.0), ("rk/brusselator1d_ark.xml", 10.0), ("rk/arenstorf_erk.xml", 0.0)]
+    {
+        let text = common::fixture(file);
+        let t_end = if t_end == 0.0 { common::parse(&text).timing.t_end } else { t_end };
+        let (a, out_a) = common::run_recorded(&text, vec![t_end]);
+        let many: Vec<f64> = (0..=1000).map(|k| t_end * k as f64 / 1000.0).collect();
+        let (b, out_b) = common::run_recorded(&text, many);
+        let (sa, sb) = (a.integrator.stats(), b.integrator.stats());
+        assert_eq!(
+            (sa.steps, sa.step_attempts, sa.err_test_fails),
+            (sb.steps, sb.step_attempts, sb.err_test_fails),
+            "{file}"
+        );
+        assert_eq!(out_a.last().unwrap().1, out_b.last().unwrap().1, "{file}: final state");
+        assert_eq!(out_b.len(), 1001);
+    }
+}
+
+/// The linear solvers BDF has work under DIRK: BAND, and SPGMR with the Jacobi and the
+/// block-tridiagonal preconditioners, on the 200-body chain; each meets the tolerance
+/// against the reference final state as the band solve does.
+#[test]
+fn dirk_runs_with_every_sundials_linear_solver() {
+    let chain = common::fixture("bdf/chain200.xml")
+        .replace(r#"<Integrator Method="BDF">"#, r#"<Integrator Method="DIRK">"#)
+        .replace("CVodeSetMaxNumSteps", "ARKodeSetMaxNumSteps");
+    // The reference is z-up; the fixture is North-East-Down.
+    let reference: Vec<f64> =
+        reference("chain").iter().enumerate().map(|(i, x)| if i % 6 == 2 || i % 6 == 5 { -x } else { *x }).collect();
+    for (label, text) in [
+        ("BAND", chain.clone()),
+        (
+            "SPGMR jacobi",
+            chain
+                .replace(r#"<Jacobian Type="band"/>"#, r#"<Jacobian Type="none"/>"#)
+                .replace(r#"Type="BAND""#, r#"Type="SPGMR" Preconditioner="jacobi""#),
+        ),
+        (
+            "SPGMR block_tridiagonal",
+            chain
+                .replace(r#"<Jacobian Type="band"/>"#, r#"<Jacobian Type="none"/>"#)
+                .replace(r#"Type="BAND""#, r#"Type="SPGMR" Preconditioner="block_tridiagonal""#),
+        ),
+    ] {
+        let (sim, out) = common::run_recorded(&text, vec![10.0]);
+        let x = out.last().unwrap().1.clone();
+        let err = x.iter().zip(&reference).map(|(a, b)| (a - b).abs() / (1e-4 + b.abs())).fold(0.0, f64::max);
+        let s = sim.integrator.stats();
+        eprintln!("chain DIRK {label}: {} steps, {} lin iters, mixed error {err:.2e}", s.steps, s.lin_iters);
+        assert!(err < 1e-2, "{label}: mixed error {err:e}");
+    }
+}

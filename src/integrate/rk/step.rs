@@ -628,6 +628,16 @@ impl Core {
         }
     }
 
+    /// When the next step would pass the stop time, shorten it to land there (arkEvolve,
+    /// after each step, and arkStopTests at the next call).
+    fn clamp_to_stop_time(&mut self) {
+        let troundoff = FUZZ_FACTOR * UROUND * (self.tn.abs() + self.h.abs());
+        if (self.tn - self.tstop).abs() > troundoff && (self.tn + self.hprime - self.tstop) * self.h > 0.0 {
+            self.hprime = (self.tstop - self.tn) * (1.0 - 4.0 * UROUND);
+            self.eta = self.hprime / self.h;
+        }
+    }
+
     fn point(&self) -> (f64, f64, f64) {
         (self.tcur, self.h, self.gamma)
     }
@@ -1144,8 +1154,12 @@ impl Integrator for Rk {
                 return Ok(());
             }
             self.initialize(sys)?;
-        } else if (self.core.tn - tout) * self.core.h >= 0.0 {
-            return self.interpolate(sys, tout, y);
+        } else {
+            if (self.core.tn - tout) * self.core.h >= 0.0 {
+                return self.interpolate(sys, tout, y);
+            }
+            // arkStopTests: the stop-time clamp a return at an output time skipped.
+            self.core.clamp_to_stop_time();
         }
         let mut nstloc = 0u64;
         loop {
@@ -1181,11 +1195,7 @@ impl Integrator for Rk {
             if (c.tn - tout) * c.h >= 0.0 {
                 return self.interpolate(sys, tout, y);
             }
-            let troundoff = FUZZ_FACTOR * UROUND * (c.tn.abs() + c.h.abs());
-            if (c.tn - c.tstop).abs() > troundoff && (c.tn + c.hprime - c.tstop) * c.h > 0.0 {
-                c.hprime = (c.tstop - c.tn) * (1.0 - 4.0 * UROUND);
-                c.eta = c.hprime / c.h;
-            }
+            c.clamp_to_stop_time();
         }
     }
 
