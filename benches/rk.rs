@@ -4,38 +4,17 @@
 //! reference runs' harness (`arkode_anchor --problem … --reps 5`, run back to back; see
 //! the README's benchmark section).
 
-use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
-use fhsim::config;
-use fhsim::integrate::engine;
+mod common;
+
+use common::{bench_problem, fixture};
+use criterion::{criterion_group, criterion_main, Criterion};
 use fhsim::integrate::linsys::LinearMethod;
 use fhsim::integrate::problems::{Arenstorf, Brusselator};
 use fhsim::integrate::rk::table::{dirk_table, erk_table};
 use fhsim::integrate::rk::{Rk, RkMethod, RkOptions};
 use fhsim::integrate::{AbsTol, Integrator, OdeSystem};
 use fhsim::linalg::band::{BandParams, BandSolver};
-use fhsim::observe::ObserverSet;
-use fhsim::simulation::Simulation;
 use std::time::Duration;
-
-fn fixture(name: &str) -> String {
-    std::fs::read_to_string(format!("{}/fixtures/{name}", env!("CARGO_MANIFEST_DIR"))).unwrap()
-}
-
-fn bench_problem(c: &mut Criterion, name: &str, text: &str) {
-    let cfg = config::parse_str(text).expect("fixture parses");
-    c.bench_function(name, |b| {
-        b.iter_batched(
-            || Simulation::new(&cfg).expect("fixture builds"),
-            |mut sim| {
-                let x0 = sim.model.initial_state().to_vec();
-                let (t0, t1) = (sim.t0, sim.t_end);
-                let mut none = ObserverSet::new();
-                engine::run(&mut sim.model, sim.integrator.as_mut(), t0, &x0, t1, &mut none, &mut |_| {}).unwrap()
-            },
-            BatchSize::PerIteration,
-        )
-    });
-}
 
 /// ark_robertson.c's "tuned" settings, as keys.
 const TUNED: &str = r#"ARKodeSetMaxErrTestFails="20" ARKodeSetMaxNonlinIters="8" ARKodeSetNonlinConvCoef="1e-7" ARKodeSetPredictorMethod="1""#;

@@ -8,6 +8,7 @@ pub mod backward_euler;
 pub mod bdf;
 pub mod dq;
 pub mod engine;
+pub mod initial_step;
 pub mod linsys;
 pub mod nonlinear;
 pub mod problems;

@@ -205,28 +205,12 @@ impl Simulation {
             }
             Method::Bdf => {
                 let (bdf, lin_info) = sundials::build_bdf(cfg, &mut model, &mut warnings)?;
-                info.jacobian_type = lin_info.jacobian_type;
-                info.linear_solver = lin_info.linear_solver;
-                info.preconditioner = lin_info.preconditioner;
-                info.auto_rule = lin_info.auto_rule;
-                info.auto_reason = lin_info.auto_reason;
-                if let Some((l, u)) = lin_info.band {
-                    info.bandwidth_lower = l;
-                    info.bandwidth_upper = u;
-                }
+                lin_info.record(&mut info);
                 integrator = Box::new(bdf);
             }
             Method::Dirk | Method::Ark | Method::Erk => {
                 let (rk, lin_info) = sundials::build_rk(cfg, &mut model, &mut warnings)?;
-                info.jacobian_type = lin_info.jacobian_type;
-                info.linear_solver = lin_info.linear_solver;
-                info.preconditioner = lin_info.preconditioner;
-                info.auto_rule = lin_info.auto_rule;
-                info.auto_reason = lin_info.auto_reason;
-                if let Some((l, u)) = lin_info.band {
-                    info.bandwidth_lower = l;
-                    info.bandwidth_upper = u;
-                }
+                lin_info.record(&mut info);
                 info.butcher_table = Some(rk.table_name());
                 integrator = Box::new(rk);
             }

@@ -30,6 +30,21 @@ pub(super) struct SundialsLinearInfo {
     pub(super) band: Option<(usize, usize)>,
 }
 
+impl SundialsLinearInfo {
+    /// Into the run statistics' configuration keys.
+    pub(super) fn record(self, info: &mut super::RunInfo) {
+        info.jacobian_type = self.jacobian_type;
+        info.linear_solver = self.linear_solver;
+        info.preconditioner = self.preconditioner;
+        info.auto_rule = self.auto_rule;
+        info.auto_reason = self.auto_reason;
+        if let Some((l, u)) = self.band {
+            info.bandwidth_lower = l;
+            info.bandwidth_upper = u;
+        }
+    }
+}
+
 fn extra_int(cfg: &SimConfig, key: &str) -> Option<i64> {
     match cfg.integrator.extra(key)?.value {
         ExtraValue::Int(v) => Some(v),

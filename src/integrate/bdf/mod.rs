@@ -31,10 +31,6 @@ use thiserror::Error;
 const Q_MAX: usize = 5;
 const L_MAX: usize = Q_MAX + 1;
 const FUZZ_FACTOR: f64 = 100.0;
-const HLB_FACTOR: f64 = 100.0;
-const HUB_FACTOR: f64 = 0.1;
-const H_BIAS: f64 = 0.5;
-const MAX_ITERS_HIN: usize = 4;
 /// ETA_MIN_FX_DEFAULT / ETA_MAX_FX_DEFAULT: keep h when eta is in (0, 1.5).
 const ETA_MIN_FX: f64 = 0.0;
 const ETA_MAX_FX: f64 = 1.5;
@@ -518,79 +514,12 @@ impl Core {
     // ---------------- initial step (cvHin, cvUpperBoundH0, cvYddNorm) ----------------
 
     fn hin(&mut self, sys: &mut dyn OdeSystem, tout: f64) -> Result<(), StepFail> {
-        let tdiff = tout - self.tn;
-        let sign = if tdiff > 0.0 { 1.0 } else { -1.0 };
-        let tdist = tdiff.abs();
-        let tround = self.uround * self.tn.abs().max(tout.abs());
-        let hlb = HLB_FACTOR * tround;
-        let hub = self.upper_bound_h0(tdist);
-        let mut hg = (hlb * hub).sqrt();
-        if hub < hlb {
-            self.h = sign * hg;
-            return Ok(());
-        }
-        let mut hs = hg;
-        let mut hnew = hg;
-        for count1 in 1..=MAX_ITERS_HIN {
-            let mut ydd = None;
-            let mut last_err = None;
-            for _ in 0..MAX_ITERS_HIN {
-                match self.ydd_norm(sys, hg * sign) {
-                    Ok(v) => {
-                        ydd = Some(v);
-                        break;
-                    }
-                    Err(e) => {
-                        last_err = Some(e);
-                        hg *= 0.2;
-                    }
-                }
-            }
-            let Some(yddnrm) = ydd else {
-                if count1 <= 2 {
-                    return Err(StepFail::RepeatedRhs(last_err.expect("an error was recorded")));
-                }
-                hnew = hs;
-                break;
-            };
-            hs = hg;
-            hnew = if yddnrm * hub * hub > 2.0 { (2.0 / yddnrm).sqrt() } else { (hg * hub).sqrt() };
-            if count1 == MAX_ITERS_HIN {
-                break;
-            }
-            let hrat = hnew / hg;
-            if hrat > 0.5 && hrat < 2.0 {
-                break;
-            }
-            if count1 > 1 && hrat > 2.0 {
-                hnew = hg;
-                break;
-            }
-            hg = hnew;
-        }
-        let mut h0 = H_BIAS * hnew;
-        if h0 < hlb {
-            h0 = hlb;
-        }
-        if h0 > hub {
-            h0 = hub;
-        }
-        self.h = sign * h0;
-        Ok(())
-    }
-
-    fn upper_bound_h0(&mut self, tdist: f64) -> f64 {
         let n = self.n;
-        let mut hub_inv: f64 = 0.0;
-        for i in 0..n {
-            let denom = HUB_FACTOR * self.zn[i].abs() + 1.0 / self.ewt[i];
-            hub_inv = hub_inv.max(self.zn[n + i].abs() / denom);
-        }
-        let mut hub = HUB_FACTOR * tdist;
-        if hub * hub_inv > 1.0 {
-            hub = 1.0 / hub_inv;
-        }
-        hub
+        let hub_inv = crate::integrate::initial_step::upper_bound_inverse(&self.zn[..n], &self.zn[n..2 * n], &self.ewt);
+        let t0 = self.tn;
+        self.h = crate::integrate::initial_step::estimate(t0, tout, hub_inv, |hg| self.ydd_norm(sys, hg))
+            .map_err(StepFail::RepeatedRhs)?;
+        Ok(())
     }
 
     fn ydd_norm(&mut self, sys: &mut dyn OdeSystem, hg: f64) -> Result<f64, RhsError> {

@@ -29,10 +29,6 @@ use thiserror::Error;
 /// arkode_impl.h (SUNDIALS 6.4.1).
 const TINY: f64 = 1e-10;
 const FUZZ_FACTOR: f64 = 100.0;
-const H0_LBFACTOR: f64 = 100.0;
-const H0_UBFACTOR: f64 = 0.1;
-const H0_BIAS: f64 = 0.5;
-const H0_ITERS: usize = 4;
 const ONEPSM: f64 = 1.000001;
 const UROUND: f64 = f64::EPSILON;
 
@@ -222,22 +218,7 @@ impl Core {
         error_weights(self.o.rtol, &self.atol, &self.yn, &mut self.ewt)
     }
 
-    // ---------------- initial step (arkHin, arkUpperBoundH0, arkYddNorm) ----------------
-
-    fn upper_bound_h0(&self, tdist: f64) -> f64 {
-        let mut hub_inv: f64 = 0.0;
-        for i in 0..self.n {
-            let tol = 1.0 / self.ewt[i];
-            let temp = H0_UBFACTOR * self.yn[i].abs() + tol;
-            hub_inv = hub_inv.max(self.fnv[i].abs() / temp);
-        }
-        let hub = H0_UBFACTOR * tdist;
-        if hub * hub_inv > 1.0 {
-            1.0 / hub_inv
-        } else {
-            hub
-        }
-    }
+    // ---------------- initial step (arkHin: integrate::initial_step; arkYddNorm) ----------------
 
     fn ydd_norm(&mut self, sys: &mut dyn OdeSystem, hg: f64) -> Result<f64, RhsError> {
         let mut y = std::mem::take(&mut self.ycur);
@@ -258,53 +239,10 @@ impl Core {
     }
 
     fn hin(&mut self, sys: &mut dyn OdeSystem, tout: f64) -> Result<f64, FailReason> {
-        let tdiff = tout - self.tn;
-        let sign = tdiff.signum();
-        let tdist = tdiff.abs();
-        let tround = UROUND * self.tn.abs().max(tout.abs());
-        let hlb = H0_LBFACTOR * tround;
-        let hub = self.upper_bound_h0(tdist);
-        let mut hg = (hlb * hub).sqrt();
-        if hub < hlb {
-            return Ok(sign * hg);
-        }
-        let mut hs = hg;
-        let mut hnew = hg;
-        for count1 in 1..=H0_ITERS {
-            let mut ydd = None;
-            for _ in 0..H0_ITERS {
-                match self.ydd_norm(sys, sign * hg) {
-                    Ok(v) => {
-                        ydd = Some(v);
-                        break;
-                    }
-                    Err(_) => hg *= 0.2,
-                }
-            }
-            let Some(yddnrm) = ydd else {
-                if count1 <= 2 {
-                    return Err(FailReason::RhsNonFinite(RhsError::NonFinite { object: "system".into(), t: self.tn }));
-                }
-                hnew = hs;
-                break;
-            };
-            hs = hg;
-            hnew = if yddnrm * hub * hub > 2.0 { (2.0 / yddnrm).sqrt() } else { (hg * hub).sqrt() };
-            if count1 == H0_ITERS {
-                break;
-            }
-            let hrat = hnew / hg;
-            if hrat > 0.5 && hrat < 2.0 {
-                break;
-            }
-            if count1 > 1 && hrat > 2.0 {
-                hnew = hg;
-                break;
-            }
-            hg = hnew;
-        }
-        let h0 = (H0_BIAS * hnew).clamp(hlb, hub);
-        Ok(sign * h0)
+        let hub_inv = crate::integrate::initial_step::upper_bound_inverse(&self.yn, &self.fnv, &self.ewt);
+        let t0 = self.tn;
+        crate::integrate::initial_step::estimate(t0, tout, hub_inv, |hg| self.ydd_norm(sys, hg))
+            .map_err(FailReason::RhsNonFinite)
     }
 
     // ---------------- the stages (arkStep_TakeStep_Z / erkStep_TakeStep) ----------------
