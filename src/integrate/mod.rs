@@ -64,6 +64,27 @@ impl AbsTol {
     }
 }
 
+/// The checks every adaptive method makes of its start: `y0` has `n` values, `rtol ≥ 0`, and
+/// one finite non-negative absolute tolerance per state (returned). The error names the
+/// option and says why.
+pub fn checked_tolerances(n: usize, y0: &[f64], rtol: f64, atol: &AbsTol) -> Result<Vec<f64>, (&'static str, String)> {
+    if y0.len() != n {
+        return Err(("y0", format!("length {} but the system has {n} states", y0.len())));
+    }
+    if !(rtol >= 0.0 && rtol.is_finite()) {
+        return Err(("RelTol", format!("{rtol} is not a non-negative number")));
+    }
+    let atol = match atol {
+        AbsTol::Scalar(a) => vec![*a; n],
+        AbsTol::Vector(v) if v.len() == n => v.clone(),
+        AbsTol::Vector(v) => return Err(("AbsTol", format!("{} values for {n} states", v.len()))),
+    };
+    if atol.iter().any(|a| !(*a >= 0.0 && a.is_finite())) {
+        return Err(("AbsTol", "values must be non-negative numbers".into()));
+    }
+    Ok(atol)
+}
+
 /// SUNDIALS' error weights `w_i = 1/(rtol·|y_i| + atol_i)`; the first non-positive
 /// denominator is returned as `(index, value)`.
 pub fn error_weights(rtol: f64, atol: &[f64], y: &[f64], ewt: &mut [f64]) -> Result<(), (usize, f64)> {

@@ -246,24 +246,7 @@ impl Bdf {
     ) -> Result<Bdf, BdfError> {
         let n = sys.n_states();
         let o = &options;
-        if y0.len() != n {
-            return Err(opt_err("y0", format!("length {} but the system has {n} states", y0.len())));
-        }
-        if !(o.rtol >= 0.0 && o.rtol.is_finite()) {
-            return Err(opt_err("RelTol", format!("{} is not a non-negative number", o.rtol)));
-        }
-        let atol = match &o.atol {
-            AbsTol::Scalar(a) => vec![*a; n],
-            AbsTol::Vector(v) => {
-                if v.len() != n {
-                    return Err(opt_err("AbsTol", format!("{} values for {n} states", v.len())));
-                }
-                v.clone()
-            }
-        };
-        if atol.iter().any(|a| !(*a >= 0.0 && a.is_finite())) {
-            return Err(opt_err("AbsTol", "values must be non-negative numbers"));
-        }
+        let atol = crate::integrate::checked_tolerances(n, y0, o.rtol, &o.atol).map_err(|(k, r)| opt_err(k, r))?;
         if !(1..=Q_MAX).contains(&o.max_order) {
             return Err(opt_err("CVodeSetMaxOrd", format!("{} is not in 1..=5", o.max_order)));
         }

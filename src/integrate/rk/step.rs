@@ -714,16 +714,7 @@ impl Rk {
     ) -> Result<Rk, RkError> {
         let n = sys.n_states();
         let o = &options;
-        if y0.len() != n {
-            return Err(opt_err("y0", format!("length {} but the system has {n} states", y0.len())));
-        }
-        if !(o.rtol >= 0.0 && o.rtol.is_finite()) {
-            return Err(opt_err("RelTol", format!("{} is not a non-negative number", o.rtol)));
-        }
-        let atol = o.atol.per_state(n).ok_or_else(|| opt_err("AbsTol", format!("not one value per state ({n})")))?;
-        if atol.iter().any(|a| !(*a >= 0.0 && a.is_finite())) {
-            return Err(opt_err("AbsTol", "values must be non-negative numbers"));
-        }
+        let atol = crate::integrate::checked_tolerances(n, y0, o.rtol, &o.atol).map_err(|(k, r)| opt_err(k, r))?;
         if !(t_stop.is_finite() && t0.is_finite()) || t_stop == t0 {
             return Err(opt_err("TEnd", format!("stop time {t_stop} must differ from t0 = {t0}")));
         }
