@@ -115,6 +115,7 @@ fn quickstart_runs_and_writes_csv_and_stats() {
         assert!(json.get(key).is_some(), "missing key {key}");
     }
     assert_eq!(json["method"], "BackwardEuler_i");
+    assert_eq!(json["status"], "ok");
     assert_eq!(json["backend"], "engine");
     assert_eq!(json["linear_solver"], "dense");
     assert_eq!(json["n_states"], 60);
@@ -215,14 +216,59 @@ fn solver_failure_exits_1_and_keeps_the_output_so_far() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(stderr.contains("integration failed at t = 0.9"), "{stderr}");
     assert!(stderr.contains("steps "), "statistics so far: {stderr}");
+    assert!(stderr.contains("hint: "), "what to try: {stderr}");
     // Rows up to the failure are kept: t = 0, 0.1, …, 0.9.
     let csv = std::fs::read_to_string(dir.join("y.csv")).unwrap();
     assert_eq!(csv.lines().count(), 1 + 10, "{csv}");
     let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
     let t = json["t_final"].as_f64().unwrap();
     assert!((0.9..1.0).contains(&t), "t reached {t}");
+    assert_eq!(json["status"], "failed");
     assert!(
         json["failure"].as_str().unwrap().contains("converge")
             || json["failure"].as_str().unwrap().contains("step size")
     );
+}
+
+/// Observer files stay in the output directory: an absolute path, `..` and the input file
+/// itself are each refused (exit 2, at the observer), nothing is written; with
+/// `--allow-outside-output` the `..` file is written.
+#[test]
+fn observer_files_cannot_escape_the_output_directory() {
+    let base = temp_dir("escape");
+    let out = base.join("out");
+    let input_text = |file: &str| {
+        std::fs::read_to_string(root().join("tests/bad_input/24_unknown_butcher_table.xml"))
+            .unwrap()
+            .replace(
+                "    <Integrator Method=\"DIRK\">\n      <SundialsExtra ARKodeSetTableNum=\"SDIRK_2_1_3\"/>\n    </Integrator>",
+                "    <Integrator Method=\"BDF\"/>",
+            )
+            .replace("File=\"out.csv\"", &format!("File=\"{file}\""))
+    };
+    let absolute = base.join("abs.csv");
+    for name in [absolute.to_str().unwrap(), "../escaped.csv", "sub/../../escaped.csv", "../case.xml"] {
+        let input = base.join("case.xml");
+        std::fs::write(&input, input_text(name)).unwrap();
+        let o = fhsim(&["run", input.to_str().unwrap(), "-o", out.to_str().unwrap(), "--quiet"]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{name}: {err}");
+        assert!(err.contains("case.xml:19:5:") && err.contains("leaves the output directory"), "{name}: {err}");
+        assert!(!base.join("escaped.csv").exists() && !absolute.exists(), "{name}: a file was written");
+    }
+    // The input file itself, inside the output directory.
+    let input = out.join("self.xml");
+    std::fs::create_dir_all(&out).unwrap();
+    std::fs::write(&input, input_text("self.xml")).unwrap();
+    let o = fhsim(&["run", input.to_str().unwrap(), "-o", out.to_str().unwrap(), "--quiet"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("is the input file itself"), "{err}");
+    assert!(std::fs::read_to_string(&input).unwrap().contains("<Contents>"), "the input was overwritten");
+    // Allowed on request.
+    let input = base.join("case.xml");
+    std::fs::write(&input, input_text("../escaped.csv")).unwrap();
+    let o = fhsim(&["run", input.to_str().unwrap(), "-o", out.to_str().unwrap(), "--quiet", "--allow-outside-output"]);
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(base.join("escaped.csv").exists());
 }

@@ -36,6 +36,9 @@ enum Command {
         /// No progress bar, no warnings.
         #[arg(long)]
         quiet: bool,
+        /// Let observer `File` names leave the output directory (absolute paths, `..`).
+        #[arg(long)]
+        allow_outside_output: bool,
     },
     /// Parse, assemble and validate an input file and print the resolved configuration.
     Check {
@@ -65,7 +68,10 @@ impl From<anyhow::Error> for Failure {
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Run { file, output_dir, stats, quiet } => run(&file, output_dir.as_deref(), stats.as_deref(), quiet),
+        Command::Run { file, output_dir, stats, quiet, allow_outside_output } => {
+            let paths = OutputPaths { dir: output_dir, stats, allow_outside: allow_outside_output };
+            run(&file, &paths, quiet)
+        }
         Command::Check { file, json } => check(&file, json),
     };
     match result {
@@ -178,10 +184,56 @@ fn default_times(t0: f64, t1: f64) -> Vec<f64> {
     (0..=100).map(|k| if k == 100 { t1 } else { t0 + (t1 - t0) * k as f64 / 100.0 }).collect()
 }
 
-fn run(file: &Path, output_dir: Option<&Path>, stats_path: Option<&Path>, quiet: bool) -> Result<(), Failure> {
+/// Where `run` writes: the output directory, the statistics file, and whether observer
+/// files may leave the directory.
+struct OutputPaths {
+    dir: Option<PathBuf>,
+    stats: Option<PathBuf>,
+    allow_outside: bool,
+}
+
+/// Observer files stay inside the output directory (no absolute path, no `..`) unless
+/// allowed, and never overwrite the input file. All violations are reported together.
+fn check_observer_paths(cfg: &SimConfig, input: &Path, dir: &Path, allow_outside: bool) -> Vec<InputError> {
+    use std::path::Component;
+    let input_abs = std::fs::canonicalize(input).ok();
+    let mut errors = Vec::new();
+    for o in &cfg.observers {
+        let ObserverKind::Csv { file: name } = &o.kind;
+        let p = Path::new(name);
+        let escapes = p.is_absolute() || p.components().any(|c| !matches!(c, Component::Normal(_) | Component::CurDir));
+        if escapes && !allow_outside {
+            errors.push(InputError::new(
+                o.span,
+                format!(
+                    "<Observer File=\"{name}\"> leaves the output directory; name a file inside it, or run with --allow-outside-output"
+                ),
+            ));
+            continue;
+        }
+        let target = dir.join(p);
+        let target_abs =
+            target.parent().and_then(|d| std::fs::canonicalize(d).ok()).zip(target.file_name()).map(|(d, f)| d.join(f));
+        if input_abs.is_some() && target_abs == input_abs {
+            errors.push(InputError::new(
+                o.span,
+                format!("<Observer File=\"{name}\"> is the input file itself; name another file"),
+            ));
+        }
+    }
+    errors
+}
+
+fn run(file: &Path, paths: &OutputPaths, quiet: bool) -> Result<(), Failure> {
     let (cfg, mut sim, setup) = load(file, quiet)?;
-    let dir = output_dir.map(Path::to_path_buf).unwrap_or_else(|| PathBuf::from("."));
+    let stats_path = paths.stats.as_deref();
+    let dir = paths.dir.clone().unwrap_or_else(|| PathBuf::from("."));
     std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let path_errors = check_observer_paths(&cfg, file, &dir, paths.allow_outside);
+    if !path_errors.is_empty() {
+        print_input_errors(file, &path_errors);
+        return Err(Failure::Input);
+    }
 
     let mut observers = ObserverSet::new();
     let names = sim.model.state_names().to_vec();
@@ -228,6 +280,7 @@ fn run(file: &Path, output_dir: Option<&Path>, stats_path: Option<&Path>, quiet:
         Ok(out) => (stats::Outcome::from_run(&out), None),
         Err(RunError::Integration(e)) => {
             eprintln!("error: {}: {e}", file.display());
+            eprintln!("hint: {}", e.reason.hint());
             eprintln!("{}", stats::summary_line(&e.stats));
             (stats::Outcome::from_failure(&e), Some(Failure::Solver))
         }

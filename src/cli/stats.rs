@@ -62,6 +62,7 @@ pub fn to_json(info: &RunInfo, out: &Outcome, setup: Duration, wall: Duration) -
         "rhs_evals_explicit": s.rhs_evals_explicit,
         "rhs_evals_implicit": s.rhs_evals_implicit,
         "butcher_table": info.butcher_table,
+        "status": if out.failure.is_some() { "failed" } else { "ok" },
         "t_final": out.t_final,
         "failure": out.failure,
         "state_names": info.state_names,

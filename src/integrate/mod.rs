@@ -229,6 +229,26 @@ pub enum FailReason {
     LinearSolver(String),
 }
 
+impl FailReason {
+    /// What a user can try, in the input file's terms.
+    pub fn hint(&self) -> &'static str {
+        match self {
+            FailReason::TooMuchWork { .. } => {
+                "raise <StepControl MaxSteps> (CVodeSetMaxNumSteps / ARKodeSetMaxNumSteps), or loosen <Tolerances>"
+            }
+            FailReason::ErrorTestFailures { .. } => {
+                "loosen <Tolerances RelTol/AbsTol>, or raise CVodeSetMaxErrTestFails / ARKodeSetMaxErrTestFails"
+            }
+            FailReason::ConvergenceFailures { .. } => {
+                "check the Jacobian with <Diagnostics><Settings><JacobianVerify/></Settings></Diagnostics>, or raise CVodeSetMaxNonlinIters / ARKodeSetMaxNonlinIters"
+            }
+            FailReason::StepBelowMinimum { .. } => "lower <StepControl StepMin>, or loosen <Tolerances>",
+            FailReason::RhsNonFinite(_) => "the model produced NaN or Inf: check its parameters and initial state",
+            FailReason::LinearSolver(_) => "try another <LinearSolver Type>, or check the Jacobian with <JacobianVerify/>",
+        }
+    }
+}
+
 /// A failed integration: where it got to, why, and the statistics so far.
 #[derive(Clone, Debug, Error, PartialEq)]
 #[error("integration failed at t = {t}: {reason}")]
@@ -241,7 +261,7 @@ pub struct IntegrationError {
 
 /// A time integrator driven by the engine: advance to an output time and report the
 /// state there (stepping onto it, or interpolating, as the method does).
-pub trait Integrator {
+pub trait Integrator: Send {
     /// The method's keyword, for statistics.
     fn method(&self) -> &'static str;
 

@@ -161,7 +161,7 @@ pub enum StructureError {
 }
 
 /// The interface every linear solver implements (analysis happens in its constructor).
-pub trait LinearSolver {
+pub trait LinearSolver: Send {
     /// The resolved keyword and what analysis found.
     fn describe(&self) -> SolverDescription;
 

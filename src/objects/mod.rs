@@ -100,7 +100,7 @@ impl Analytical {
 /// Pattern methods return the structurally non-zero entries of each derivative (`None`:
 /// unknown, treated as dense). Value methods write one value per pattern entry, in CSR
 /// order, and are called only when [`SimObject::analytical`] says they exist.
-pub trait SimObject {
+pub trait SimObject: Send {
     /// The name, state groups and ports.
     fn signature(&self) -> &Signature;
 

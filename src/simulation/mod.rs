@@ -220,3 +220,10 @@ impl Simulation {
         Ok(Simulation { model, integrator, info, t0: cfg.timing.t_start, t_end: cfg.timing.t_end, warnings })
     }
 }
+
+/// A simulation moves to another thread whole (parameter sweeps and ensembles run one per
+/// thread): checked at compile time.
+const _: fn() = || {
+    fn send<T: Send>() {}
+    send::<Simulation>();
+};

@@ -38,14 +38,20 @@ impl Observer for Recorder {
 /// Run a whole input at the given output times; returns the recorded states.
 pub fn run_recorded(text: &str, times: Vec<f64>) -> (Simulation, Trajectory) {
     let cfg = parse(text);
-    let mut sim = Simulation::new(&cfg).unwrap_or_else(|e| panic!("setup errors: {e:#?}"));
+    let sim = Simulation::new(&cfg).unwrap_or_else(|e| panic!("setup errors: {e:#?}"));
+    run_simulation(sim, times)
+}
+
+/// Run a built simulation at the given output times; returns it with the recorded states.
+pub fn run_simulation(mut sim: Simulation, times: Vec<f64>) -> (Simulation, Trajectory) {
     let rec = Rc::new(RefCell::new(Vec::new()));
     let mut obs = ObserverSet::new();
     obs.add(Box::new(Recorder(rec.clone())), times);
     let x0 = sim.model.initial_state().to_vec();
     let (t0, t1) = (sim.t0, sim.t_end);
     engine::run(&mut sim.model, sim.integrator.as_mut(), t0, &x0, t1, &mut obs, &mut |_| {}).expect("run");
-    let out = rec.borrow().clone();
+    drop(obs);
+    let out = Rc::try_unwrap(rec).expect("the observers are gone").into_inner();
     (sim, out)
 }
 

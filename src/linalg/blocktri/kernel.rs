@@ -109,9 +109,9 @@ pub(crate) fn pivot_threshold(max_abs: f64, bs: usize) -> f64 {
 }
 
 /// Dense kernels on one square block, row-major.
-pub(crate) trait BlockOps {
-    type Block: Clone;
-    type Piv: Clone;
+pub(crate) trait BlockOps: Send {
+    type Block: Clone + Send;
+    type Piv: Clone + Send;
     /// The kernels are built for AVX2 + FMA: [`Thomas`] runs them through its `*_avx2_fma`
     /// entry points.
     const AVX2_FMA: bool = false;
@@ -437,7 +437,7 @@ impl BlockOps for Heap {
 
 /// The block-size-erased interface of a block Thomas factorization (one virtual call per
 /// factorize/solve, never per block).
-pub(crate) trait ThomasCore {
+pub(crate) trait ThomasCore: Send {
     /// True for the compile-time kernels.
     fn is_fixed(&self) -> bool;
     /// Assembles `M = I − γJ` from `values` through `gather` (every other entry of the
