@@ -272,3 +272,51 @@ fn observer_files_cannot_escape_the_output_directory() {
     assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(base.join("escaped.csv").exists());
 }
+
+/// SIGINT and SIGTERM end a run after the current step: exit 130, every CSV row written up
+/// to then complete, and the statistics with `"status": "interrupted"`.
+#[cfg(unix)]
+#[test]
+fn a_signal_stops_the_run_and_keeps_the_output() {
+    for signal in ["-INT", "-TERM"] {
+        let dir = temp_dir(&format!("signal{signal}"));
+        // The quickstart chain with a 10 µs step to t = 1000: far longer than the test waits.
+        let text = std::fs::read_to_string(root().join("fixtures/quickstart.xml"))
+            .unwrap()
+            .replace(r#"<Timing TStart="0" TEnd="10.0"/>"#, r#"<Timing TStart="0" TEnd="1000"/>"#)
+            .replace(r#"FixedStep="0.01""#, r#"FixedStep="1e-5""#)
+            .replace(r#"TOutput="0:0.1:10.0""#, r#"TOutput="0:0.01:1000""#);
+        assert!(text.contains(r#"FixedStep="1e-5""#) && text.contains("TEnd=\"1000\""), "the fixture changed");
+        let file = dir.join("long.xml");
+        std::fs::write(&file, text).unwrap();
+        let stats = dir.join("stats.json");
+        let mut child = Command::new(env!("CARGO_BIN_EXE_fhsim"))
+            .args([
+                "run",
+                file.to_str().unwrap(),
+                "-o",
+                dir.to_str().unwrap(),
+                "--stats",
+                stats.to_str().unwrap(),
+                "--quiet",
+            ])
+            .spawn()
+            .expect("start fhsim");
+        std::thread::sleep(std::time::Duration::from_millis(700));
+        let kill = Command::new("kill").args([signal, &child.id().to_string()]).status().expect("kill");
+        assert!(kill.success());
+        let status = child.wait().unwrap();
+        assert_eq!(status.code(), Some(130), "{signal}: {status:?}");
+        let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+        assert_eq!(json["status"], "interrupted", "{signal}");
+        let t = json["t_final"].as_f64().unwrap();
+        assert!(t > 0.0 && t < 1000.0, "{signal}: t reached {t}");
+        let csv = std::fs::read_to_string(dir.join("positions.csv")).unwrap();
+        let width = csv.lines().next().unwrap().split(',').count();
+        let rows: Vec<&str> = csv.lines().skip(1).collect();
+        assert!(rows.len() > 1, "{signal}: rows before the signal are kept");
+        assert!(csv.ends_with('\n') && rows.iter().all(|r| r.split(',').count() == width), "{signal}: a partial row");
+        let last: f64 = rows.last().unwrap().split(',').next().unwrap().parse().unwrap();
+        assert!(last <= t, "{signal}: a row after the time reached");
+    }
+}

@@ -55,6 +55,8 @@ enum Failure {
     Input,
     /// The solver failed (exit 1), already printed.
     Solver,
+    /// SIGINT or SIGTERM ended the run after a step (exit 130, as a shell reports SIGINT).
+    Interrupted,
     /// Anything else (exit 2): printed by `main`.
     Other(anyhow::Error),
 }
@@ -77,6 +79,7 @@ pub fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(Failure::Solver) => ExitCode::from(1),
+        Err(Failure::Interrupted) => ExitCode::from(130),
         Err(Failure::Input) => ExitCode::from(2),
         Err(Failure::Other(e)) => {
             eprintln!("error: {e:#}");
@@ -270,6 +273,12 @@ fn run(file: &Path, paths: &OutputPaths, quiet: bool) -> Result<(), Failure> {
         }
         bar.set_position((1000.0 * (t - t0) / (t_end - t0).max(f64::MIN_POSITIVE)) as u64);
     };
+    let stop = fhsim::integrate::StopFlag::default();
+    #[cfg(unix)]
+    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(signal, stop.clone()).context("cannot install the signal handler")?;
+    }
+    sim.integrator.set_stop_flag(stop);
     let x0 = sim.model.initial_state().to_vec();
     let Simulation { model, integrator, info, .. } = &mut sim;
     let result = engine::run(model, integrator.as_mut(), t0, &x0, t_end, &mut observers, &mut progress);
@@ -282,7 +291,12 @@ fn run(file: &Path, paths: &OutputPaths, quiet: bool) -> Result<(), Failure> {
             eprintln!("error: {}: {e}", file.display());
             eprintln!("hint: {}", e.reason.hint());
             eprintln!("{}", stats::summary_line(&e.stats));
-            (stats::Outcome::from_failure(&e), Some(Failure::Solver))
+            let f = if e.reason == fhsim::integrate::FailReason::Interrupted {
+                Failure::Interrupted
+            } else {
+                Failure::Solver
+            };
+            (stats::Outcome::from_failure(&e), Some(f))
         }
         Err(RunError::Observer(e)) => return Err(Failure::Other(anyhow::Error::new(e))),
     };

@@ -1,12 +1,14 @@
 //! The `--stats` JSON: the same keys for every method (zero or null where they do not apply).
 
 use fhsim::integrate::engine::RunOutcome;
-use fhsim::integrate::{IntegrationError, IntegratorStats};
+use fhsim::integrate::{FailReason, IntegrationError, IntegratorStats};
 use fhsim::simulation::RunInfo;
 use serde_json::{json, Value};
 use std::time::Duration;
 
 pub struct Outcome {
+    /// `ok`, `failed` or `interrupted`.
+    pub status: &'static str,
     pub t_final: f64,
     pub final_state: Option<Vec<f64>>,
     pub stats: IntegratorStats,
@@ -15,10 +17,17 @@ pub struct Outcome {
 
 impl Outcome {
     pub fn from_run(r: &RunOutcome) -> Self {
-        Outcome { t_final: r.t_final, final_state: Some(r.final_state.clone()), stats: r.stats, failure: None }
+        Outcome {
+            status: "ok",
+            t_final: r.t_final,
+            final_state: Some(r.final_state.clone()),
+            stats: r.stats,
+            failure: None,
+        }
     }
     pub fn from_failure(e: &IntegrationError) -> Self {
-        Outcome { t_final: e.t, final_state: None, stats: *e.stats, failure: Some(e.reason.to_string()) }
+        let status = if e.reason == FailReason::Interrupted { "interrupted" } else { "failed" };
+        Outcome { status, t_final: e.t, final_state: None, stats: *e.stats, failure: Some(e.reason.to_string()) }
     }
 }
 
@@ -62,7 +71,7 @@ pub fn to_json(info: &RunInfo, out: &Outcome, setup: Duration, wall: Duration) -
         "rhs_evals_explicit": s.rhs_evals_explicit,
         "rhs_evals_implicit": s.rhs_evals_implicit,
         "butcher_table": info.butcher_table,
-        "status": if out.failure.is_some() { "failed" } else { "ok" },
+        "status": out.status,
         "t_final": out.t_final,
         "failure": out.failure,
         "state_names": info.state_names,

@@ -137,6 +137,7 @@ pub struct BackwardEuler {
     newton: Newton,
     stats: IntegratorStats,
     rhs_failure: Option<RhsError>,
+    stop: Option<super::StopFlag>,
 }
 
 impl BackwardEuler {
@@ -164,6 +165,7 @@ impl BackwardEuler {
             newton: Newton::new(n, NewtonParams { max_iters: opts.newton_max_iters }),
             stats: IntegratorStats::default(),
             rhs_failure: None,
+            stop: None,
         }
     }
 
@@ -221,6 +223,10 @@ impl Integrator for BackwardEuler {
         "BackwardEuler_i"
     }
 
+    fn set_stop_flag(&mut self, flag: super::StopFlag) {
+        self.stop = Some(flag);
+    }
+
     fn t(&self) -> f64 {
         self.t
     }
@@ -241,6 +247,10 @@ impl Integrator for BackwardEuler {
                     return Err(self.fail(FailReason::TooMuchWork { max_steps: self.opts.max_steps }));
                 }
                 match self.try_step(sys, h, first_attempt) {
+                    Ok(()) if super::stop_requested(&self.stop) => {
+                        y.copy_from_slice(&self.x);
+                        return Err(self.fail(FailReason::Interrupted));
+                    }
                     Ok(()) => break,
                     Err(NlsError::Fatal(m)) => return Err(self.fail(FailReason::LinearSolver(m))),
                     Err(e) => {

@@ -227,6 +227,9 @@ pub enum FailReason {
     RhsNonFinite(RhsError),
     #[error("linear solver failure: {0}")]
     LinearSolver(String),
+    /// The stop flag was set (SIGINT/SIGTERM): the run ended after the last completed step.
+    #[error("interrupted after the step to this time")]
+    Interrupted,
 }
 
 impl FailReason {
@@ -245,6 +248,7 @@ impl FailReason {
             FailReason::StepBelowMinimum { .. } => "lower <StepControl StepMin>, or loosen <Tolerances>",
             FailReason::RhsNonFinite(_) => "the model produced NaN or Inf: check its parameters and initial state",
             FailReason::LinearSolver(_) => "try another <LinearSolver Type>, or check the Jacobian with <JacobianVerify/>",
+            FailReason::Interrupted => "the output up to the last output time reached is kept",
         }
     }
 }
@@ -273,4 +277,16 @@ pub trait Integrator: Send {
     fn advance(&mut self, sys: &mut dyn OdeSystem, tout: f64, y: &mut [f64]) -> Result<(), IntegrationError>;
 
     fn stats(&self) -> IntegratorStats;
+
+    /// A flag another thread (a signal handler) may set: `advance` then returns
+    /// [`FailReason::Interrupted`] after the step it is taking.
+    fn set_stop_flag(&mut self, flag: StopFlag);
+}
+
+/// Set from outside to end an integration after the current step.
+pub type StopFlag = std::sync::Arc<std::sync::atomic::AtomicBool>;
+
+/// Whether the stop flag, if any, is set.
+pub fn stop_requested(flag: &Option<StopFlag>) -> bool {
+    flag.as_ref().is_some_and(|f| f.load(std::sync::atomic::Ordering::Relaxed))
 }

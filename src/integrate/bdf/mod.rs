@@ -227,6 +227,7 @@ struct Core {
 pub struct Bdf {
     core: Core,
     nls: Nls,
+    stop: Option<crate::integrate::StopFlag>,
 }
 
 fn opt_err(option: &'static str, reason: impl Into<String>) -> BdfError {
@@ -377,7 +378,7 @@ impl Bdf {
         if let Err((index, value)) = core.set_ewt_from_zn0() {
             return Err(BdfError::BadErrorWeight { index, value });
         }
-        Ok(Bdf { core, nls })
+        Ok(Bdf { core, nls, stop: None })
     }
 
     /// Warnings raised so far (e.g. the Jacobi preconditioner's non-positive diagonal).
@@ -1149,6 +1150,10 @@ impl Integrator for Bdf {
         "BDF"
     }
 
+    fn set_stop_flag(&mut self, flag: crate::integrate::StopFlag) {
+        self.stop = Some(flag);
+    }
+
     fn t(&self) -> f64 {
         self.core.tn
     }
@@ -1202,6 +1207,10 @@ impl Integrator for Bdf {
                 return Err(self.step_fail(f));
             }
             nstloc += 1;
+            if crate::integrate::stop_requested(&self.stop) {
+                y.copy_from_slice(&self.core.zn[..n]);
+                return Err(self.fail(FailReason::Interrupted));
+            }
             let c = &mut self.core;
             if c.tstopset {
                 let troundoff = FUZZ_FACTOR * c.uround * (c.tn.abs() + c.h.abs());

@@ -131,6 +131,7 @@ pub struct Rk {
     method: RkMethod,
     core: Core,
     nls: Option<Nls>,
+    stop: Option<crate::integrate::StopFlag>,
 }
 
 /// Which part of f a call evaluates.
@@ -849,7 +850,7 @@ impl Rk {
         if let Err((index, value)) = core.set_ewt() {
             return Err(RkError::BadErrorWeight { index, value });
         }
-        Ok(Rk { method, core, nls })
+        Ok(Rk { method, core, nls, stop: None })
     }
 
     /// The table(s) in ARKODE's names.
@@ -1068,6 +1069,10 @@ impl Integrator for Rk {
         self.method.keyword()
     }
 
+    fn set_stop_flag(&mut self, flag: crate::integrate::StopFlag) {
+        self.stop = Some(flag);
+    }
+
     fn t(&self) -> f64 {
         self.core.tn
     }
@@ -1120,6 +1125,10 @@ impl Integrator for Rk {
                 return Err(self.fail(reason));
             }
             nstloc += 1;
+            if crate::integrate::stop_requested(&self.stop) {
+                y.copy_from_slice(&self.core.yn);
+                return Err(self.fail(FailReason::Interrupted));
+            }
             let c = &mut self.core;
             if (c.tn - tout) * c.h >= 0.0 {
                 return self.interpolate(sys, tout, y);
