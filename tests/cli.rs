@@ -320,3 +320,46 @@ fn a_signal_stops_the_run_and_keeps_the_output() {
         assert!(last <= t, "{signal}: a row after the time reached");
     }
 }
+
+/// A right-hand side that turns NaN (sqrt of a negative number past t = 1) is first a
+/// recoverable failure (the step is cut), and when it persists — the step cut below StepMin
+/// — a clean failure that names the object, the state and the time; BDF and DIRK alike, the
+/// output up to then kept.
+#[test]
+fn a_non_finite_right_hand_side_fails_cleanly_naming_object_state_and_time() {
+    for method in ["BDF", "DIRK"] {
+        let dir = temp_dir(&format!("nan-{method}"));
+        let file = dir.join("nan.xml");
+        let text = format!(
+            r#"<Contents>
+  <OBJECTS>
+    <Lib LibName="base" SimObject="Equations" Name="e">
+      <State Name="y" Initial="0" Rate="sqrt(1 - t)"/>
+    </Lib>
+  </OBJECTS>
+  <SIMULATION>
+    <Timing TStart="0" TEnd="2"/>
+    <Integrator Method="{method}"><LinearSolver Type="DENSE"/><StepControl StepMin="1e-8"/></Integrator>
+  </SIMULATION>
+  <OBSERVERS>
+    <Observer Type="Csv" File="y.csv" TOutput="0:0.1:2" States="all"/>
+  </OBSERVERS>
+</Contents>
+"#
+        );
+        std::fs::write(&file, text).unwrap();
+        let stats = dir.join("stats.json");
+        let out = run_with_stats(&file, &dir, &stats);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{method}: {stderr}");
+        assert!(stderr.contains("'e'") && stderr.contains("state e.y"), "{method}: {stderr}");
+        let json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
+        let t = json["t_final"].as_f64().unwrap();
+        assert!((0.9..=1.0).contains(&t), "{method}: t reached {t}");
+        assert_eq!(json["status"], "failed");
+        // Recoverable first: the steps before the fault were cut, not abandoned at once.
+        assert!(json["steps"].as_u64().unwrap() > 5, "{method}: {json}");
+        let csv = std::fs::read_to_string(dir.join("y.csv")).unwrap();
+        assert!(csv.lines().count() > 10, "{method}: the header and the rows up to t = 0.9 are kept: {csv}");
+    }
+}

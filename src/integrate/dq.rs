@@ -31,7 +31,7 @@ fn rhs_checked(sys: &mut dyn OdeSystem, t: f64, y: &[f64], f: &mut [f64]) -> Res
     if f.iter().all(|v| v.is_finite()) {
         Ok(())
     } else {
-        Err(RhsError::NonFinite { object: "system".into(), t })
+        Err(RhsError::NonFinite { object: "system".into(), state: None, t })
     }
 }
 

@@ -103,8 +103,11 @@ pub fn error_weights(rtol: f64, atol: &[f64], y: &[f64], ewt: &mut [f64]) -> Res
 pub enum RhsError {
     /// A non-finite derivative: recoverable (the integrator cuts the step), as CVODE treats
     /// a recoverable RHS error.
-    #[error("right-hand side of '{object}' is not finite at t = {t}")]
-    NonFinite { object: String, t: f64 },
+    #[error(
+        "right-hand side of '{object}' is not finite at t = {t}{}",
+        .state.as_ref().map_or(String::new(), |s| format!(" (state {s})"))
+    )]
+    NonFinite { object: String, state: Option<String>, t: f64 },
 }
 
 /// What an integrator integrates: `dx/dt = f(t, x)` with a Jacobian in a fixed pattern.

@@ -650,8 +650,9 @@ impl Model {
                 (Part::Implicit, false) => obj.ode_implicit(&e, out),
                 (Part::Explicit, false) => obj.ode_explicit(&e, out),
             }
-            if out.iter().any(|v| !v.is_finite()) {
-                return Err(RhsError::NonFinite { object: self.objects[o].name().to_string(), t });
+            if let Some(k) = out.iter().position(|v| !v.is_finite()) {
+                let state = self.state_names.get(off + k).cloned();
+                return Err(RhsError::NonFinite { object: self.objects[o].name().to_string(), state, t });
             }
         }
         Ok(())
@@ -670,7 +671,8 @@ impl Model {
         if let Some(k) = jac.values.iter().position(|v| !v.is_finite()) {
             let (row, _) = self.structure.pattern.entries().nth(k).unwrap_or((0, 0));
             let obj = self.structure.objects.iter().find(|r| row >= r.offset && row < r.offset + r.len);
-            return Err(RhsError::NonFinite { object: obj.map_or(String::new(), |r| r.name.clone()), t });
+            let state = self.state_names.get(row).map(|s| format!("{s} (Jacobian row)"));
+            return Err(RhsError::NonFinite { object: obj.map_or(String::new(), |r| r.name.clone()), state, t });
         }
         jac.scatter_to_dense(&self.structure);
         Ok(())

@@ -491,7 +491,7 @@ impl Core {
         if f.iter().all(|v| v.is_finite()) {
             Ok(())
         } else {
-            Err(RhsError::NonFinite { object: "system".into(), t })
+            Err(RhsError::NonFinite { object: "system".into(), state: None, t })
         }
     }
 
