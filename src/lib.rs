@@ -7,6 +7,8 @@
 //! `wasm32-unknown-unknown`; the `fhsim` binary does those.
 
 pub mod config;
+#[doc(hidden)]
+pub mod fuzz_entry;
 pub mod integrate;
 pub mod linalg;
 pub mod model;

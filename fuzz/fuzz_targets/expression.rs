@@ -1,0 +1,4 @@
+//! Fuzz target `expression`: see `fhsim::fuzz_entry::expression`.
+#![no_main]
+
+libfuzzer_sys::fuzz_target!(|data: &[u8]| fhsim::fuzz_entry::expression(data));

@@ -1,0 +1,4 @@
+//! Fuzz target `time_list`: see `fhsim::fuzz_entry::time_list`.
+#![no_main]
+
+libfuzzer_sys::fuzz_target!(|data: &[u8]| fhsim::fuzz_entry::time_list(data));

@@ -1,0 +1,4 @@
+//! Fuzz target `xml`: see `fhsim::fuzz_entry::xml`.
+#![no_main]
+
+libfuzzer_sys::fuzz_target!(|data: &[u8]| fhsim::fuzz_entry::xml(data));
