@@ -234,3 +234,21 @@ fn dirk_runs_with_every_sundials_linear_solver() {
         assert!(err < 1e-2, "{label}: mixed error {err:e}");
     }
 }
+
+/// An explicit method solves no linear systems: `<LinearSolver>` and `<Jacobian>` under ERK
+/// are warned about, not silently ignored.
+#[test]
+fn erk_warns_about_linear_solver_settings() {
+    let text = common::fixture("rk/arenstorf_erk.xml").replace(
+        r#"<Tolerances RelTol="1e-6" AbsTol="1e-10"></Tolerances>"#,
+        r#"<Jacobian Type="dense"/><LinearSolver Type="DENSE"/><Tolerances RelTol="1e-6" AbsTol="1e-10"></Tolerances>"#,
+    );
+    let sim = fhsim::simulation::Simulation::new(&common::parse(&text)).expect("builds");
+    for what in ["<LinearSolver>", "<Jacobian>"] {
+        assert!(
+            sim.warnings.iter().any(|w| w.message == format!("{what} has no effect on Method=\"ERK\" (explicit)")),
+            "{what}: {:?}",
+            sim.warnings
+        );
+    }
+}

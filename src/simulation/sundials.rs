@@ -389,6 +389,12 @@ pub(super) fn build_rk(
         ));
     }
     let (linear, out) = if erk {
+        // An explicit method solves no linear systems: say so rather than ignore them.
+        for (span, what) in [(ls.span, "<LinearSolver>"), (ic.jacobian.span, "<Jacobian>")] {
+            if span != ic.span {
+                warnings.push(Warning { span, message: format!("{what} has no effect on Method=\"ERK\" (explicit)") });
+            }
+        }
         let out = SundialsLinearInfo {
             jacobian_type: "none".into(),
             linear_solver: "none (explicit)".into(),
