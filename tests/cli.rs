@@ -1,6 +1,8 @@
 //! End-to-end tests of the `fhsim` binary: runs, statistics, and the bad-input suite
 //! (every case exits 2 with the offending line and column, and none panics).
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -10,7 +12,7 @@ fn fhsim(args: &[&str]) -> Output {
 
 /// `fhsim run FILE -o DIR --stats STATS --quiet`.
 fn run_with_stats(file: &Path, dir: &Path, stats: &Path) -> Output {
-    fhsim(&["run", file.to_str().unwrap(), "-o", dir.to_str().unwrap(), "--stats", stats.to_str().unwrap(), "--quiet"])
+    common::run_command(file, dir, stats).output().expect("run fhsim")
 }
 
 fn root() -> PathBuf {
@@ -290,18 +292,7 @@ fn a_signal_stops_the_run_and_keeps_the_output() {
         let file = dir.join("long.xml");
         std::fs::write(&file, text).unwrap();
         let stats = dir.join("stats.json");
-        let mut child = Command::new(env!("CARGO_BIN_EXE_fhsim"))
-            .args([
-                "run",
-                file.to_str().unwrap(),
-                "-o",
-                dir.to_str().unwrap(),
-                "--stats",
-                stats.to_str().unwrap(),
-                "--quiet",
-            ])
-            .spawn()
-            .expect("start fhsim");
+        let mut child = common::run_command(&file, &dir, &stats).spawn().expect("start fhsim");
         std::thread::sleep(std::time::Duration::from_millis(700));
         let kill = Command::new("kill").args([signal, &child.id().to_string()]).status().expect("kill");
         assert!(kill.success());

@@ -5,7 +5,6 @@
 mod common;
 
 use std::path::{Path, PathBuf};
-use std::process::Command;
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -34,18 +33,7 @@ fn run_cli(file: &Path, dir: &Path) -> (Vec<(String, Vec<u8>)>, serde_json::Valu
     let _ = std::fs::remove_dir_all(dir);
     std::fs::create_dir_all(dir).unwrap();
     let stats = dir.join("stats.json");
-    let out = Command::new(env!("CARGO_BIN_EXE_fhsim"))
-        .args([
-            "run",
-            file.to_str().unwrap(),
-            "-o",
-            dir.to_str().unwrap(),
-            "--stats",
-            stats.to_str().unwrap(),
-            "--quiet",
-        ])
-        .output()
-        .expect("run fhsim");
+    let out = common::run_command(file, dir, &stats).output().expect("run fhsim");
     assert_eq!(out.status.code(), Some(0), "{}: {}", file.display(), String::from_utf8_lossy(&out.stderr));
     let mut json: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(&stats).unwrap()).unwrap();
     for timing in ["setup_s", "wall_s"] {

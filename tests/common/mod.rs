@@ -8,6 +8,13 @@ use fhsim::simulation::Simulation;
 use std::cell::RefCell;
 use std::rc::Rc;
 
+/// `fhsim run FILE -o DIR --stats STATS --quiet`, ready to run or spawn.
+pub fn run_command(file: &std::path::Path, dir: &std::path::Path, stats: &std::path::Path) -> std::process::Command {
+    let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_fhsim"));
+    c.args(["run", file.to_str().unwrap(), "-o", dir.to_str().unwrap(), "--stats", stats.to_str().unwrap(), "--quiet"]);
+    c
+}
+
 pub fn parse(text: &str) -> SimConfig {
     match config::parse_str(text) {
         Ok(c) => c,
