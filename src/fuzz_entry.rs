@@ -74,18 +74,18 @@ fn build_and_step(text: &str, steps: usize) {
     }
     let mut sim = match Simulation::new(&cfg) {
         Ok(s) => s,
-        Err(errors) => return check_located(text, &errors),
+        Err(errors) => return check_located(text, &errors.errors),
     };
-    if sim.model.n_states() > 4096 {
+    if sim.model().n_states() > 4096 {
         return;
     }
     let stop = StopFlag::default();
     stop.store(true, Ordering::Relaxed);
-    sim.integrator.set_stop_flag(stop);
-    let mut y = sim.model.initial_state().to_vec();
+    sim.set_stop_flag(stop);
+    let (t0, t1) = (sim.t_start(), sim.t_end());
     for k in 0..steps {
-        let t = sim.t0 + (sim.t_end - sim.t0) * (k + 1) as f64 / steps as f64;
-        if sim.integrator.advance(&mut sim.model, t, &mut y).is_err() {
+        let t = t0 + (t1 - t0) * (k + 1) as f64 / steps as f64;
+        if sim.advance_to(t).is_err() {
             break;
         }
     }

@@ -20,14 +20,14 @@ fn run(text: &str) -> Run {
     let cfg = common::parse(text);
     let t_end = cfg.timing.t_end;
     let (sim, out) = common::run_recorded(text, vec![t_end]);
-    let s = sim.integrator.stats();
+    let s = sim.stats();
     Run {
         steps: s.steps,
         nfe: s.rhs_evals - s.rhs_evals_jac,
         lin_iters: s.lin_iters,
         newton_iters: s.newton_iters,
         x: out.last().unwrap().1.clone(),
-        preconditioner: sim.info.preconditioner.clone(),
+        preconditioner: sim.info().preconditioner.clone(),
     }
 }
 
@@ -53,7 +53,15 @@ fn digits(x: &[f64], r: &[f64], atol: &[f64], rtol: f64) -> (f64, f64) {
     (-rel.log10(), -mixed.log10())
 }
 
+/// A BDF fixture set to the reference runs' `pow`: their CVODE called the platform's (glibc's)
+/// in its step and order selection, and with the same `pow` fhsim takes CVODE's steps.
+/// [`portable_pow_stays_close_to_cvode`] checks fhsim's default.
 fn fixture(name: &str) -> String {
+    portable_fixture(name).replace(r#"<Integrator Method="BDF">"#, r#"<Integrator Method="BDF" Pow="platform">"#)
+}
+
+/// A BDF fixture as it is: fhsim's portable `pow`.
+fn portable_fixture(name: &str) -> String {
     common::fixture(&format!("bdf/{name}.xml"))
 }
 
@@ -99,7 +107,9 @@ fn reference_problems_match_cvode_accuracy_and_counts() {
         case("chain200", "chain", vec![1e-10; 1200], 1e-6, 2299, 2527, 4.13, 4.15),
     ];
     for c in cases {
-        let r = run(&fixture(c.fixture));
+        let text = fixture(c.fixture);
+        assert!(text.contains(r#"Pow="platform""#), "{}", c.fixture);
+        let r = run(&text);
         let (s, m) = digits(&r.x, &reference(c.reference), &c.atol, c.rtol);
         eprintln!(
             "{}: steps {} (CVODE {}), nfe {} ({}), scd {s:.2} ({}), mescd {m:.2} ({})",
@@ -113,6 +123,30 @@ fn reference_problems_match_cvode_accuracy_and_counts() {
             r.steps,
             r.nfe
         );
+    }
+}
+
+/// With fhsim's default, the portable `pow`, a step-size factor can differ from CVODE's in
+/// its last bit and the step sequence then drifts from CVODE's: the counts stay within 10 %,
+/// and the accuracy within one and a half digits (at RelTol 1e-4 Robertson is that
+/// sensitive: scd 0.90 against CVODE's 2.21).
+#[test]
+fn portable_pow_stays_close_to_cvode() {
+    for (name, refname, atol, rtol, steps, nfe, scd) in [
+        ("robertson", "robertson", vec![1e-10; 3], 1e-6, 911, 1299, 3.16),
+        ("robertson_classic", "robertson", vec![1e-8, 1e-14, 1e-6], 1e-4, 543, 771, 2.21),
+        ("vdp1000", "vdp1000", vec![1e-10; 2], 1e-6, 2358, 3469, 4.38),
+        ("brusselator1d", "brusselator1d", vec![1e-10; 1000], 1e-6, 224, 259, 5.65),
+        ("chain200", "chain", vec![1e-10; 1200], 1e-6, 2299, 2527, 4.13),
+    ] {
+        let r = run(&portable_fixture(name));
+        let (s, _) = digits(&r.x, &reference(refname), &atol, rtol);
+        eprintln!(
+            "{name} (portable pow): steps {} (CVODE {steps}), nfe {} ({nfe}), scd {s:.2} ({scd})",
+            r.steps, r.nfe
+        );
+        assert!(within(r.steps, steps, 0.10) && within(r.nfe, nfe, 0.10), "{name}: {} steps, {} f", r.steps, r.nfe);
+        assert!(s >= scd - 1.5, "{name}: scd {s:.2}");
     }
 }
 
@@ -223,7 +257,7 @@ fn structured_preconditioner_makes_spgmr_converge_in_about_one_iteration() {
             .replace(r#"Type="BAND""#, r#"Type="SPGMR""#),
     );
     let sim = Simulation::new(&cfg).unwrap();
-    assert_eq!(sim.info.preconditioner.as_deref(), Some("block_tridiagonal"));
+    assert_eq!(sim.info().preconditioner.as_deref(), Some("block_tridiagonal"));
 }
 
 #[test]
@@ -255,7 +289,7 @@ fn difference_quotient_runs_reproduce_cvode_exactly() {
         let cfg = common::parse(&fixture(name).replace(from, to));
         let t_end = cfg.timing.t_end;
         let (sim, _) = common::run_recorded(&fixture(name).replace(from, to), vec![t_end]);
-        let s = sim.integrator.stats();
+        let s = sim.stats();
         let ours = [
             s.steps,
             s.rhs_evals - s.rhs_evals_jac,

@@ -139,6 +139,37 @@ fn check_json_prints_the_configuration_keys() {
     assert_eq!(json["linear_solver"], "dense");
 }
 
+/// `fhsim jacobian --mtx` writes ∂f/∂x in Matrix Market form: read back with sprs, it is the
+/// library's `jacobian_at` at the same point, entry for entry.
+#[test]
+fn jacobian_subcommand_writes_matrix_market() {
+    let dir = temp_dir("jacobian-mtx");
+    let file = root().join("fixtures/hanging_chain.xml");
+    for (time, label) in [(None, "initial"), (Some("2.5"), "t2.5")] {
+        let mtx = dir.join(format!("{label}.mtx"));
+        let mut args = vec!["jacobian", file.to_str().unwrap(), "--mtx", mtx.to_str().unwrap()];
+        if let Some(t) = time {
+            args.extend(["--time", t]);
+        }
+        let out = fhsim(&args);
+        assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+        let read: sprs::TriMat<f64> = sprs::io::read_matrix_market(&mtx).expect("a Matrix Market file");
+        let read: sprs::CsMat<f64> = read.to_csr();
+        let mut sim = fhsim::simulation::Simulation::from_xml_file(&file).unwrap();
+        if let Some(t) = time {
+            sim.advance_to(t.parse().unwrap()).unwrap();
+        }
+        let x = sim.state().values().to_vec();
+        let j = sim.jacobian_at(sim.t(), &x).unwrap();
+        assert_eq!(read.shape(), j.shape());
+        assert_eq!(read.nnz(), j.nnz(), "{label}");
+        for (v, (r, c)) in j.iter() {
+            let w = read.get(r, c).copied().unwrap_or(f64::NAN);
+            assert!((v - w).abs() <= 1e-15 * v.abs(), "{label} J[{r},{c}]: {v} written as {w}");
+        }
+    }
+}
+
 #[test]
 fn default_output_is_input_stem_csv_with_101_rows() {
     let dir = temp_dir("default-output");

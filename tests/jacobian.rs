@@ -231,7 +231,13 @@ fn analytical_policy_names_objects_without_derivatives_and_fd_fills_them() {
         vec![Box::new(NoDerivatives { sig })]
     };
     // The fixture supplies the (empty) wiring; the model is the test object alone.
-    let spec_no_ic = |policy| ModelSpec { config: &cfg, object_spans: vec![Span { line: 7, col: 3 }], policy };
+    let spec_no_ic = |policy| ModelSpec {
+        connections: &cfg.connections,
+        initial_conditions: &cfg.initial_conditions,
+        object_spans: vec![Span { line: 7, col: 3 }],
+        explicit: vec![false],
+        policy,
+    };
     let err = Model::assemble(obj(), &spec_no_ic(JacobianPolicy::Analytical)).err().expect("analytical is refused");
     assert!(err[0].message.contains("'plain'") && err[0].message.contains("∂f/∂x"), "{}", err[0].message);
     assert_eq!(err[0].span, Span { line: 7, col: 3 });

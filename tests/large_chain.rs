@@ -47,9 +47,9 @@ fn peak_rss_mb() -> f64 {
 fn ten_thousand_masses_with_block_tridiagonal() {
     let n = 10_000;
     let (sim, out) = common::run_recorded(&chain_input(n), vec![0.0, 0.05]);
-    assert_eq!(sim.info.n_states, 6 * n);
-    assert_eq!(sim.info.linear_solver, "block_tridiagonal");
-    assert_eq!(sim.integrator.stats().steps, 5);
+    assert_eq!(sim.info().n_states, 6 * n);
+    assert_eq!(sim.info().linear_solver, "block_tridiagonal");
+    assert_eq!(sim.stats().steps, 5);
     // The top mass is pulled up by its spring (stretched to 1.005 by the initial 0.1 m
     // offset) and down by gravity; everything stays finite and moves.
     let x = &out[1].1;

@@ -66,7 +66,7 @@ fn every_solver_reproduces_the_dense_trajectory() {
                     worst = worst.max((x - y).abs() / y.abs().max(1.0));
                 }
             }
-            assert!(worst < 1e-9, "{topology} with {solver} ({}): deviation {worst:e}", sim.info.linear_solver);
+            assert!(worst < 1e-9, "{topology} with {solver} ({}): deviation {worst:e}", sim.info().linear_solver);
         }
     }
 }
@@ -87,9 +87,9 @@ fn auto_picks_the_seed_solver_for_each_topology() {
     for (topology, solver, rule) in expected {
         let cfg = common::parse(&with_solver(topology, "auto"));
         let sim = Simulation::new(&cfg).unwrap();
-        assert_eq!(sim.info.linear_solver, solver, "{topology}: {:?}", sim.info.auto_reason);
-        assert_eq!(sim.info.auto_rule, Some(rule), "{topology}");
-        assert!(sim.info.auto_reason.as_deref().unwrap().starts_with(&format!("rule {rule}:")));
+        assert_eq!(sim.info().linear_solver, solver, "{topology}: {:?}", sim.info().auto_reason);
+        assert_eq!(sim.info().auto_rule, Some(rule), "{topology}");
+        assert!(sim.info().auto_reason.as_deref().unwrap().starts_with(&format!("rule {rule}:")));
     }
 }
 
@@ -97,5 +97,5 @@ fn auto_picks_the_seed_solver_for_each_topology() {
 fn component_solver_counts_components() {
     let cfg = common::parse(&with_solver("groups", "component"));
     let sim = Simulation::new(&cfg).unwrap();
-    assert_eq!(sim.info.n_components, 2);
+    assert_eq!(sim.info().n_components, 2);
 }

@@ -78,23 +78,26 @@ fn assert_no_allocation(obj: &dyn SimObject) {
 
 #[test]
 fn evaluation_calls_do_not_allocate() {
-    let mass = Mass::build(&object_config("Body/Mass", "M", &[("Mass", "2")])).unwrap();
-    let spring =
-        Spring::build(&object_config("Spring", "S", &[("Stiffness", "10"), ("Damping", "1"), ("RestLength", "0.5")]))
-            .unwrap();
-    let cable = Cable::build(&object_config(
+    let mass = Mass::from_config(&object_config("Body/Mass", "M", &[("Mass", "2")])).unwrap();
+    let spring = Spring::from_config(&object_config(
+        "Spring",
+        "S",
+        &[("Stiffness", "10"), ("Damping", "1"), ("RestLength", "0.5")],
+    ))
+    .unwrap();
+    let cable = Cable::from_config(&object_config(
         "Cable",
         "C",
         &[("Nodes", "20"), ("Stiffness", "100"), ("Damping", "1"), ("Length", "21"), ("NodeMass", "1")],
     ))
     .unwrap();
-    let ring = Cable::build(&object_config(
+    let ring = Cable::from_config(&object_config(
         "Cable",
         "R",
         &[("Nodes", "20"), ("Closed", "true"), ("Stiffness", "100"), ("SegmentLength", "1"), ("NodeMass", "1")],
     ))
     .unwrap();
-    let net = NetPanel::build(&object_config(
+    let net = NetPanel::from_config(&object_config(
         "NetPanel",
         "N",
         &[("Rows", "6"), ("Cols", "7"), ("Stiffness", "100"), ("Damping", "1"), ("Spacing", "1"), ("NodeMass", "1")],
@@ -165,18 +168,17 @@ fn allocations_in(f: impl FnOnce()) -> usize {
 fn model_evaluations_and_steps_do_not_allocate() {
     let cfg = common::parse(&common::fixture("quickstart.xml"));
     let mut sim = fhsim::simulation::Simulation::new(&cfg).unwrap();
-    let n = sim.model.n_states();
-    let x = sim.model.initial_state().to_vec();
+    let n = sim.model().n_states();
+    let x = sim.model().initial_state().to_vec();
     let mut dx = vec![0.0; n];
-    let mut jac = JacobianStorage::new(sim.model.structure(), true);
-    assert_eq!(allocations_in(|| sim.model.rhs(0.0, &x, &mut dx).unwrap()), 0, "rhs allocates");
-    assert_eq!(allocations_in(|| sim.model.jacobian(0.0, &x, &mut jac).unwrap()), 0, "jacobian allocates");
+    let mut jac = JacobianStorage::new(sim.model().structure(), true);
+    assert_eq!(allocations_in(|| sim.model_mut().rhs(0.0, &x, &mut dx).unwrap()), 0, "rhs allocates");
+    assert_eq!(allocations_in(|| sim.model_mut().jacobian(0.0, &x, &mut jac).unwrap()), 0, "jacobian allocates");
 
-    let mut y = vec![0.0; n];
-    sim.integrator.advance(&mut sim.model, 0.1, &mut y).unwrap();
-    let steps_before = sim.integrator.stats().steps;
-    let a = allocations_in(|| sim.integrator.advance(&mut sim.model, 1.0, &mut y).unwrap());
-    assert!(sim.integrator.stats().steps > steps_before + 50);
+    sim.advance_to(0.1).unwrap();
+    let steps_before = sim.stats().steps;
+    let a = allocations_in(|| sim.advance_to(1.0).unwrap());
+    assert!(sim.stats().steps > steps_before + 50);
     assert_eq!(a, 0, "BackwardEuler_i steps allocate");
 }
 
@@ -192,11 +194,10 @@ fn runge_kutta_steps_do_not_allocate() {
     for (file, t1, t2) in cases {
         let cfg = common::parse(&common::fixture(file));
         let mut sim = fhsim::simulation::Simulation::new(&cfg).unwrap();
-        let mut y = vec![0.0; sim.model.n_states()];
-        sim.integrator.advance(&mut sim.model, t1, &mut y).unwrap();
-        let steps_before = sim.integrator.stats().steps;
-        let a = allocations_in(|| sim.integrator.advance(&mut sim.model, t2, &mut y).unwrap());
-        assert!(sim.integrator.stats().steps > steps_before + 10, "{file}: too few steps to tell");
+        sim.advance_to(t1).unwrap();
+        let steps_before = sim.stats().steps;
+        let a = allocations_in(|| sim.advance_to(t2).unwrap());
+        assert!(sim.stats().steps > steps_before + 10, "{file}: too few steps to tell");
         assert_eq!(a, 0, "{file}: Runge–Kutta steps allocate");
     }
 }

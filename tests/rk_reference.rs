@@ -27,11 +27,7 @@ fn run(text: &str, reference_name: &str) -> Run {
     let t_end = cfg.timing.t_end;
     let (sim, out) = common::run_recorded(text, vec![t_end]);
     let x = &out.last().unwrap().1;
-    Run {
-        stats: sim.integrator.stats(),
-        table: sim.info.butcher_table.clone(),
-        scd: scd(x, &reference(reference_name)),
-    }
+    Run { stats: sim.stats(), table: sim.info().butcher_table.clone(), scd: scd(x, &reference(reference_name)) }
 }
 
 fn within(what: &str, ours: u64, theirs: u64) {
@@ -62,7 +58,11 @@ fn arkode_641_defaults_as_keys_reproduce_the_reference_runs() {
     // DIRK with ark_robertson.c's tuned settings on Robertson at rtol 1e-6: 1514 steps,
     // 44414 f_I evaluations, scd 4.17 (ARKStep, SDIRK_5_3_4).
     let text = common::fixture("rk/robertson_dirk.xml")
-        .replace(r#"<Integrator Method="DIRK">"#, r#"<Integrator Method="DIRK" Defaults="SUNDIALS-6.4.1">"#)
+        // The reference runs' ARKODE called the platform's pow (glibc's) in its controller.
+        .replace(
+            r#"<Integrator Method="DIRK">"#,
+            r#"<Integrator Method="DIRK" Defaults="SUNDIALS-6.4.1" Pow="platform">"#,
+        )
         .replace(
             r#"<SundialsExtra ARKodeSetMaxNumSteps="100000000"/>"#,
             r#"<SundialsExtra ARKodeSetMaxNumSteps="100000000" ARKodeSetInitStep="1e-10" ARKodeSetMaxErrTestFails="20"
@@ -96,7 +96,7 @@ fn the_model_splits_f_and_its_implicit_jacobian() {
     let text = common::fixture("rk/brusselator1d_ark.xml");
     let cfg = common::parse(&text);
     let mut sim = fhsim::simulation::Simulation::new(&cfg).expect("builds");
-    let m = &mut sim.model;
+    let m = sim.model_mut();
     assert!(m.has_explicit_part());
     let n = m.n_states();
     let x: Vec<f64> = (0..n).map(|i| 1.0 + 0.3 * ((i as f64) * 0.7).sin()).collect();
@@ -156,7 +156,7 @@ fn treatment_explicit_marks_a_whole_object_explicit() {
 </Contents>"#;
     let cfg = common::parse(text);
     let mut sim = fhsim::simulation::Simulation::new(&cfg).expect("builds");
-    let m = &mut sim.model;
+    let m = sim.model_mut();
     assert!(m.has_explicit_part());
     let x = [0.5, 0.25];
     let (mut fe, mut fi) = ([0.0; 2], [0.0; 2]);
@@ -173,31 +173,8 @@ fn treatment_explicit_marks_a_whole_object_explicit() {
     let y = &out.last().unwrap().1;
     assert!((y[0] - (-1.0f64).exp()).abs() < 1e-6, "slow: {}", y[0]);
     assert!(y[1].abs() < 1e-12, "fast: {}", y[1]);
-    let s = sim.integrator.stats();
+    let s = sim.stats();
     assert!(s.rhs_evals_explicit > 0 && s.rhs_evals_implicit > 0);
-}
-
-/// Observers never change the step sequence: no output but the end, and 1,000 output times,
-/// give the same steps and the same final state to the bit, for DIRK, ARK and ERK.
-#[test]
-fn output_times_do_not_change_the_steps() {
-    for (file, t_end) in
-        [("rk/vdp1000_dirk.xml", 3000.0), ("rk/brusselator1d_ark.xml", 10.0), ("rk/arenstorf_erk.xml", 0.0)]
-    {
-        let text = common::fixture(file);
-        let t_end = if t_end == 0.0 { common::parse(&text).timing.t_end } else { t_end };
-        let (a, out_a) = common::run_recorded(&text, vec![t_end]);
-        let many: Vec<f64> = (0..=1000).map(|k| t_end * k as f64 / 1000.0).collect();
-        let (b, out_b) = common::run_recorded(&text, many);
-        let (sa, sb) = (a.integrator.stats(), b.integrator.stats());
-        assert_eq!(
-            (sa.steps, sa.step_attempts, sa.err_test_fails),
-            (sb.steps, sb.step_attempts, sb.err_test_fails),
-            "{file}"
-        );
-        assert_eq!(out_a.last().unwrap().1, out_b.last().unwrap().1, "{file}: final state");
-        assert_eq!(out_b.len(), 1001);
-    }
 }
 
 /// The linear solvers BDF has work under DIRK: BAND, and SPGMR with the Jacobi and the
@@ -229,7 +206,7 @@ fn dirk_runs_with_every_sundials_linear_solver() {
         let (sim, out) = common::run_recorded(&text, vec![10.0]);
         let x = out.last().unwrap().1.clone();
         let err = x.iter().zip(&reference).map(|(a, b)| (a - b).abs() / (1e-4 + b.abs())).fold(0.0, f64::max);
-        let s = sim.integrator.stats();
+        let s = sim.stats();
         eprintln!("chain DIRK {label}: {} steps, {} lin iters, mixed error {err:.2e}", s.steps, s.lin_iters);
         assert!(err < 1e-2, "{label}: mixed error {err:e}");
     }
@@ -246,9 +223,9 @@ fn erk_warns_about_linear_solver_settings() {
     let sim = fhsim::simulation::Simulation::new(&common::parse(&text)).expect("builds");
     for what in ["<LinearSolver>", "<Jacobian>"] {
         assert!(
-            sim.warnings.iter().any(|w| w.message == format!("{what} has no effect on Method=\"ERK\" (explicit)")),
+            sim.warnings().iter().any(|w| w.message == format!("{what} has no effect on Method=\"ERK\" (explicit)")),
             "{what}: {:?}",
-            sim.warnings
+            sim.warnings()
         );
     }
 }

@@ -4,7 +4,6 @@
 
 use criterion::{BatchSize, Criterion};
 use fhsim::config;
-use fhsim::integrate::engine;
 use fhsim::observe::ObserverSet;
 use fhsim::simulation::Simulation;
 
@@ -18,10 +17,8 @@ pub fn bench_problem(c: &mut Criterion, name: &str, text: &str) {
         b.iter_batched(
             || Simulation::new(&cfg).expect("fixture builds"),
             |mut sim| {
-                let x0 = sim.model.initial_state().to_vec();
-                let (t0, t1) = (sim.t0, sim.t_end);
-                let mut none = ObserverSet::new();
-                engine::run(&mut sim.model, sim.integrator.as_mut(), t0, &x0, t1, &mut none, &mut |_| {}).unwrap()
+                sim.set_output_times(Vec::new());
+                sim.run(&mut ObserverSet::new()).unwrap()
             },
             BatchSize::PerIteration,
         )

@@ -5,10 +5,9 @@ mod stats;
 
 use anyhow::Context;
 use clap::{Parser, Subcommand};
-use fhsim::config::{self, InputError, ObserverKind, SimConfig};
-use fhsim::integrate::engine::{self, RunError};
-use fhsim::observe::{CsvObserver, ObserverSet};
-use fhsim::simulation::Simulation;
+use fhsim::config::{self, InputError, ObserverKind};
+use fhsim::observe::{CsvObserver, FnObserver, ObserverSet};
+use fhsim::simulation::{default_output_times, RunError, Simulation};
 use std::io::{BufWriter, IsTerminal};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -47,6 +46,17 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// Evaluate the Jacobian ∂f/∂x at the initial state (or at --time along the run) and
+    /// write it in Matrix Market form, for looking at its sparsity in SciPy or MATLAB.
+    Jacobian {
+        file: PathBuf,
+        /// The Matrix Market file to write.
+        #[arg(long)]
+        mtx: PathBuf,
+        /// Integrate to this time first (default: TStart, the initial state).
+        #[arg(long)]
+        time: Option<f64>,
+    },
 }
 
 /// A failure with its exit code.
@@ -75,6 +85,7 @@ pub fn main() -> ExitCode {
             run(&file, &paths, quiet)
         }
         Command::Check { file, json } => check(&file, json),
+        Command::Jacobian { file, mtx, time } => jacobian(&file, &mtx, time),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -95,30 +106,30 @@ fn print_input_errors(file: &Path, errors: &[InputError]) {
 }
 
 /// Read, parse and validate; build the simulation. Errors are printed here.
-fn load(file: &Path, quiet: bool) -> Result<(SimConfig, Simulation, Duration), Failure> {
+fn load(file: &Path, quiet: bool) -> Result<(Simulation, Duration), Failure> {
     let start = Instant::now();
     let text = std::fs::read_to_string(file).with_context(|| format!("cannot read {}", file.display()))?;
     let cfg = config::parse_str(&text).map_err(|errors| {
         print_input_errors(file, &errors);
         Failure::Input
     })?;
-    let sim = Simulation::new(&cfg).map_err(|errors| {
-        print_input_errors(file, &errors);
+    let sim = Simulation::new(&cfg).map_err(|e| {
+        print_input_errors(file, &e.errors);
         Failure::Input
     })?;
     if !quiet {
-        for w in &sim.warnings {
+        for w in sim.warnings() {
             eprintln!("warning: {}:{}:{}: {}", file.display(), w.span.line, w.span.col, w.message);
         }
     }
-    Ok((cfg, sim, start.elapsed()))
+    Ok((sim, start.elapsed()))
 }
 
 /// `<Diagnostics>` output: the sparsity summary and the Jacobian verification reports.
-fn print_diagnostics(cfg: &SimConfig, sim: &Simulation, file: &Path) {
-    let d = &cfg.integrator.diagnostics;
+fn print_diagnostics(sim: &Simulation, file: &Path) {
+    let d = &sim.config().integrator.diagnostics;
     if d.sparsity_log {
-        let i = &sim.info;
+        let i = sim.info();
         let density = i.jacobian_nnz as f64 / (i.n_states.max(1) as f64).powi(2);
         eprintln!(
             "sparsity: {} states, {} non-zeros (density {density:.3e}), bandwidth {}/{} (lower/upper), {} component(s)",
@@ -126,7 +137,7 @@ fn print_diagnostics(cfg: &SimConfig, sim: &Simulation, file: &Path) {
         );
     }
     let Some(v) = &d.jacobian_verify else { return };
-    for (t, report) in sim.model.verify_reports() {
+    for (t, report) in sim.model().verify_reports() {
         eprintln!(
             "jacobian verify at t = {t}: {} analytical blocks, worst relative error {:.3e}",
             report.blocks_checked, report.max_rel_error
@@ -151,18 +162,18 @@ fn print_diagnostics(cfg: &SimConfig, sim: &Simulation, file: &Path) {
 }
 
 fn check(file: &Path, json: bool) -> Result<(), Failure> {
-    let (cfg, mut sim, _) = load(file, json)?;
-    if cfg.integrator.diagnostics.jacobian_verify.is_some() {
-        let x0 = sim.model.initial_state().to_vec();
-        sim.model.run_jacobian_diagnostics(sim.t0, &x0);
+    let (mut sim, _) = load(file, json)?;
+    if sim.config().integrator.diagnostics.jacobian_verify.is_some() {
+        let (t0, x0) = (sim.t_start(), sim.model().initial_state().to_vec());
+        sim.model_mut().run_jacobian_diagnostics(t0, &x0);
     }
     if !json {
-        print_diagnostics(&cfg, &sim, file);
+        print_diagnostics(&sim, file);
     }
     if json {
-        println!("{}", serde_json::to_string_pretty(&sim.info).context("serializing the configuration")?);
+        println!("{}", serde_json::to_string_pretty(sim.info()).context("serializing the configuration")?);
     } else {
-        let i = &sim.info;
+        let i = sim.info();
         println!("{}: ok", file.display());
         println!("  method          {} ({})", i.method, i.backend);
         println!("  states          {}", i.n_states);
@@ -182,9 +193,33 @@ fn check(file: &Path, json: bool) -> Result<(), Failure> {
     Ok(())
 }
 
-/// 101 evenly spaced times (the default output schedule).
-fn default_times(t0: f64, t1: f64) -> Vec<f64> {
-    (0..=100).map(|k| if k == 100 { t1 } else { t0 + (t1 - t0) * k as f64 / 100.0 }).collect()
+/// `fhsim jacobian`: ∂f/∂x at the initial state, or at `time` after integrating there.
+fn jacobian(file: &Path, mtx: &Path, time: Option<f64>) -> Result<(), Failure> {
+    let (mut sim, _) = load(file, true)?;
+    if let Some(t) = time {
+        if let Err(e) = sim.advance_to(t) {
+            eprintln!("error: {}: {e}", file.display());
+            return Err(Failure::Solver);
+        }
+    }
+    let (t, x) = (sim.t(), sim.state().values().to_vec());
+    let j = match sim.jacobian_at(t, &x) {
+        Ok(j) => j,
+        Err(e) => {
+            eprintln!("error: {}: {e}", file.display());
+            return Err(Failure::Solver);
+        }
+    };
+    sprs::io::write_matrix_market(mtx, &j).with_context(|| format!("cannot write {}", mtx.display()))?;
+    eprintln!(
+        "{}: {}×{} Jacobian at t = {t}, {} non-zeros → {}",
+        file.display(),
+        j.rows(),
+        j.cols(),
+        j.nnz(),
+        mtx.display()
+    );
+    Ok(())
 }
 
 /// Where `run` writes: the output directory, the statistics file, and whether observer
@@ -197,11 +232,11 @@ struct OutputPaths {
 
 /// Observer files stay inside the output directory (no absolute path, no `..`) unless
 /// allowed, and never overwrite the input file. All violations are reported together.
-fn check_observer_paths(cfg: &SimConfig, input: &Path, dir: &Path, allow_outside: bool) -> Vec<InputError> {
+fn check_observer_paths(sim: &Simulation, input: &Path, dir: &Path, allow_outside: bool) -> Vec<InputError> {
     use std::path::Component;
     let input_abs = std::fs::canonicalize(input).ok();
     let mut errors = Vec::new();
-    for o in &cfg.observers {
+    for o in &sim.config().observers {
         let ObserverKind::Csv { file: name } = &o.kind;
         let p = Path::new(name);
         let escapes = p.is_absolute() || p.components().any(|c| !matches!(c, Component::Normal(_) | Component::CurDir));
@@ -228,60 +263,51 @@ fn check_observer_paths(cfg: &SimConfig, input: &Path, dir: &Path, allow_outside
 }
 
 fn run(file: &Path, paths: &OutputPaths, quiet: bool) -> Result<(), Failure> {
-    let (cfg, mut sim, setup) = load(file, quiet)?;
+    let (mut sim, setup) = load(file, quiet)?;
     let stats_path = paths.stats.as_deref();
     let dir = paths.dir.clone().unwrap_or_else(|| PathBuf::from("."));
     std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let path_errors = check_observer_paths(&cfg, file, &dir, paths.allow_outside);
+    let path_errors = check_observer_paths(&sim, file, &dir, paths.allow_outside);
     if !path_errors.is_empty() {
         print_input_errors(file, &path_errors);
         return Err(Failure::Input);
     }
 
+    // One CSV file per observer; a file without observers writes every state to FILE.csv.
     let mut observers = ObserverSet::new();
-    let names = sim.model.state_names().to_vec();
-    if cfg.observers.is_empty() {
+    let create = |path: &Path, columns: Option<Vec<usize>>| {
+        let f = std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
+        Ok::<_, anyhow::Error>(CsvObserver::new(path.display().to_string(), BufWriter::new(f), columns))
+    };
+    if sim.outputs().is_empty() {
         let stem = file.file_stem().map_or("out".into(), |s| s.to_string_lossy().into_owned());
         let path = dir.join(format!("{stem}.csv"));
-        let f = std::fs::File::create(&path).with_context(|| format!("cannot create {}", path.display()))?;
-        let cols = (0..names.len()).collect();
-        observers.add(
-            Box::new(CsvObserver::new(path.display().to_string(), BufWriter::new(f), cols, &names)),
-            default_times(sim.t0, sim.t_end),
-        );
+        observers.add(create(&path, None)?, default_output_times(sim.t_start(), sim.t_end()));
     }
-    for o in &cfg.observers {
-        let ObserverKind::Csv { file: name } = &o.kind;
-        let cols = sim.model.select_states(&o.states).map_err(|errors| {
-            print_input_errors(file, &errors);
-            Failure::Input
-        })?;
-        let path = dir.join(name);
-        let f = std::fs::File::create(&path).with_context(|| format!("cannot create {}", path.display()))?;
-        let times = o.times.clone().unwrap_or_else(|| default_times(sim.t0, sim.t_end));
-        observers.add(Box::new(CsvObserver::new(path.display().to_string(), BufWriter::new(f), cols, &names)), times);
+    for out in sim.outputs() {
+        let ObserverKind::Csv { file: name } = &sim.config().observers[out.observer].kind;
+        observers.add(create(&dir.join(name), Some(out.columns.clone()))?, out.times.clone());
     }
+    sim.set_output_times(observers.timeline());
 
     let show_bar = !quiet && std::io::stderr().is_terminal();
     let bar = indicatif::ProgressBar::hidden();
     bar.set_length(1000);
-    let (t0, t_end) = (sim.t0, sim.t_end);
+    let (t0, t_end) = (sim.t_start(), sim.t_end());
     let started = Instant::now();
-    let mut progress = |t: f64| {
+    let progress = FnObserver(|t: f64, _: &fhsim::observe::StateView<'_>| {
         if show_bar && bar.is_hidden() && started.elapsed() > Duration::from_secs(1) {
             bar.set_draw_target(indicatif::ProgressDrawTarget::stderr());
         }
         bar.set_position((1000.0 * (t - t0) / (t_end - t0).max(f64::MIN_POSITIVE)) as u64);
-    };
+    });
     let stop = fhsim::integrate::StopFlag::default();
     #[cfg(unix)]
     for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         signal_hook::flag::register(signal, stop.clone()).context("cannot install the signal handler")?;
     }
-    sim.integrator.set_stop_flag(stop);
-    let x0 = sim.model.initial_state().to_vec();
-    let Simulation { model, integrator, info, .. } = &mut sim;
-    let result = engine::run(model, integrator.as_mut(), t0, &x0, t_end, &mut observers, &mut progress);
+    sim.set_stop_flag(stop);
+    let result = sim.run(&mut (observers, progress));
     let wall = started.elapsed();
     bar.finish_and_clear();
 
@@ -298,14 +324,14 @@ fn run(file: &Path, paths: &OutputPaths, quiet: bool) -> Result<(), Failure> {
             };
             (stats::Outcome::from_failure(&e), Some(f))
         }
-        Err(RunError::Observer(e)) => return Err(Failure::Other(anyhow::Error::new(e))),
+        Err(e) => return Err(Failure::Other(anyhow::Error::new(e))),
     };
     if let Some(p) = stats_path {
-        let json = stats::to_json(info, &outcome, setup, wall);
+        let json = stats::to_json(sim.info(), &outcome, setup, wall);
         std::fs::write(p, json).with_context(|| format!("cannot write {}", p.display()))?;
     }
     if !quiet {
-        print_diagnostics(&cfg, &sim, file);
+        print_diagnostics(&sim, file);
         if failure.is_none() {
             eprintln!("{}", stats::summary_line(&outcome.stats));
         }

@@ -1,8 +1,7 @@
 //! The `--stats` JSON: the same keys for every method (zero or null where they do not apply).
 
-use fhsim::integrate::engine::RunOutcome;
 use fhsim::integrate::{FailReason, IntegrationError, IntegratorStats};
-use fhsim::simulation::RunInfo;
+use fhsim::simulation::{RunInfo, RunOutcome};
 use serde_json::{json, Value};
 use std::time::Duration;
 

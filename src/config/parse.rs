@@ -309,7 +309,7 @@ const METHODS: &[(&str, Method)] = &[
 ];
 
 fn integrator(cx: &mut Ctx<'_>, el: &XElement) -> Option<IntegratorConfig> {
-    cx.check_attrs(el, &["Method", "Defaults"]);
+    cx.check_attrs(el, &["Method", "Defaults", "Pow"]);
     cx.check_children(
         el,
         &[
@@ -348,6 +348,16 @@ fn integrator(cx: &mut Ctx<'_>, el: &XElement) -> Option<IntegratorConfig> {
             value.unwrap_or_default()
         }
     };
+    let pow = match el.attr("Pow") {
+        None => crate::math::Pow::Portable,
+        Some(a) => cx
+            .keyword(
+                "Integrator",
+                a,
+                &[("portable", crate::math::Pow::Portable), ("platform", crate::math::Pow::Platform)],
+            )
+            .unwrap_or_default(),
+    };
     let jacobian = jacobian(cx, child(el, "Jacobian"), el.span);
     let linear_solver = linear_solver(cx, child(el, "LinearSolver"), el.span);
     let step_control = step_control(cx, child(el, "StepControl"), el.span);
@@ -371,6 +381,7 @@ fn integrator(cx: &mut Ctx<'_>, el: &XElement) -> Option<IntegratorConfig> {
         method,
         method_span: method_attr.map_or(el.span, |a| a.attr.value_span),
         rk_defaults,
+        pow,
         jacobian,
         linear_solver,
         step_control,

@@ -6,7 +6,9 @@ use std::fmt;
 /// A 1-based line and column in the input file.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, PartialOrd, Ord)]
 pub struct Span {
+    /// 1-based line number (0 when the configuration was built in code, not read from a file).
     pub line: u32,
+    /// 1-based column, counted in characters rather than bytes.
     pub col: u32,
 }
 
@@ -21,11 +23,14 @@ impl fmt::Display for Span {
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 #[error("{span}: {message}")]
 pub struct InputError {
+    /// Where the problem is in the input file.
     pub span: Span,
+    /// What is wrong, without the position (printing adds `FILE:LINE:COL`).
     pub message: String,
 }
 
 impl InputError {
+    /// An error at `span` with `message`.
     pub fn new(span: Span, message: impl Into<String>) -> Self {
         InputError { span, message: message.into() }
     }
@@ -34,14 +39,18 @@ impl InputError {
 /// A non-fatal remark about the input (printed as `warning: FILE:LINE:COL: message`).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Warning {
+    /// Where the remark points in the input file.
     pub span: Span,
+    /// The remark, without position or `warning:` prefix.
     pub message: String,
 }
 
 /// An XML attribute as written.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Attr {
+    /// The attribute's name, as written.
     pub name: String,
+    /// The attribute's value with XML entity references resolved (quotes removed, not trimmed).
     pub value: String,
     /// Position of the attribute's name.
     pub span: Span,
@@ -53,13 +62,18 @@ pub struct Attr {
 /// (`<Parameter>`, `<State>`, `<Input>`, `<Output>` of `Equations`).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct Element {
+    /// The element's tag name, e.g. `Parameter`.
     pub name: String,
+    /// Position of the element's opening `<`.
     pub span: Span,
+    /// The element's attributes, in the order written.
     pub attrs: Vec<Attr>,
+    /// Nested elements, in the order written.
     pub children: Vec<Element>,
 }
 
 impl Element {
+    /// The first attribute called `name` (case-sensitive), if any.
     pub fn attr(&self, name: &str) -> Option<&Attr> {
         self.attrs.iter().find(|a| a.name == name)
     }
@@ -68,11 +82,18 @@ impl Element {
 /// `<Lib LibName=… SimObject=… Name=… …/>`.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct ObjectConfig {
+    /// `LibName`: the FhSim library the SimObject comes from (trimmed).
     pub lib_name: String,
+    /// Where the `LibName` value starts.
     pub lib_name_span: Span,
+    /// `SimObject`: the object type within the library, e.g. `Mass` (trimmed).
     pub sim_object: String,
+    /// Where the `SimObject` value starts.
     pub sim_object_span: Span,
+    /// `Name`: the instance name that connections and initial conditions use (an identifier, unique
+    /// in the file).
     pub name: String,
+    /// Where the `Name` value starts.
     pub name_span: Span,
     /// Position of the `<Lib` tag.
     pub span: Span,
@@ -88,8 +109,12 @@ pub struct ObjectConfig {
 /// `Obj.Port` as written in a connection or initial condition.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct PortRef {
+    /// The object's `Name`.
     pub object: String,
+    /// The port, state or output name after the `.` (empty in a `States` list entry that names a
+    /// whole object).
     pub port: String,
+    /// Where `Obj.Port` starts in the file.
     pub span: Span,
 }
 
@@ -105,32 +130,49 @@ pub enum Source {
 /// One `Dst.Input="…"` attribute of a `<Connection>` element.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ConnectionConfig {
+    /// The attribute name: the input being driven (`Dst.Input`).
     pub input: PortRef,
+    /// The attribute value: what drives it.
     pub source: Source,
+    /// Where the attribute's value starts.
     pub source_span: Span,
 }
 
 /// One `Obj.State="v0,v1,…"` attribute of an `<InitialCondition>` element.
 #[derive(Clone, Debug, PartialEq)]
 pub struct InitialConditionConfig {
+    /// The attribute name: the state being initialised (`Obj.State`).
     pub state: PortRef,
+    /// The initial values, one per component of the state.
     pub values: Vec<f64>,
+    /// Where the attribute's value starts.
     pub value_span: Span,
 }
 
+/// `<Timing TStart=… TEnd=…/>`: the simulated time interval.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Timing {
+    /// `TStart` (default 0): the initial time, in seconds.
     pub t_start: f64,
+    /// `TEnd`: the final time, in seconds; always greater than `t_start`.
     pub t_end: f64,
+    /// Position of the `<Timing` tag.
     pub span: Span,
 }
 
+/// Which implementation runs a method, and so what `<Jacobian>`, `<LinearSolver>` and `<Newton>`
+/// mean.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Backend {
+    /// FhSim's Engine: fixed-step `BackwardEuler_i` with the Engine's linear solvers and
+    /// `<Newton>`.
     Engine,
+    /// The CVODE/ARKODE re-implementation (BDF, DIRK, ARK, ERK), configured through
+    /// `<SundialsExtra>`.
     Sundials,
 }
 
+/// `<Integrator Method>`: the time-integration method (its keyword is [`Method::keyword`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Method {
     /// CVODE's BDF.
@@ -146,6 +188,7 @@ pub enum Method {
 }
 
 impl Method {
+    /// The backend that runs this method: the Engine for `BackwardEuler_i`, SUNDIALS for the rest.
     pub fn backend(self) -> Backend {
         match self {
             Method::BackwardEulerI => Backend::Engine,
@@ -167,9 +210,14 @@ impl Method {
 /// `<Jacobian Type>` (SUNDIALS backend only). `auto` is parsed as `Dense`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum JacobianType {
+    /// `dense` or `auto`: a dense N×N Jacobian.
     Dense,
+    /// `band`: a banded Jacobian (bandwidths from `<LinearSolver BandUpper/BandLower>` or the
+    /// pattern).
     Band,
+    /// `sparse`: a Jacobian in the model's sparse (CSR) pattern; pairs with `SPGMR` only.
     Sparse,
+    /// `none`: no Jacobian matrix; `SPGMR` runs matrix-free with difference-quotient J·v products.
     None,
 }
 
@@ -189,19 +237,34 @@ pub enum JacobianPolicy {
 /// the Engine's `dense`/`band` and SUNDIALS' `DENSE`/`BAND`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum LinearSolverType {
+    /// `auto`: on the Engine, the FhSim 3.1 manual's automatic selection from the sparsity
+    /// pattern; on SUNDIALS, `SPGMR`.
     Auto,
+    /// `dense` / `DENSE`: dense LU.
     Dense,
+    /// `band` / `BAND`: banded LU (reordered by reverse Cuthill–McKee on the Engine).
     Band,
+    /// `sparse`: the Engine's sparse LU with a fill-reducing `Ordering`.
     Sparse,
+    /// `iterative`: the Engine's ILUT-preconditioned BiCGSTAB.
     Iterative,
+    /// `iterative_gmres`: the Engine's ILUT-preconditioned restarted GMRES.
     IterativeGmres,
+    /// `block_tridiagonal`: block Thomas on a detected block-tridiagonal structure.
     BlockTridiagonal,
+    /// `near_tridiagonal`: block Thomas plus a low-rank Woodbury correction for the off-band
+    /// blocks.
     NearTridiagonal,
+    /// `component`: one direct solve per connected component of the SimObject coupling graph.
     Component,
+    /// `SPGMR`: SUNDIALS' scaled, preconditioned GMRES (the SUNDIALS default; `iterative_gmres` on
+    /// the Engine).
     Spgmr,
 }
 
 impl LinearSolverType {
+    /// The keyword as written in `<LinearSolver Type="…">` (the Engine spelling for `Dense` and
+    /// `Band`).
     pub fn keyword(self) -> &'static str {
         match self {
             LinearSolverType::Auto => "auto",
@@ -221,21 +284,34 @@ impl LinearSolverType {
 /// `<LinearSolver Preconditioner>` (SPGMR only).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Preconditioner {
+    /// `auto` (the default): the structural preconditioner of the automatic selection when it picks
+    /// one, else Jacobi.
     Auto,
+    /// `none`: unpreconditioned GMRES.
     None,
+    /// `jacobi`: the diagonal of `I − γJ`.
     Jacobi,
+    /// `block_tridiagonal`: the Engine's `block_tridiagonal` solver as preconditioner.
     BlockTridiagonal,
+    /// `near_tridiagonal`: the Engine's `near_tridiagonal` solver as preconditioner.
     NearTridiagonal,
+    /// `component`: the Engine's `component` solver as preconditioner.
     Component,
+    /// `iterative`: ILUT, tuned by `FillFactor`/`DropTol` (the SUNDIALS build currently applies
+    /// Jacobi instead).
     Iterative,
+    /// `iterative_gmres`: as `iterative` (ILUT; the SUNDIALS build currently applies Jacobi
+    /// instead).
     IterativeGmres,
 }
 
 /// `<LinearSolver NonlinearSolver>`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum NonlinearSolverKind {
+    /// `newton` (the default): Newton iteration with the configured linear solver.
     #[default]
     Newton,
+    /// `fixed_point`: SUNDIALS' fixed-point (Anderson-accelerated) iteration; no linear solver.
     FixedPoint,
 }
 
@@ -245,75 +321,120 @@ pub enum Ordering {
     /// In-house multilevel nested dissection (the default).
     #[default]
     NestedDissection,
+    /// `colamd`: column approximate minimum degree.
     Colamd,
+    /// `natural`: the state order as is (no reordering).
     Natural,
 }
 
+/// `<Jacobian Type=… Policy=…/>`, with defaults filled in when the element is absent.
 #[derive(Clone, Debug, PartialEq)]
 pub struct JacobianConfig {
+    /// `Type` (default `dense`): the Jacobian's storage on the SUNDIALS backend.
     pub ty: JacobianType,
+    /// `Policy` (default `auto`): analytical blocks or difference quotients (reset to `Auto` on the
+    /// Engine).
     pub policy: JacobianPolicy,
     /// Position of `<Jacobian>` (or of `<Integrator>` when absent).
     pub span: Span,
 }
 
+/// `<LinearSolver …/>` after the backend rules: the resolved solver type and its tuning attributes.
 #[derive(Clone, Debug, PartialEq)]
 pub struct LinearSolverConfig {
     /// `None`: the attribute is absent (Engine default `auto`, SUNDIALS default `SPGMR`).
     pub ty: Option<LinearSolverType>,
+    /// Where the `Type` value starts (or the `<LinearSolver>`/`<Integrator>` tag when absent).
     pub ty_span: Span,
+    /// `<LinearSolver BandUpper>`: the upper bandwidth given to the band solver.
     pub band_upper: Option<usize>,
     /// Defaults to `band_upper` when only that is given (done by the parser).
     pub band_lower: Option<usize>,
+    /// `<LinearSolver MaxIter>`: the iteration limit of the Engine's iterative solvers.
     pub max_iter: Option<usize>,
+    /// `<LinearSolver Tol>`: relative residual tolerance of the Engine's iterative solvers; on
+    /// SPGMR CVODE's/ARKODE's `EpsLin`.
     pub tol: Option<f64>,
+    /// `<LinearSolver Restart>`: the GMRES restart length (Engine `iterative_gmres`, default 30;
+    /// SPGMR's Krylov dimension `maxl`, default 5).
     pub restart: Option<usize>,
+    /// `<LinearSolver Preconditioner>`, resolved: `Some` exactly when the solver is `SPGMR`.
     pub preconditioner: Option<Preconditioner>,
+    /// Where the `Preconditioner` value starts (or the element's tag when absent).
     pub preconditioner_span: Span,
+    /// `<LinearSolver NonlinearSolver>` (default `newton`).
     pub nonlinear: NonlinearSolverKind,
+    /// `<LinearSolver Ordering>`: the column ordering of the Engine's `sparse` solver.
     pub ordering: Option<Ordering>,
     /// ILUT fill factor (entries per row relative to A's) and drop tolerance.
     pub fill_factor: Option<f64>,
+    /// `<LinearSolver DropTol>`: ILUT's drop tolerance τ, relative to each row's 2-norm.
     pub drop_tol: Option<f64>,
+    /// Position of `<LinearSolver>` (or of `<Integrator>` when absent).
     pub span: Span,
 }
 
+/// `<StepControl …/>`: step-size settings; `None` leaves the backend's default.
 #[derive(Clone, Debug, PartialEq, Default)]
 pub struct StepControl {
+    /// `FixedStep`: a constant step size (required by `BackwardEuler_i`; ARKODE's
+    /// `ARKodeSetFixedStep`).
     pub fixed_step: Option<f64>,
+    /// `StepMin`: the smallest step allowed (`CVodeSetMinStep`/`ARKodeSetMinStep`; the Engine's
+    /// halving limit).
     pub step_min: Option<f64>,
+    /// `StepMax`: the largest step allowed (`CVodeSetMaxStep`/`ARKodeSetMaxStep`).
     pub step_max: Option<f64>,
+    /// `Step0`: the initial step (`CVodeSetInitStep`/`ARKodeSetInitStep`).
     pub step0: Option<f64>,
+    /// `MaxSteps`: steps allowed between two output times
+    /// (`CVodeSetMaxNumSteps`/`ARKodeSetMaxNumSteps`).
     pub max_steps: Option<u64>,
+    /// Position of `<StepControl>` (or of `<Integrator>` when absent).
     pub span: Span,
 }
 
 /// A per-state absolute tolerance `Obj.State="1e-14"`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct AbsTolEntry {
+    /// The state the tolerance applies to (`Obj.State`, the attribute name).
     pub state: PortRef,
+    /// The absolute tolerance for each component of that state (> 0).
     pub value: f64,
 }
 
+/// `<Tolerances RelTol=… AbsTol=…>` with its `<AbsTol Obj.State=…/>` children.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Tolerances {
+    /// `RelTol` (default 1e-6): the relative tolerance.
     pub rel_tol: f64,
+    /// `AbsTol` (default 1e-8): the absolute tolerance of every state without its own entry.
     pub abs_tol: f64,
+    /// `<AbsTol>` children: per-state absolute tolerances that override `abs_tol`.
     pub per_state: Vec<AbsTolEntry>,
+    /// Position of `<Tolerances>` (or of `<Integrator>` when absent).
     pub span: Span,
 }
 
+/// `<Newton MaxIters=… Tol=…/>`: the Engine's Newton iteration (SUNDIALS methods reject the
+/// element).
 #[derive(Clone, Debug, PartialEq)]
 pub struct NewtonConfig {
+    /// `MaxIters` (default 10): Newton iterations allowed per step before it counts as not
+    /// converged.
     pub max_iters: usize,
+    /// `Tol` (default 1e-10): converged when ‖δ‖∞ ≤ Tol·(1 + ‖x‖∞).
     pub tol: f64,
+    /// Position of `<Newton>` (or of `<Integrator>` when absent).
     pub span: Span,
 }
 
 /// The value of a `<SundialsExtra>` key.
 #[derive(Clone, Debug, PartialEq)]
 pub enum ExtraValue {
+    /// An integer, range-checked for the key.
     Int(i64),
+    /// A real number (> 0 for every key that takes one).
     Real(f64),
     /// Butcher table names (`ARKodeSetTableNum`: one, or "implicit,explicit" for ARK).
     Names(Vec<String>),
@@ -321,14 +442,18 @@ pub enum ExtraValue {
     Keyword(String),
 }
 
+/// One `Key="value"` attribute of `<SundialsExtra>`: a CVODE/ARKODE Set-function and its argument.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SundialsExtraEntry {
     /// The Set-function name, e.g. `CVodeSetMaxOrd`.
     pub key: String,
+    /// The validated value.
     pub value: ExtraValue,
+    /// Position of the attribute (its name).
     pub span: Span,
 }
 
+/// `<Diagnostics>`: optional run-time checks of the Jacobian and the sparsity pattern.
 #[derive(Clone, Debug, PartialEq, Default)]
 pub struct Diagnostics {
     /// `<Triggers Once="true"/>`: run the diagnostics at the first Jacobian evaluation only.
@@ -337,12 +462,16 @@ pub struct Diagnostics {
     pub jacobian_verify: Option<JacobianVerifyConfig>,
     /// `<Settings><SparsityLog/></Settings>`: print the assembled sparsity summary.
     pub sparsity_log: bool,
+    /// Position of `<Diagnostics>` (or of `<Integrator>` when absent).
     pub span: Span,
 }
 
+/// `<JacobianVerify Tol=…/>`: compare the analytical Jacobian with difference quotients.
 #[derive(Clone, Debug, PartialEq)]
 pub struct JacobianVerifyConfig {
+    /// `Tol` (default 1e-6): entries whose relative error exceeds it are reported as warnings.
     pub tol: f64,
+    /// Position of the `<JacobianVerify>` tag.
     pub span: Span,
 }
 
@@ -360,23 +489,39 @@ pub enum RkDefaults {
     Sundials641,
 }
 
+/// `<Integrator Method=…>` and everything under it, validated against the method's backend.
 #[derive(Clone, Debug, PartialEq)]
 pub struct IntegratorConfig {
+    /// `Method`: the time-integration method.
     pub method: Method,
+    /// Where the `Method` value starts.
     pub method_span: Span,
     /// `Defaults` (DIRK, ARK, ERK only).
     pub rk_defaults: RkDefaults,
+    /// `<Integrator Pow>`: the `pow` of the step-size controllers — `portable` (the default:
+    /// the same bits on every platform and in the browser) or `platform` (the system's, which
+    /// SUNDIALS calls: a CVODE or ARKODE run on the same platform is reproduced step for step).
+    pub pow: crate::math::Pow,
+    /// `<Jacobian>` (defaults when absent).
     pub jacobian: JacobianConfig,
+    /// `<LinearSolver>`, resolved for the backend (defaults when absent).
     pub linear_solver: LinearSolverConfig,
+    /// `<StepControl>` (all `None` when absent).
     pub step_control: StepControl,
+    /// `<Tolerances>` (defaults when absent).
     pub tolerances: Tolerances,
+    /// `<Newton>` (defaults when absent; used by the Engine only).
     pub newton: NewtonConfig,
+    /// `<SundialsExtra>` keys, in the order written (empty on the Engine).
     pub sundials_extra: Vec<SundialsExtraEntry>,
+    /// `<Diagnostics>` (all off when absent).
     pub diagnostics: Diagnostics,
+    /// Position of the `<Integrator` tag.
     pub span: Span,
 }
 
 impl IntegratorConfig {
+    /// The `<SundialsExtra>` entry for Set-function `key` (e.g. `CVodeSetMaxOrd`), if given.
     pub fn extra(&self, key: &str) -> Option<&SundialsExtraEntry> {
         self.sundials_extra.iter().find(|e| e.key == key)
     }
@@ -392,32 +537,51 @@ pub enum OutputTimes {
 /// Which states an observer writes.
 #[derive(Clone, Debug, PartialEq)]
 pub enum StateSelection {
+    /// `States="all"`, or no `States` attribute: every state.
     All,
     /// `States="M1.Pos, M2"`: a state group, or every state of an object.
     List(Vec<PortRef>),
 }
 
+/// `<Observer Type>`: the output format.
 #[derive(Clone, Debug, PartialEq)]
 pub enum ObserverKind {
-    Csv { file: String },
+    /// `Type="Csv"`: a CSV file named by `File`, relative to the output directory.
+    Csv {
+        /// `File`: the CSV file's name, joined to the output directory.
+        file: String,
+    },
 }
 
+/// One `<Observer Type=… File=… TOutput=… States=…/>` of `<OBSERVERS>`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ObserverConfig {
+    /// `Type` and `File`: what is written, and where.
     pub kind: ObserverKind,
+    /// `TOutput`: the output times, sorted and inside `[TStart, TEnd]`; `None` when absent (then
+    /// 101 equally spaced times from `TStart` to `TEnd`).
     pub times: Option<Vec<f64>>,
+    /// `States`: the states written (all when absent).
     pub states: StateSelection,
+    /// Position of the `<Observer` tag.
     pub span: Span,
 }
 
 /// The whole input file.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SimConfig {
+    /// `<OBJECTS>`: the `<Lib>` elements, in input order.
     pub objects: Vec<ObjectConfig>,
+    /// `<INTERCONNECTIONS>`: one entry per `Dst.Input` attribute, in input order.
     pub connections: Vec<ConnectionConfig>,
+    /// `<INITIALIZATION>`: one entry per `Obj.State` attribute, in input order.
     pub initial_conditions: Vec<InitialConditionConfig>,
+    /// `<SIMULATION><Timing>`: the simulated interval.
     pub timing: Timing,
+    /// `<SIMULATION><Integrator>`: the method and its solver settings.
     pub integrator: IntegratorConfig,
+    /// `<OBSERVERS>`: the `<Observer>` elements, in input order.
     pub observers: Vec<ObserverConfig>,
+    /// Non-fatal remarks found while reading, sorted by position.
     pub warnings: Vec<Warning>,
 }

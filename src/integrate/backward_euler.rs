@@ -5,8 +5,12 @@
 //! shares ([`LinearSystem`]), with its one Jacobian-reuse policy: the matrix is rebuilt when
 //! h changed by more than `dgmax` or after `msbp` steps, J is refreshed after `msbj` steps
 //! or when Newton failed with a stale J, and a step that still fails is halved, never below
-//! `StepMin`. Steps are shortened to land exactly on every output time; after a halving the
-//! next step returns to `FixedStep`.
+//! `StepMin`; after a halving the next step returns to `FixedStep`.
+//!
+//! Output times do not shape the steps (the FhSim 3.1 manual: the integrator no longer
+//! controls output timing): the method takes `FixedStep` steps, the last one shortened to
+//! end on the stop time, and the state at an output time inside a step is the step's linear
+//! interpolant, the dense output implicit Euler has.
 
 use super::linsys::{ConvFail, JacobianSource, LinearMethod, LinearSystem, Point, ReusePolicy};
 use super::nonlinear::Newton;
@@ -14,13 +18,15 @@ use super::nonlinear::{ConvTest, NewtonParams, NlsError, NonlinearSystem, SysFai
 use super::{FailReason, IntegrationError, Integrator, IntegratorStats, OdeSystem, RhsError};
 use crate::linalg::LinearSolver;
 
+/// The options of `BackwardEuler_i`, from `<StepControl>` and `<Newton>`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BackwardEulerOptions {
     /// `FixedStep`.
     pub h: f64,
     /// `StepMin`: the smallest step a halving may reach.
     pub h_min: f64,
-    /// `MaxSteps` (counting halved steps).
+    /// `MaxSteps`: steps per [`Integrator::advance`] call (between output times, as CVODE's
+    /// `mxstep`), halved steps included.
     pub max_steps: u64,
     /// `<Newton MaxIters>`.
     pub newton_max_iters: usize,
@@ -29,6 +35,8 @@ pub struct BackwardEulerOptions {
 }
 
 impl BackwardEulerOptions {
+    /// Step `h` with the defaults: `StepMin` = 1e-6·h, no step limit, 10 Newton iterations,
+    /// Newton tolerance 1e-10.
     pub fn new(h: f64) -> Self {
         BackwardEulerOptions { h, h_min: h * 1e-6, max_steps: u64::MAX, newton_max_iters: 10, newton_tol: 1e-10 }
     }
@@ -124,11 +132,15 @@ impl NonlinearSystem for Stage<'_> {
     }
 }
 
+/// The Engine method `BackwardEuler_i` (see the module documentation).
 pub struct BackwardEuler {
     opts: BackwardEulerOptions,
     t: f64,
     t_stop: f64,
     x: Vec<f64>,
+    /// The step before the last: (t, x) at its start, for the interpolant.
+    t_prev: f64,
+    x_prev: Vec<f64>,
     x1: Vec<f64>,
     f: Vec<f64>,
     ycor: Vec<f64>,
@@ -141,6 +153,8 @@ pub struct BackwardEuler {
 }
 
 impl BackwardEuler {
+    /// Start at `(t0, x0)` with stop time `t_stop`, solving the Newton systems with `lin`
+    /// (J from [`OdeSystem::jacobian`], the Engine's reuse policy).
     pub fn new(
         sys: &dyn OdeSystem,
         t0: f64,
@@ -157,6 +171,8 @@ impl BackwardEuler {
             t: t0,
             t_stop,
             x: x0.to_vec(),
+            t_prev: t0,
+            x_prev: x0.to_vec(),
             x1: vec![0.0; n],
             f: vec![0.0; n],
             ycor: vec![0.0; n],
@@ -169,6 +185,7 @@ impl BackwardEuler {
         }
     }
 
+    /// The state at the time reached, [`Integrator::t`].
     pub fn state(&self) -> &[f64] {
         &self.x
     }
@@ -204,6 +221,8 @@ impl BackwardEuler {
         self.stats.newton_iters = self.newton.iters;
         self.stats.newton_conv_fails = self.newton.conv_fails;
         result?;
+        self.x_prev.copy_from_slice(&self.x);
+        self.t_prev = self.t;
         for (x, y) in self.x.iter_mut().zip(&self.ycor) {
             *x += y;
         }
@@ -233,26 +252,33 @@ impl Integrator for BackwardEuler {
 
     fn advance(&mut self, sys: &mut dyn OdeSystem, tout: f64, y: &mut [f64]) -> Result<(), IntegrationError> {
         let tout = tout.min(self.t_stop);
-        // Output times closer than this to the current time count as reached.
+        // Times closer than this count as the same time (rounding in t += h).
         let eps = 1e-12 * self.opts.h.max(tout.abs());
+        let mut steps_here = 0u64;
         while tout - self.t > eps {
-            let mut h = self.opts.h.min(tout - self.t);
-            // Avoid a sliver step just before tout: split the remainder in two instead.
-            if tout - self.t - h > eps && tout - self.t - h < 1e-3 * self.opts.h {
-                h = 0.5 * (tout - self.t);
+            let mut h = self.opts.h.min(self.t_stop - self.t);
+            // Avoid a sliver step just before the stop time: split the remainder in two.
+            let rest = self.t_stop - self.t - h;
+            if rest > eps && rest < 1e-3 * self.opts.h {
+                h = 0.5 * (self.t_stop - self.t);
             }
             let mut first_attempt = true;
             loop {
-                if self.stats.steps >= self.opts.max_steps {
+                if steps_here >= self.opts.max_steps {
+                    y.copy_from_slice(&self.x);
                     return Err(self.fail(FailReason::TooMuchWork { max_steps: self.opts.max_steps }));
                 }
+                steps_here += 1;
                 match self.try_step(sys, h, first_attempt) {
                     Ok(()) if super::stop_requested(&self.stop) => {
                         y.copy_from_slice(&self.x);
                         return Err(self.fail(FailReason::Interrupted));
                     }
                     Ok(()) => break,
-                    Err(NlsError::Fatal(m)) => return Err(self.fail(FailReason::LinearSolver(m))),
+                    Err(NlsError::Fatal(m)) => {
+                        y.copy_from_slice(&self.x);
+                        return Err(self.fail(FailReason::LinearSolver(m)));
+                    }
                     Err(e) => {
                         let half = 0.5 * h;
                         if half < self.opts.h_min {
@@ -261,6 +287,7 @@ impl Integrator for BackwardEuler {
                                 (None, NlsError::Recoverable(m)) => FailReason::LinearSolver(m),
                                 _ => FailReason::ConvergenceFailures { fails: self.newton.conv_fails as u32, h },
                             };
+                            y.copy_from_slice(&self.x);
                             return Err(self.fail(reason));
                         }
                         h = half;
@@ -269,11 +296,18 @@ impl Integrator for BackwardEuler {
                 }
             }
         }
-        // Land exactly on tout (rounding in t += h).
-        if (tout - self.t).abs() <= eps {
-            self.t = tout;
+        if (self.t_stop - self.t).abs() <= eps {
+            self.t = self.t_stop;
         }
-        y.copy_from_slice(&self.x);
+        if (tout - self.t).abs() <= eps || self.t == self.t_prev {
+            y.copy_from_slice(&self.x);
+        } else {
+            // Inside the last step: implicit Euler's linear interpolant.
+            let s = (tout - self.t_prev) / (self.t - self.t_prev);
+            for ((yi, a), b) in y.iter_mut().zip(&self.x_prev).zip(&self.x) {
+                *yi = a + s * (b - a);
+            }
+        }
         Ok(())
     }
 

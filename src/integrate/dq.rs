@@ -41,7 +41,12 @@ pub enum DqKind {
     /// One f evaluation per column, full dense columns.
     Dense,
     /// Column groups `j ≡ g (mod ml+mu+1)`, rows `j−mu ..= j+ml`.
-    Band { ml: usize, mu: usize },
+    Band {
+        /// Lower half-bandwidth.
+        ml: usize,
+        /// Upper half-bandwidth.
+        mu: usize,
+    },
     /// Column groups from a distance-2 colouring of the pattern, rows of the pattern.
     Sparse,
 }
@@ -125,6 +130,7 @@ impl DqJacobian {
         Self::build(DqKind::Sparse, structure)
     }
 
+    /// How the columns are grouped.
     pub fn kind(&self) -> &DqKind {
         &self.kind
     }

@@ -7,7 +7,6 @@
 pub mod backward_euler;
 pub mod bdf;
 pub mod dq;
-pub mod engine;
 pub mod initial_step;
 pub mod linsys;
 pub mod nonlinear;
@@ -22,16 +21,21 @@ use thiserror::Error;
 /// solver asked for one.
 #[derive(Clone, Debug)]
 pub struct JacobianStorage {
+    /// J's values, one per entry of `structure.pattern`, in CSR order.
     pub values: Vec<f64>,
+    /// A dense n×n copy, kept only for solvers that need one
+    /// ([`JacobianStorage::scatter_to_dense`] fills it).
     pub dense: Option<DenseMat>,
 }
 
 impl JacobianStorage {
+    /// Zeroed storage for `structure`'s pattern, with a dense matrix when `dense`.
     pub fn new(structure: &SystemStructure, dense: bool) -> Self {
         let n = structure.n();
         JacobianStorage { values: vec![0.0; structure.pattern.nnz()], dense: dense.then(|| DenseMat::zeros(n, n)) }
     }
 
+    /// The values as a [`Jacobian`] over `structure`'s pattern.
     pub fn view<'a>(&'a self, structure: &'a SystemStructure) -> Jacobian<'a> {
         Jacobian { pattern: &structure.pattern, values: &self.values, dense: self.dense.as_ref() }
     }
@@ -50,7 +54,9 @@ impl JacobianStorage {
 /// Absolute tolerance: one value or one per state.
 #[derive(Clone, Debug, PartialEq)]
 pub enum AbsTol {
+    /// The same absolute tolerance for every state (CVodeSStolerances).
     Scalar(f64),
+    /// One absolute tolerance per state (CVodeSVtolerances).
     Vector(Vec<f64>),
 }
 
@@ -107,16 +113,26 @@ pub enum RhsError {
         "right-hand side of '{object}' is not finite at t = {t}{}",
         .state.as_ref().map_or(String::new(), |s| format!(" (state {s})"))
     )]
-    NonFinite { object: String, state: Option<String>, t: f64 },
+    NonFinite {
+        /// The object whose derivative is not finite (`system` when an integrator's own
+        /// check of f found it).
+        object: String,
+        /// The state's name, when known (marked `(Jacobian row)` for a Jacobian entry).
+        state: Option<String>,
+        /// The time of the evaluation.
+        t: f64,
+    },
 }
 
 /// What an integrator integrates: `dx/dt = f(t, x)` with a Jacobian in a fixed pattern.
 pub trait OdeSystem {
+    /// The number of states n.
     fn n_states(&self) -> usize;
 
     /// The fixed pattern of J and the SimObject topology.
     fn structure(&self) -> &SystemStructure;
 
+    /// `dxdt ← f(t, x)`.
     fn rhs(&mut self, t: f64, x: &[f64], dxdt: &mut [f64]) -> Result<(), RhsError>;
 
     /// True when [`OdeSystem::jacobian`] is exact (every block analytical). An integrator
@@ -191,43 +207,87 @@ impl OdeSystem for ImplicitPart<'_> {
 /// the `--stats` JSON keys.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
 pub struct IntegratorStats {
+    /// Steps taken (CVodeGetNumSteps, `nst`).
     pub steps: u64,
     /// Right-hand-side evaluations, including those spent on difference quotients.
     pub rhs_evals: u64,
     /// The part of `rhs_evals` spent on difference-quotient Jacobians and J·v products.
     pub rhs_evals_jac: u64,
+    /// Jacobian evaluations (CVodeGetNumJacEvals, `nje`).
     pub jac_evals: u64,
+    /// Linear-solver setups (CVodeGetNumLinSolvSetups, `nsetups`).
     pub lin_setups: u64,
+    /// Nonlinear-solver iterations, Newton or fixed-point (CVodeGetNumNonlinSolvIters, `nni`).
     pub newton_iters: u64,
+    /// Nonlinear-solver convergence failures, bad-Jacobian retries included for BDF and the
+    /// Runge–Kutta methods (CVodeGetNumNonlinSolvConvFails, `nnf`, in SUNDIALS 6.4.1).
     pub newton_conv_fails: u64,
+    /// Error-test failures (CVodeGetNumErrTestFails, `netf`).
     pub err_test_fails: u64,
+    /// Linear (Krylov) iterations (CVodeGetNumLinIters, `nli`); for `BackwardEuler_i` those of
+    /// an iterative Engine solver.
     pub lin_iters: u64,
+    /// Linear-solver convergence failures (CVodeGetNumLinConvFails, `ncfl`).
     pub lin_conv_fails: u64,
+    /// Preconditioner solves (CVodeGetNumPrecSolves, `nps`).
     pub prec_solves: u64,
+    /// Jacobian-times-vector products (CVodeGetNumJtimesEvals, `njtimes`).
     pub jtimes_evals: u64,
+    /// Order of the last step (CVodeGetLastOrder, `qu`; the main table's order for the
+    /// Runge–Kutta methods).
     pub last_order: u32,
+    /// Size of the last step taken (CVodeGetLastStep, `hu`).
     pub last_step: f64,
     /// Step attempts, failed ones included (ARKODE's nst_attempts; BDF: 0).
     pub step_attempts: u64,
     /// Evaluations of the explicit and the implicit part (ARKODE's nfe and nfi; the other
     /// methods count everything in `rhs_evals` and leave these 0).
     pub rhs_evals_explicit: u64,
+    /// Evaluations of the implicit part (ARKODE's nfi).
     pub rhs_evals_implicit: u64,
 }
 
 /// Why an integration stopped early, in CVODE's terms.
 #[derive(Clone, Debug, Error, PartialEq)]
 pub enum FailReason {
-    #[error("too much work: {max_steps} steps taken before reaching tout")]
-    TooMuchWork { max_steps: u64 },
+    /// `max_steps` steps were taken in one `advance` call (CVODE's `CV_TOO_MUCH_WORK`).
+    #[error("too much work: {max_steps} steps (<StepControl MaxSteps>) taken without reaching the next output time")]
+    TooMuchWork {
+        /// The limit (`<StepControl MaxSteps>`, CVodeSetMaxNumSteps).
+        max_steps: u64,
+    },
+    /// The error test failed `fails` times on one step (`CV_ERR_FAILURE`).
     #[error("the error test failed repeatedly ({fails} times) with h = {h:e}")]
-    ErrorTestFailures { fails: u32, h: f64 },
+    ErrorTestFailures {
+        /// Error-test failures on the step (the CVodeSetMaxErrTestFails limit).
+        fails: u32,
+        /// The step size of the last attempt.
+        h: f64,
+    },
+    /// The nonlinear solver failed to converge `fails` times on one step (`CV_CONV_FAILURE`).
     #[error("the nonlinear solver failed to converge repeatedly ({fails} times) with h = {h:e}")]
-    ConvergenceFailures { fails: u32, h: f64 },
+    ConvergenceFailures {
+        /// Convergence failures on the step (for `BackwardEuler_i`: over the whole run).
+        fails: u32,
+        /// The step size of the last attempt.
+        h: f64,
+    },
+    /// A step kept failing with `|h|` at the minimum step size (CVODE returns
+    /// `CV_ERR_FAILURE` or `CV_CONV_FAILURE` there).
     #[error("the step size h = {h:e} fell below the minimum {h_min:e}")]
-    StepBelowMinimum { h: f64, h_min: f64 },
+    StepBelowMinimum {
+        /// The step size reached.
+        h: f64,
+        /// The minimum (`<StepControl StepMin>`, CVodeSetMinStep).
+        h_min: f64,
+    },
+    /// The right-hand side was not finite where no retry is left: at the first evaluation,
+    /// or on every retry of a step (CVODE's `CV_FIRST_RHSFUNC_ERR` / `CV_REPTD_RHSFUNC_ERR`).
     #[error("the right-hand side is not finite and the failure is unrecoverable: {0}")]
     RhsNonFinite(RhsError),
+    /// A failure of the linear-system layer that no retry resolves (CVODE's `CV_LSETUP_FAIL`
+    /// / `CV_LSOLVE_FAIL`), with its message; also used for an error weight that became
+    /// non-positive.
     #[error("linear solver failure: {0}")]
     LinearSolver(String),
     /// The stop flag was set (SIGINT/SIGTERM): the run ended after the last completed step.
@@ -260,13 +320,15 @@ impl FailReason {
 #[derive(Clone, Debug, Error, PartialEq)]
 #[error("integration failed at t = {t}: {reason}")]
 pub struct IntegrationError {
+    /// The time the integration reached (the end of the last completed step).
     pub t: f64,
+    /// Why it stopped.
     pub reason: FailReason,
     /// Boxed: the error travels up every `advance` call and should stay small.
     pub stats: Box<IntegratorStats>,
 }
 
-/// A time integrator driven by the engine: advance to an output time and report the
+/// A time integrator driven by the simulation's run loop: advance to an output time and report the
 /// state there (stepping onto it, or interpolating, as the method does).
 pub trait Integrator: Send {
     /// The method's keyword, for statistics.
@@ -279,6 +341,7 @@ pub trait Integrator: Send {
     /// known, and write it into `y`.
     fn advance(&mut self, sys: &mut dyn OdeSystem, tout: f64, y: &mut [f64]) -> Result<(), IntegrationError>;
 
+    /// The counters so far.
     fn stats(&self) -> IntegratorStats;
 
     /// A flag another thread (a signal handler) may set: `advance` then returns

@@ -38,7 +38,9 @@ impl Default for Robertson {
 }
 
 impl Robertson {
+    /// The reference runs' final time, 4e10.
     pub const T_FINAL: f64 = 4e10;
+    /// y(0) = (1, 0, 0).
     pub fn y0() -> Vec<f64> {
         vec![1.0, 0.0, 0.0]
     }
@@ -71,6 +73,7 @@ impl OdeSystem for Robertson {
 /// Van der Pol, μ = 1000 (n = 2), t_final = 3000.
 pub struct VanDerPol {
     structure: SystemStructure,
+    /// The stiffness parameter μ (1000 by default).
     pub mu: f64,
 }
 
@@ -81,7 +84,9 @@ impl Default for VanDerPol {
 }
 
 impl VanDerPol {
+    /// The reference runs' final time, 3000.
     pub const T_FINAL: f64 = 3000.0;
+    /// y(0) = (2, 0).
     pub fn y0() -> Vec<f64> {
         vec![2.0, 0.0]
     }
@@ -114,6 +119,7 @@ impl OdeSystem for VanDerPol {
 /// `y[2(i−1)] = u_i`, `y[2(i−1)+1] = v_i`; band ml = mu = 2; t_final = 10.
 pub struct Brusselator {
     structure: SystemStructure,
+    /// Grid points N (n = 2N states).
     pub n_grid: usize,
     c: f64,
     /// The reference runs' IMEX split: the reaction terms explicit, the diffusion implicit.
@@ -121,8 +127,10 @@ pub struct Brusselator {
 }
 
 impl Brusselator {
+    /// The reference runs' final time, 10.
     pub const T_FINAL: f64 = 10.0;
 
+    /// N grid points, unsplit (the reference runs use N = 500).
     pub fn new(n_grid: usize) -> Self {
         let n = 2 * n_grid;
         let mut e = Vec::new();
@@ -158,6 +166,7 @@ impl Brusselator {
         (ul, vl, ur, vr)
     }
 
+    /// u_i(0) = 1 + sin(2π x_i), v_i(0) = 3, with x_i = i/(N + 1), i = 1..=N.
     pub fn y0(&self) -> Vec<f64> {
         let mut y = vec![0.0; 2 * self.n_grid];
         for k in 0..self.n_grid {
@@ -260,6 +269,7 @@ type Mat3 = [[f64; 3]; 3];
 /// for the exact structure; t_final = 10.
 pub struct Chain {
     structure: SystemStructure,
+    /// Nodes K (n = 6K states).
     pub nodes: usize,
     k: f64,
     c: f64,
@@ -269,8 +279,11 @@ pub struct Chain {
 }
 
 impl Chain {
+    /// The reference runs' final time, 10.
     pub const T_FINAL: f64 = 10.0;
 
+    /// K nodes with stiffness k = 1e4, damping c = 10, mass m = 1, g = 9.81 and rest length
+    /// L0 = 1 (the reference runs use K = 200).
     pub fn new(nodes: usize) -> Self {
         let n = 6 * nodes;
         let mut e = Vec::new();
@@ -294,6 +307,8 @@ impl Chain {
         }
     }
 
+    /// Node i (1-based) at z = −i·L0 on the vertical through the anchor, with velocity
+    /// (s, s²/2, 0), s = i/K.
     pub fn y0(&self) -> Vec<f64> {
         let mut y = vec![0.0; 6 * self.nodes];
         for i in 0..self.nodes {
@@ -450,6 +465,7 @@ impl Arenstorf {
     pub fn t_final() -> f64 {
         "17.0652165601579625588917206249".parse().expect("a number")
     }
+    /// y(0) = (0.994, 0, 0, −2.00158510637908252240537862224).
     pub fn y0() -> Vec<f64> {
         vec![0.994, 0.0, 0.0, "-2.00158510637908252240537862224".parse().expect("a number")]
     }
@@ -500,16 +516,20 @@ impl OdeSystem for Arenstorf {
 /// quadratic ones explicit, so both parts are non-zero and nonlinear coupling is exercised.
 pub struct Kaps {
     structure: SystemStructure,
+    /// Whether the IMEX split is on (linear terms implicit, quadratic ones explicit).
     pub split: bool,
 }
 
 impl Kaps {
+    /// Kaps' problem, IMEX-split when `split`.
     pub fn new(split: bool) -> Kaps {
         Kaps { structure: SystemStructure::single(CsrPattern::dense(2, 2)), split }
     }
+    /// y(0) = (1, 1).
     pub fn y0() -> Vec<f64> {
         vec![1.0, 1.0]
     }
+    /// The exact solution `(e^{−2t}, e^{−t})`.
     pub fn exact(t: f64) -> Vec<f64> {
         vec![(-2.0 * t).exp(), (-t).exp()]
     }

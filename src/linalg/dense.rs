@@ -14,9 +14,11 @@ pub struct DenseMat {
 }
 
 impl DenseMat {
+    /// An all-zero `nrows × ncols` matrix.
     pub fn zeros(nrows: usize, ncols: usize) -> Self {
         DenseMat { nrows, ncols, data: vec![0.0; nrows * ncols] }
     }
+    /// The matrix with entry (i, j) = `f(i, j)`.
     pub fn from_fn(nrows: usize, ncols: usize, f: impl Fn(usize, usize) -> f64) -> Self {
         let mut m = Self::zeros(nrows, ncols);
         for j in 0..ncols {
@@ -26,30 +28,38 @@ impl DenseMat {
         }
         m
     }
+    /// Number of rows.
     pub fn nrows(&self) -> usize {
         self.nrows
     }
+    /// Number of columns.
     pub fn ncols(&self) -> usize {
         self.ncols
     }
+    /// Entry (i, j).
     #[inline]
     pub fn get(&self, i: usize, j: usize) -> f64 {
         self.data[i + j * self.nrows]
     }
+    /// Overwrite entry (i, j) with `v`.
     #[inline]
     pub fn set(&mut self, i: usize, j: usize, v: f64) {
         self.data[i + j * self.nrows] = v;
     }
+    /// Add `v` to entry (i, j).
     #[inline]
     pub fn add(&mut self, i: usize, j: usize, v: f64) {
         self.data[i + j * self.nrows] += v;
     }
+    /// Set every entry to `v`.
     pub fn fill(&mut self, v: f64) {
         self.data.fill(v);
     }
+    /// The column-major storage, `nrows × ncols` values.
     pub fn as_slice(&self) -> &[f64] {
         &self.data
     }
+    /// The column-major storage, writable.
     pub fn as_mut_slice(&mut self) -> &mut [f64] {
         &mut self.data
     }
@@ -57,6 +67,7 @@ impl DenseMat {
     pub fn col(&self, j: usize) -> &[f64] {
         &self.data[j * self.nrows..(j + 1) * self.nrows]
     }
+    /// Column j, writable.
     pub fn col_mut(&mut self, j: usize) -> &mut [f64] {
         &mut self.data[j * self.nrows..(j + 1) * self.nrows]
     }
@@ -69,9 +80,11 @@ impl DenseMat {
             }
         }
     }
+    /// A faer view of the matrix (no copy).
     pub fn as_faer(&self) -> MatRef<'_, f64> {
         MatRef::from_column_major_slice(&self.data, self.nrows, self.ncols)
     }
+    /// A writable faer view of the matrix (no copy).
     pub fn as_faer_mut(&mut self) -> MatMut<'_, f64> {
         MatMut::from_column_major_slice_mut(&mut self.data, self.nrows, self.ncols)
     }
@@ -114,6 +127,7 @@ pub struct DenseLu {
 }
 
 impl DenseLu {
+    /// An n×n factorization with its storage and faer scratch allocated up front.
     pub fn new(n: usize) -> Self {
         let factor_req = factor::lu_in_place_scratch::<usize, f64>(n, n, Par::Seq, Default::default());
         let solve_req = solve::solve_in_place_scratch::<usize, f64>(n, 1, Par::Seq);
@@ -127,6 +141,7 @@ impl DenseLu {
         }
     }
 
+    /// The matrix order n.
     pub fn n(&self) -> usize {
         self.n
     }
@@ -168,6 +183,7 @@ impl DenseLu {
         Ok(())
     }
 
+    /// Solve `A x = b` in place with the last factorization (`b` on entry, `x` on return).
     pub fn solve_in_place(&mut self, b: &mut [f64]) {
         let n = self.n;
         let lu = self.lu.as_ref();
@@ -191,6 +207,7 @@ pub struct DenseSolver {
 }
 
 impl DenseSolver {
+    /// The `dense` solver for an n×n system (storage allocated once).
     pub fn new(n: usize) -> Self {
         DenseSolver { lu: DenseLu::new(n), stats: LinearSolverStats::default() }
     }

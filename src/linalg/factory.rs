@@ -15,53 +15,90 @@ use thiserror::Error;
 /// An Engine linear solver as chosen by the user (or `Auto`).
 #[derive(Clone, Debug, PartialEq)]
 pub enum SolverChoice {
+    /// `auto`: the FhSim 3.1 manual's automatic selection ([`select`]) picks one of the others.
     Auto,
+    /// `dense`: partial-pivoting LU of the dense `I − γJ`.
     Dense,
+    /// `band`: banded LU after reverse Cuthill–McKee reordering.
     Band {
+        /// `BandLower`: lower half-bandwidth override (`None`: `upper` when that is given, else
+        /// detected).
         lower: Option<usize>,
+        /// `BandUpper`: upper half-bandwidth override (`None`: detected from the reordered
+        /// pattern).
         upper: Option<usize>,
     },
+    /// `sparse`: sparse LU with a fill-reducing column ordering.
     Sparse {
+        /// `Ordering`: the column ordering.
         ordering: SparseOrderingChoice,
     },
+    /// `iterative`: ILUT-preconditioned BiCGSTAB; `None` fields take [`IterativeParams`]' defaults.
     Iterative {
+        /// `MaxIter`: Krylov iterations per solve (default 500).
         max_iter: Option<usize>,
+        /// `Tol`: relative residual to reach (default 1e-10).
         tol: Option<f64>,
+        /// `FillFactor`: ILUT fill factor (default 2).
         fill_factor: Option<f64>,
+        /// `DropTol`: ILUT drop tolerance (default 1e-4).
         drop_tol: Option<f64>,
     },
+    /// `iterative_gmres`: ILUT-preconditioned restarted GMRES; `None` fields take
+    /// [`IterativeParams`]' defaults.
     IterativeGmres {
+        /// `MaxIter`: Krylov iterations per solve (default 500, rounded up to whole restart
+        /// cycles).
         max_iter: Option<usize>,
+        /// `Tol`: relative residual to reach (default 1e-10).
         tol: Option<f64>,
+        /// `Restart`: Krylov dimension per GMRES cycle (default 30).
         restart: Option<usize>,
+        /// `FillFactor`: ILUT fill factor (default 2).
         fill_factor: Option<f64>,
+        /// `DropTol`: ILUT drop tolerance (default 1e-4).
         drop_tol: Option<f64>,
     },
+    /// `block_tridiagonal`: block Thomas on a detected block-tridiagonal partition.
     BlockTridiagonal,
+    /// `near_tridiagonal`: block Thomas plus a Woodbury correction for the off-band blocks.
     NearTridiagonal,
+    /// `component`: one direct solve per connected component of the SimObject coupling graph.
     Component,
 }
 
+/// The `sparse` solver's column ordering (`<LinearSolver Ordering>`), mapped onto
+/// [`SparseOrdering`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum SparseOrderingChoice {
+    /// `nd` (the default): multilevel nested dissection.
     #[default]
     NestedDissection,
+    /// `colamd`: column approximate minimum degree.
     Colamd,
+    /// `natural`: the state order, unpermuted.
     Natural,
 }
 
+/// Why [`build_engine_solver`] could not build a solver.
 #[derive(Debug, Error)]
 pub enum BuildError {
+    /// The solver's analysis rejected the system's structure (a configuration error).
     #[error(transparent)]
     Structure(#[from] StructureError),
+    /// The named solver exists in the input surface but is not implemented.
     #[error("linear solver '{0}' is not supported yet")]
     NotSupported(String),
 }
 
 /// A built solver and, for `Auto`, which rule chose it.
 pub struct BuiltSolver {
+    /// The analysed solver, ready to factorize.
     pub solver: Box<dyn LinearSolver>,
+    /// For `Auto`: the selection priority (1–9) that picked the solver; `None` when chosen
+    /// explicitly.
     pub auto_rule: Option<u8>,
+    /// For `Auto`: the one-line reason of that rule (for `fhsim check` and the run statistics).
     pub auto_reason: Option<String>,
 }
 

@@ -40,8 +40,11 @@ use thiserror::Error;
 /// A stateful SimObject's slice of the state vector, in state order.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct ObjectRange {
+    /// The object's `Name` from the input (`system` for the anonymous whole-system object).
     pub name: String,
+    /// Index of the object's first state in the state vector.
     pub offset: usize,
+    /// Number of states the object owns.
     pub len: usize,
 }
 
@@ -68,6 +71,7 @@ impl SystemStructure {
         }
     }
 
+    /// The system size N (rows of the pattern).
     pub fn n(&self) -> usize {
         self.pattern.nrows()
     }
@@ -105,7 +109,9 @@ pub enum SolverKind {
 /// Counters a solver keeps over its lifetime.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct LinearSolverStats {
+    /// Calls to [`LinearSolver::factorize`].
     pub factorizations: u64,
+    /// Calls to [`LinearSolver::solve_in_place`].
     pub solves: u64,
     /// Krylov iterations summed over all solves (0 for direct solvers).
     pub iterations: u64,
@@ -122,9 +128,11 @@ pub struct SolverDescription {
     pub name: String,
     /// Band solvers: half-bandwidths after reordering.
     pub bandwidth_lower: Option<usize>,
+    /// Upper half-bandwidth (with `bandwidth_lower`).
     pub bandwidth_upper: Option<usize>,
     /// Block solvers: block size and number of blocks.
     pub block_size: Option<usize>,
+    /// Number of blocks (with `block_size`).
     pub n_blocks: Option<usize>,
     /// Component solver: number of connected components.
     pub n_components: Option<usize>,
@@ -138,26 +146,64 @@ pub struct SolverDescription {
 /// refresh the Jacobian or cut the step.
 #[derive(Clone, Debug, Error, PartialEq)]
 pub enum LinearSolverError {
+    /// A zero, tiny or non-finite pivot: `I − γJ` is (numerically) singular.
     #[error("{solver}: matrix is numerically singular (pivot {pivot:e} at row {row})")]
-    Singular { solver: &'static str, row: usize, pivot: f64 },
+    Singular {
+        /// The solver's keyword.
+        solver: &'static str,
+        /// Row of the failing pivot, mapped back to state order where the solver permutes.
+        row: usize,
+        /// The pivot's value (0 for a structurally zero pivot).
+        pivot: f64,
+    },
+    /// An iterative solver did not reach its tolerance (iteration limit exhausted, or a breakdown).
     #[error("{solver}: no convergence after {iterations} iterations (relative residual {residual:e})")]
-    NoConvergence { solver: &'static str, iterations: usize, residual: f64 },
+    NoConvergence {
+        /// The solver's keyword.
+        solver: &'static str,
+        /// Iterations performed.
+        iterations: usize,
+        /// The relative residual ‖b − M x‖₂ / ‖b‖₂ reached.
+        residual: f64,
+    },
+    /// A NaN or infinity in the matrix or the right-hand side.
     #[error("{solver}: non-finite value in the matrix or right-hand side")]
-    NotFinite { solver: &'static str },
+    NotFinite {
+        /// The solver's keyword.
+        solver: &'static str,
+    },
 }
 
 /// A failure at analysis: the structure the solver needs is not there. Fatal (a
 /// configuration error reported at startup).
 #[derive(Clone, Debug, Error, PartialEq)]
 pub enum StructureError {
+    /// `block_tridiagonal` found no block-tridiagonal partition of the pattern.
     #[error("block_tridiagonal: no block-tridiagonal structure: {reason}")]
-    NotBlockTridiagonal { reason: String },
+    NotBlockTridiagonal {
+        /// What broke the structure, for the error message.
+        reason: String,
+    },
+    /// `near_tridiagonal`: every partition needs a Woodbury correction of rank k ≥ n/4.
     #[error(
         "near_tridiagonal: structure not viable: correction rank k = {rank} is not below n/4 = {limit} ({reason})"
     )]
-    NearTridiagonalNotViable { rank: usize, limit: usize, reason: String },
+    NearTridiagonalNotViable {
+        /// The smallest correction rank k found (a lower bound when counting stopped early).
+        rank: usize,
+        /// n/4, the rank the correction must stay below.
+        limit: usize,
+        /// Which partition came closest (or why there is none), for the error message.
+        reason: String,
+    },
+    /// Any other structural problem (non-square pattern, inconsistent partition, bad parameter, …).
     #[error("{solver}: {reason}")]
-    Invalid { solver: &'static str, reason: String },
+    Invalid {
+        /// The solver's keyword.
+        solver: &'static str,
+        /// What is wrong, for the error message.
+        reason: String,
+    },
 }
 
 /// The interface every linear solver implements (analysis happens in its constructor).
@@ -165,6 +211,7 @@ pub trait LinearSolver: Send {
     /// The resolved keyword and what analysis found.
     fn describe(&self) -> SolverDescription;
 
+    /// Direct or iterative (SUNDIALS' `SUNLinSolGetType`); direct unless the solver says otherwise.
     fn kind(&self) -> SolverKind {
         SolverKind::Direct
     }
@@ -180,6 +227,7 @@ pub trait LinearSolver: Send {
     /// Solve `M x = b` in place (`b` on entry, `x` on return).
     fn solve_in_place(&mut self, b: &mut [f64]) -> Result<(), LinearSolverError>;
 
+    /// The counters accumulated since construction.
     fn stats(&self) -> LinearSolverStats;
 }
 

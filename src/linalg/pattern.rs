@@ -8,6 +8,8 @@
 
 use std::ops::Range;
 
+/// The sparsity pattern of an `nrows × ncols` matrix in compressed-row form: which entries are
+/// structurally non-zero, without values (a value array in CSR order goes with it).
 #[derive(Clone, Debug, PartialEq, Eq, Default)]
 pub struct CsrPattern {
     nrows: usize,
@@ -48,38 +50,48 @@ impl CsrPattern {
         CsrPattern { nrows, ncols, row_ptr, col_idx }
     }
 
+    /// The pattern with every entry present.
     pub fn dense(nrows: usize, ncols: usize) -> Self {
         let row_ptr = (0..=nrows).map(|i| i * ncols).collect();
         let col_idx = (0..nrows).flat_map(|_| 0..ncols).collect();
         CsrPattern { nrows, ncols, row_ptr, col_idx }
     }
 
+    /// The pattern with no entries.
     pub fn empty(nrows: usize, ncols: usize) -> Self {
         CsrPattern { nrows, ncols, row_ptr: vec![0; nrows + 1], col_idx: Vec::new() }
     }
 
+    /// The n×n diagonal.
     pub fn identity(n: usize) -> Self {
         CsrPattern { nrows: n, ncols: n, row_ptr: (0..=n).collect(), col_idx: (0..n).collect() }
     }
 
+    /// Number of rows.
     pub fn nrows(&self) -> usize {
         self.nrows
     }
+    /// Number of columns.
     pub fn ncols(&self) -> usize {
         self.ncols
     }
+    /// Number of structurally non-zero entries.
     pub fn nnz(&self) -> usize {
         self.col_idx.len()
     }
+    /// Row starts: row i's entries are at `row_ptr[i]..row_ptr[i + 1]` (length `nrows + 1`).
     pub fn row_ptr(&self) -> &[usize] {
         &self.row_ptr
     }
+    /// The column of each entry, row by row, sorted within a row.
     pub fn col_idx(&self) -> &[usize] {
         &self.col_idx
     }
+    /// The columns present in row i, sorted.
     pub fn row(&self, i: usize) -> &[usize] {
         &self.col_idx[self.row_ptr[i]..self.row_ptr[i + 1]]
     }
+    /// The positions of row i's entries in the value array.
     pub fn row_range(&self, i: usize) -> Range<usize> {
         self.row_ptr[i]..self.row_ptr[i + 1]
     }
@@ -101,6 +113,7 @@ impl CsrPattern {
         CsrPattern::from_entries(self.nrows, self.ncols, self.entries().chain((0..n).map(|i| (i, i))))
     }
 
+    /// The pattern of the transpose (`ncols × nrows`).
     pub fn transpose(&self) -> Self {
         CsrPattern::from_entries(self.ncols, self.nrows, self.entries().map(|(i, j)| (j, i)))
     }

@@ -25,17 +25,26 @@ use super::{CsrPattern, StructureError, SystemStructure};
 /// The Engine's solver keywords (`<LinearSolver Type=…>`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum EngineSolverKind {
+    /// `dense`: partial-pivoting LU.
     Dense,
+    /// `band`: banded LU after reverse Cuthill–McKee.
     Band,
+    /// `sparse`: sparse LU with a fill-reducing ordering.
     Sparse,
+    /// `iterative`: ILUT-preconditioned BiCGSTAB.
     Iterative,
+    /// `iterative_gmres`: ILUT-preconditioned restarted GMRES (never chosen automatically).
     IterativeGmres,
+    /// `block_tridiagonal`: block Thomas.
     BlockTridiagonal,
+    /// `near_tridiagonal`: block Thomas with a Woodbury correction.
     NearTridiagonal,
+    /// `component`: one direct solve per connected component.
     Component,
 }
 
 impl EngineSolverKind {
+    /// The keyword as written in `<LinearSolver Type="…">`.
     pub fn keyword(self) -> &'static str {
         match self {
             EngineSolverKind::Dense => "dense",
@@ -53,6 +62,7 @@ impl EngineSolverKind {
 /// The outcome of automatic selection.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Selection {
+    /// The solver chosen.
     pub solver: EngineSolverKind,
     /// The priority (1–9) that selected it.
     pub rule: u8,
@@ -71,6 +81,8 @@ pub fn rcm_bandwidth(pattern: &CsrPattern) -> usize {
     pattern.entries().map(|(i, j)| new_of[i].abs_diff(new_of[j])).max().unwrap_or(0)
 }
 
+/// Runs the nine rules in priority order on `structure` and returns the first that applies (rule 9,
+/// `dense`, always does).
 pub fn select(structure: &SystemStructure) -> Selection {
     let n = structure.n();
     let pick = |solver, rule, reason: String| Selection { solver, rule, reason };

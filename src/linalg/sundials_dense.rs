@@ -7,6 +7,8 @@
 use super::dense::write_newton_matrix;
 use super::{Jacobian, LinearSolver, LinearSolverError, LinearSolverStats, SolverDescription};
 
+/// SUNDIALS' `DENSE` linear solver (SUNDIALS 6.4.1 `SUNLinSol_Dense`): forms `I − γJ` from the
+/// dense Jacobian and factorizes it with `denseGETRF`'s operation order.
 pub struct SundialsDenseSolver {
     n: usize,
     /// M = I − γJ and then its LU factors, column-major: entry (i, j) at `a[j * n + i]`.
@@ -16,6 +18,7 @@ pub struct SundialsDenseSolver {
 }
 
 impl SundialsDenseSolver {
+    /// The solver for an n×n system (storage allocated once).
     pub fn new(n: usize) -> Self {
         SundialsDenseSolver { n, a: vec![0.0; n * n], pivots: vec![0; n], stats: LinearSolverStats::default() }
     }

@@ -19,11 +19,13 @@ pub struct XorShift64 {
 }
 
 impl XorShift64 {
+    /// A generator seeded with `seed` (any value, 0 included).
     pub fn new(seed: u64) -> Self {
         // The all-zero state is a fixed point of the recurrence.
         XorShift64 { state: seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1 }
     }
 
+    /// The next 64-bit output of the recurrence.
     pub fn next_u64(&mut self) -> u64 {
         let mut x = self.state;
         x ^= x << 13;
@@ -214,7 +216,10 @@ pub enum Conditioning {
     DiagonallyDominant,
     /// Off-diagonals in `[-1, 1)` and `J_ii` such that `M_ii = 1 − γJ_ii` is at most
     /// 0.01 in magnitude: factorizations without row pivoting break down.
-    NeedsPivoting { gamma: f64 },
+    NeedsPivoting {
+        /// The γ of the Newton matrix whose diagonal is made small (`J_ii ≈ 1/γ`).
+        gamma: f64,
+    },
 }
 
 /// The `(γ, conditioning)` cases every solver test runs, each three times (fresh random

@@ -9,6 +9,7 @@ use crate::linalg::{CsrPattern, SystemStructure};
 pub struct JacobianBlock {
     /// Row object and column object (indices into `SystemStructure::objects`).
     pub row_object: usize,
+    /// The column object A (the block is ∂f_B/∂x_A).
     pub col_object: usize,
     /// The block's pattern in local coordinates (rows of B × states of A).
     pub pattern: CsrPattern,

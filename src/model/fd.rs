@@ -14,6 +14,7 @@ pub struct FdPlan {
 }
 
 impl FdPlan {
+    /// The column view of `pattern` and its Curtis–Powell–Reid column groups.
     pub fn new(pattern: &CsrPattern) -> Self {
         let mut col_entries = vec![Vec::new(); pattern.ncols()];
         for (k, (i, j)) in pattern.entries().enumerate() {

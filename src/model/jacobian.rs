@@ -34,10 +34,15 @@ pub enum BlockKind {
 /// One object-supplied derivative block stored in the arena.
 #[derive(Clone, Debug)]
 pub struct ObjectBlock {
+    /// The object (index in input order) that supplies the block.
     pub object: usize,
+    /// Which derivative it is (∂f/∂x, ∂f/∂u, ∂y/∂x or ∂y/∂u, with its port indices).
     pub kind: BlockKind,
+    /// The block's pattern in local coordinates (the object's dense pattern when it declares none).
     pub pattern: CsrPattern,
+    /// Where the block's values start in the arena (one value per pattern entry, CSR order).
     pub offset: usize,
+    /// Filled by the object's own derivative; otherwise by forward differences over `fd`.
     pub analytical: bool,
     /// Column grouping for forward differences (only when not analytical).
     pub fd: Option<FdPlan>,
@@ -46,16 +51,32 @@ pub struct ObjectBlock {
 /// `arena[out] += arena[a] * arena[b]` / `arena[out] += arena[a]`.
 #[derive(Clone, Copy, Debug)]
 pub enum Op {
-    Add { out: u32, a: u32 },
-    MulAdd { out: u32, a: u32, b: u32 },
+    /// `target[out] += arena[a]`: a copy.
+    Add {
+        /// Index written: into the arena (sensitivity ops) or J's CSR values (J ops).
+        out: u32,
+        /// Arena index read.
+        a: u32,
+    },
+    /// `target[out] += arena[a] * arena[b]`: one term of a chain-rule product.
+    MulAdd {
+        /// Index written: into the arena (sensitivity ops) or J's CSR values (J ops).
+        out: u32,
+        /// Arena index of the first factor.
+        a: u32,
+        /// Arena index of the second factor.
+        b: u32,
+    },
 }
 
 /// The symbolic result of assembly.
 #[derive(Clone, Debug)]
 pub struct JacobianPlan {
+    /// Every object-supplied block, in arena order.
     pub blocks: Vec<ObjectBlock>,
     /// Arena length: object blocks first, then sensitivities (`sens_start..`).
     pub arena_len: usize,
+    /// Arena index where the port sensitivities `D_y[A] = ∂y/∂x_A` begin.
     pub sens_start: usize,
     /// Runs in order; fills the sensitivity part of the arena.
     pub sens_ops: Vec<Op>,
@@ -71,18 +92,25 @@ pub struct JacobianPlan {
 
 /// What the plan builder needs to know about the model.
 pub struct PlanInput<'a> {
+    /// The number of states N.
     pub n: usize,
     /// Per object: state offset (None for stateless) and count.
     pub state_offset: &'a [Option<usize>],
+    /// Per object: its number of states (0 for stateless objects).
     pub n_states: &'a [usize],
+    /// Per object, per input port: its width.
     pub input_widths: &'a [Vec<usize>],
+    /// Per object, per output port: its width.
     pub output_widths: &'a [Vec<usize>],
     /// Per object, per input: the output ports summed into it.
     pub sources: &'a [Vec<Vec<(usize, usize)>>],
+    /// Per object, per output port: whether it depends on the inputs directly (feed-through).
     pub feedthrough: &'a [Vec<bool>],
+    /// Output ports `(object, port)` that some input reads, each after the ports it depends on.
     pub port_order: &'a [(usize, usize)],
     /// Per object: the four pattern providers, each returning None for "dense".
     pub patterns: &'a dyn Fn(usize, BlockKind) -> Option<CsrPattern>,
+    /// Per object and block kind: whether the object supplies that block analytically.
     pub analytical: &'a dyn Fn(usize, BlockKind) -> bool,
     /// Index among stateful objects, per object.
     pub stateful_index: &'a [Option<usize>],
@@ -104,6 +132,9 @@ impl Pending {
 }
 
 impl JacobianPlan {
+    /// Expands every chain-rule product symbolically: lays out the object blocks and port
+    /// sensitivities in the arena, derives J's pattern and the object couplings, and lists the
+    /// ops that fill the sensitivities and J's CSR values.
     pub fn build(m: &PlanInput<'_>) -> JacobianPlan {
         let mut blocks = Vec::new();
         let mut arena_len = 0usize;

@@ -10,7 +10,9 @@ pub mod jacobian;
 pub mod verify;
 pub mod wiring;
 
-use crate::config::{InputError, JacobianPolicy, SimConfig, Span, StateSelection, Tolerances};
+use crate::config::{
+    ConnectionConfig, InitialConditionConfig, InputError, JacobianPolicy, Span, StateSelection, Tolerances,
+};
 use crate::integrate::{JacobianStorage, OdeSystem, RhsError};
 use crate::linalg::{CsrPattern, ObjectRange, SystemStructure};
 use crate::objects::{Eval, Inputs, SimObject};
@@ -18,14 +20,25 @@ use jacobian::{BlockKind, JacobianPlan, PlanInput};
 use petgraph::graphmap::UnGraphMap;
 use wiring::{InputSource, Lookup};
 
-/// Everything assembly needs besides the objects.
+/// Everything assembly needs besides the objects: the wiring and the initial conditions,
+/// from the input file or from a [`crate::simulation::ModelBuilder`].
 pub struct ModelSpec<'a> {
-    pub config: &'a SimConfig,
-    /// Spans of the objects' `<Lib>` elements, in object order.
+    /// `<Connection>` attributes, in input order.
+    pub connections: &'a [ConnectionConfig],
+    /// `<InitialCondition>` attributes, in input order.
+    pub initial_conditions: &'a [InitialConditionConfig],
+    /// Spans of the objects' `<Lib>` elements, in object order (0:0 for objects built in
+    /// code).
     pub object_spans: Vec<Span>,
+    /// Per object: `Treatment="explicit"` (its whole right-hand side is an IMEX method's
+    /// explicit part).
+    pub explicit: Vec<bool>,
+    /// Where the Jacobian comes from.
     pub policy: JacobianPolicy,
 }
 
+/// An assembled model: the SimObjects, their wiring and state layout, the initial state, and the
+/// Jacobian's pattern and evaluation plan; it is the [`OdeSystem`] the integrators advance.
 pub struct Model {
     objects: Vec<Box<dyn SimObject>>,
     n: usize,
@@ -83,7 +96,7 @@ impl Model {
     /// Wire the objects, lay out the states, resolve initial conditions and compute the
     /// Jacobian's pattern and plans. All errors are collected.
     pub fn assemble(objects: Vec<Box<dyn SimObject>>, spec: &ModelSpec<'_>) -> Result<Model, Vec<InputError>> {
-        let wiring = wiring::resolve(&objects, &spec.object_spans, &spec.config.connections)?;
+        let wiring = wiring::resolve(&objects, &spec.object_spans, spec.connections)?;
         let nobj = objects.len();
 
         // State layout in object order.
@@ -295,7 +308,7 @@ impl Model {
             fd_rhs_per_jac,
             verify: None,
             blocks: Vec::new(),
-            explicit: (0..nobj).map(|i| spec.config.objects.get(i).is_some_and(|o| o.explicit)).collect(),
+            explicit: (0..nobj).map(|i| spec.explicit.get(i).copied().unwrap_or(false)).collect(),
         })
         .map(|mut m: Model| {
             m.blocks = blocks::jacobian_blocks(&m.structure, &m.plan.exact_pattern);
@@ -303,9 +316,11 @@ impl Model {
         })
     }
 
+    /// The size N of the state vector.
     pub fn n_states(&self) -> usize {
         self.n
     }
+    /// The SimObjects, in input order.
     pub fn objects(&self) -> &[Box<dyn SimObject>] {
         &self.objects
     }
@@ -313,9 +328,12 @@ impl Model {
     pub fn state_names(&self) -> &[String] {
         &self.state_names
     }
+    /// The initial state: `<InitialCondition>` values, else each object's defaults.
     pub fn initial_state(&self) -> &[f64] {
         &self.x0
     }
+    /// J's pattern and the stateful objects' ranges and couplings, as the linear solvers analyse
+    /// them.
     pub fn structure(&self) -> &SystemStructure {
         &self.structure
     }
@@ -328,6 +346,19 @@ impl Model {
     pub fn exact_pattern(&self) -> &CsrPattern {
         &self.plan.exact_pattern
     }
+    /// ∂f/∂x at (t, x) as an sprs CSR matrix in the exact pattern (no forced diagonal).
+    pub fn jacobian_csmat(&mut self, t: f64, x: &[f64]) -> Result<sprs::CsMat<f64>, RhsError> {
+        let mut jac = JacobianStorage::new(&self.structure, false);
+        self.jacobian(t, x, &mut jac)?;
+        let exact = &self.plan.exact_pattern;
+        let full = &self.structure.pattern;
+        let data: Vec<f64> = exact.entries().map(|(i, j)| full.find(i, j).map_or(0.0, |k| jac.values[k])).collect();
+        let n = self.n;
+        Ok(sprs::CsMat::new((n, n), exact.row_ptr().to_vec(), exact.col_idx().to_vec(), data))
+    }
+
+    /// True when every derivative block is analytical, so J needs no difference quotients (never
+    /// under `<Jacobian Policy="fd">`).
     pub fn jacobian_is_fully_analytical(&self) -> bool {
         self.plan.blocks.iter().all(|b| b.analytical)
     }
@@ -585,7 +616,7 @@ fn initial_state(
     let mut x0 = vec![0.0; n];
     let mut given: Vec<Vec<bool>> = objects.iter().map(|o| vec![false; o.states().len()]).collect();
     let lookup = Lookup::new(objects);
-    for ic in &spec.config.initial_conditions {
+    for ic in spec.initial_conditions {
         match lookup.state(&ic.state) {
             Ok((o, g)) => {
                 let w = objects[o].states()[g].width;

@@ -10,6 +10,7 @@ use crate::objects::{Eval, Inputs, PortSpec};
 /// One compared entry.
 #[derive(Clone, Debug, PartialEq)]
 pub struct VerifyEntry {
+    /// The object's `Name`.
     pub object: String,
     /// `∂f/∂x`, `∂f/∂u`, `∂y/∂x` or `∂y/∂u`.
     pub block: &'static str,
@@ -17,16 +18,23 @@ pub struct VerifyEntry {
     pub row: String,
     /// The variable (`Pos[0]`, an input component).
     pub col: String,
+    /// The object's analytical value (0 outside its declared pattern).
     pub analytical: f64,
+    /// The central-difference value of the object's own function.
     pub finite_difference: f64,
+    /// `|analytical − fd| / max(|analytical|, |fd|, floor)`, the floor being 10⁻³ of the block's
+    /// largest magnitude (at least 10⁻¹²).
     pub rel_error: f64,
     /// The entry is outside the object's declared pattern (its analytical value is 0).
     pub outside_pattern: bool,
 }
 
+/// The outcome of one verification of every analytical block, at one (t, x).
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct VerifyReport {
+    /// Analytical blocks compared.
     pub blocks_checked: usize,
+    /// The largest `rel_error` found (0 when every entry agrees exactly).
     pub max_rel_error: f64,
     /// The worst entries, worst first (at most 10).
     pub worst: Vec<VerifyEntry>,
@@ -48,8 +56,12 @@ fn component_names(specs: &[PortSpec]) -> Vec<String> {
 /// (`Once`), or at every one; reports are kept for the caller to print.
 #[derive(Clone, Debug)]
 pub struct VerifySettings {
+    /// `<JacobianVerify Tol>`: the relative error above which an entry is reported as a warning
+    /// (the caller applies it to `worst`).
     pub tol: f64,
+    /// `<Triggers Once="true">`: verify at the first Jacobian evaluation only.
     pub once: bool,
+    /// Each verification so far: the time t it ran at, and its report.
     pub reports: Vec<(f64, VerifyReport)>,
 }
 

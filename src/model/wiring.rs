@@ -10,6 +10,7 @@ use std::collections::HashMap;
 pub enum InputSource {
     /// The sum of these output ports (object, port).
     Sum(Vec<(usize, usize)>),
+    /// A constant given in the connection (`"10,0,0"`).
     Constant(Vec<f64>),
 }
 

@@ -28,7 +28,7 @@ use super::link::SpringLaw;
 use super::lumped::{Anchor, Link, Network, NODE_STATES};
 use super::mass::STANDARD_GRAVITY;
 use super::params::ParamReader;
-use super::{Analytical, Eval, PortSpec, Signature, SimObject};
+use super::{Analytical, Eval, ParamError, PortSpec, Signature, SimObject};
 use crate::config::{InputError, ObjectConfig};
 use crate::linalg::CsrPattern;
 
@@ -38,76 +38,150 @@ enum InitialShape {
     Circle { center: [f64; 3], radius: f64 },
 }
 
+/// How the rest length is given: per segment (`SegmentLength`) or for the whole line
+/// (`Length`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum RestLength {
+    Segment(f64),
+    Total(f64),
+}
+
+/// The parameters as given; everything else is derived from them by `Cable::rebuild`.
+#[derive(Clone, Debug)]
+struct CableParams {
+    n_nodes: usize,
+    closed: bool,
+    stiffness: f64,
+    damping: f64,
+    rest: RestLength,
+    node_mass: f64,
+    gravity: f64,
+    initial_a: [f64; 3],
+    initial_b: Option<[f64; 3]>,
+    center: [f64; 3],
+    radius: Option<f64>,
+}
+
+/// A lumped-mass cable (see the module documentation).
+///
+/// ```
+/// use fhsim::objects::{cable::Cable, SimObject};
+/// let c = Cable::new("C", 10).stiffness(500.0).segment_length(1.0).node_mass(0.5);
+/// assert_eq!(c.n_states(), 60);
+/// ```
 #[derive(Clone, Debug)]
 pub struct Cable {
     sig: Signature,
-    n_nodes: usize,
-    closed: bool,
+    p: CableParams,
     law: SpringLaw,
     network: Network,
     initial: InitialShape,
 }
 
 impl Cable {
+    /// The `SimObject` name in the input file.
     pub const TYPE_NAME: &'static str = "Cable";
 
-    pub fn build(cfg: &ObjectConfig) -> Result<Self, Vec<InputError>> {
-        let mut r = ParamReader::new(cfg);
-        let closed = r.bool_or("Closed", false);
-        let n_nodes = r.usize_required("Nodes", 1);
-        // Only a well-formed count is checked here; a malformed one has been reported already.
-        let nodes_attr = cfg.params.iter().find(|a| a.name == "Nodes");
-        if let Some(a) = nodes_attr.filter(|a| a.value.trim().parse::<usize>() == Ok(n_nodes)) {
-            if closed && n_nodes < 3 {
-                r.error(a.value_span, format!("a closed cable needs 'Nodes' ≥ 3, got {n_nodes}"));
-            }
-        }
-        let n_segments = if closed { n_nodes } else { n_nodes + 1 };
-        let stiffness = r.f64_required("Stiffness");
-        let stiffness = r.non_negative("Stiffness", stiffness);
-        let damping = r.f64_or("Damping", 0.0);
-        let damping = r.non_negative("Damping", damping);
-        let rest_length = match (r.f64_opt("SegmentLength"), r.f64_opt("Length")) {
-            (Some(s), None) => r.non_negative("SegmentLength", s),
-            (None, Some(l)) => r.non_negative("Length", l) / n_segments as f64,
-            (Some(_), Some(_)) => {
-                r.error(cfg.span, "give either 'SegmentLength' or 'Length', not both");
-                0.0
-            }
-            (None, None) => {
-                let given = |n: &str| cfg.params.iter().any(|a| a.name == n);
-                if !given("SegmentLength") && !given("Length") {
-                    r.error(cfg.span, "missing required parameter 'SegmentLength' (or 'Length')");
-                }
-                0.0
-            }
+    /// An open cable of `nodes` free nodes (`Nodes`), of stiffness 0, segment length 1 m and
+    /// node mass 1 kg; set the parameters with the methods below.
+    pub fn new(name: impl Into<String>, nodes: usize) -> Self {
+        let p = CableParams {
+            n_nodes: nodes,
+            closed: false,
+            stiffness: 0.0,
+            damping: 0.0,
+            rest: RestLength::Segment(1.0),
+            node_mass: 1.0,
+            gravity: STANDARD_GRAVITY,
+            initial_a: [0.0; 3],
+            initial_b: None,
+            center: [0.0; 3],
+            radius: None,
         };
-        let node_mass = r.f64_required("NodeMass");
-        let node_mass = r.positive("NodeMass", node_mass);
-        let gravity = r.f64_or("Gravity", STANDARD_GRAVITY);
-        let initial = if closed {
-            let center = r.vec_or("Center", &[0.0; 3]);
-            let default_radius = rest_length / (2.0 * (PI / n_nodes.max(3) as f64).sin());
-            let radius = r.f64_or("Radius", default_radius);
-            let radius = r.non_negative("Radius", radius);
-            InitialShape::Circle { center: to3(&center), radius }
-        } else {
-            let a = to3(&r.vec_or("InitialA", &[0.0; 3]));
-            let b = r.vec_or("InitialB", &[a[0] + n_segments as f64 * rest_length, a[1], a[2]]);
-            InitialShape::Line { a, b: to3(&b) }
-        };
-        r.finish(false)?;
+        let sig = Signature { name: name.into(), ..Signature::default() };
+        let law = SpringLaw { stiffness: 0.0, damping: 0.0, rest_length: 0.0 };
+        let network = Network::new(0, 1.0, 0.0, Vec::new(), Vec::new(), Vec::new());
+        let initial = InitialShape::Line { a: [0.0; 3], b: [0.0; 3] };
+        Cable { sig, p, law, network, initial }.rebuild()
+    }
 
-        let law = SpringLaw { stiffness, damping, rest_length };
-        let links: Vec<Link> = if closed {
-            (0..n_nodes).map(|i| Link { a: i, b: (i + 1) % n_nodes, law }).collect()
-        } else {
-            (1..n_nodes).map(|i| Link { a: i - 1, b: i, law }).collect()
+    /// `Closed`: a ring with no end points (needs ≥ 3 nodes).
+    pub fn closed(mut self, closed: bool) -> Self {
+        self.p.closed = closed;
+        self.rebuild()
+    }
+    /// `Stiffness` of a segment, N/m (≥ 0).
+    pub fn stiffness(mut self, k: f64) -> Self {
+        self.p.stiffness = k;
+        self.rebuild()
+    }
+    /// `Damping` of a segment's dashpot, N·s/m (≥ 0).
+    pub fn damping(mut self, c: f64) -> Self {
+        self.p.damping = c;
+        self.rebuild()
+    }
+    /// `SegmentLength`: the rest length of one segment, m.
+    pub fn segment_length(mut self, l: f64) -> Self {
+        self.p.rest = RestLength::Segment(l);
+        self.rebuild()
+    }
+    /// `Length`: the unstretched length of the whole line, m.
+    pub fn length(mut self, l: f64) -> Self {
+        self.p.rest = RestLength::Total(l);
+        self.rebuild()
+    }
+    /// `NodeMass`, kg (> 0).
+    pub fn node_mass(mut self, m: f64) -> Self {
+        self.p.node_mass = m;
+        self.rebuild()
+    }
+    /// `Gravity`, m/s² along +z.
+    pub fn gravity(mut self, g: f64) -> Self {
+        self.p.gravity = g;
+        self.rebuild()
+    }
+    /// `InitialA` and `InitialB`: the ends of the initial straight line (open cable).
+    pub fn initial_line(mut self, a: [f64; 3], b: [f64; 3]) -> Self {
+        self.p.initial_a = a;
+        self.p.initial_b = Some(b);
+        self.rebuild()
+    }
+    /// `Center` and `Radius` of the initial circle (closed cable).
+    pub fn initial_circle(mut self, center: [f64; 3], radius: f64) -> Self {
+        self.p.center = center;
+        self.p.radius = Some(radius);
+        self.rebuild()
+    }
+
+    /// Derive the law, the network, the ports and the initial shape from the parameters.
+    fn rebuild(mut self) -> Self {
+        let p = &self.p;
+        let closed = p.closed;
+        // At least one node (three closed) is built even when `check` will reject the count,
+        // so that the object never panics before it is reported.
+        let n = if closed { p.n_nodes.max(3) } else { p.n_nodes.max(1) };
+        let n_segments = if closed { n } else { n + 1 };
+        let rest_length = match p.rest {
+            RestLength::Segment(l) => l,
+            RestLength::Total(l) => l / n_segments as f64,
         };
-        let anchors =
-            if closed { Vec::new() } else { vec![Anchor { node: 0, law }, Anchor { node: n_nodes - 1, law }] };
-        let network = Network::new(n_nodes, node_mass, gravity, vec![false; n_nodes], links, anchors);
-        let (inputs, outputs) = if closed {
+        let law = SpringLaw { stiffness: p.stiffness, damping: p.damping, rest_length };
+        let links: Vec<Link> = if closed {
+            (0..n).map(|i| Link { a: i, b: (i + 1) % n, law }).collect()
+        } else {
+            (1..n).map(|i| Link { a: i - 1, b: i, law }).collect()
+        };
+        let anchors = if closed { Vec::new() } else { vec![Anchor { node: 0, law }, Anchor { node: n - 1, law }] };
+        self.network = Network::new(n, p.node_mass, p.gravity, vec![false; n], links, anchors);
+        self.initial = if closed {
+            let radius = p.radius.unwrap_or(rest_length / (2.0 * crate::math::sin(PI / n as f64)));
+            InitialShape::Circle { center: p.center, radius }
+        } else {
+            let a = p.initial_a;
+            let b = p.initial_b.unwrap_or([a[0] + n_segments as f64 * rest_length, a[1], a[2]]);
+            InitialShape::Line { a, b }
+        };
+        (self.sig.inputs, self.sig.outputs) = if closed {
             (Vec::new(), Vec::new())
         } else {
             (
@@ -115,29 +189,69 @@ impl Cable {
                 vec![PortSpec::new("ForceA", 3), PortSpec::new("ForceB", 3)],
             )
         };
-        Ok(Cable {
-            sig: Signature {
-                name: cfg.name.clone(),
-                states: vec![PortSpec::new("Nodes", NODE_STATES * n_nodes)],
-                inputs,
-                outputs,
-            },
-            n_nodes,
-            closed,
-            law,
-            network,
-            initial,
-        })
+        self.sig.states = vec![PortSpec::new("Nodes", NODE_STATES * n)];
+        self.law = law;
+        self
     }
 
-    pub fn n_nodes(&self) -> usize {
-        self.n_nodes
+    /// From a `<Lib SimObject="Cable">` element: the XML names of the parameters.
+    pub fn from_config(cfg: &ObjectConfig) -> Result<Self, Vec<InputError>> {
+        let mut r = ParamReader::new(cfg);
+        let closed = r.bool_or("Closed", false);
+        let n_nodes = r.usize_required("Nodes", 1);
+        let mut c = Cable::new(&cfg.name, n_nodes)
+            .closed(closed)
+            .stiffness(r.f64_required("Stiffness"))
+            .damping(r.f64_or("Damping", 0.0));
+        c = match (r.f64_opt("SegmentLength"), r.f64_opt("Length")) {
+            (Some(s), None) => c.segment_length(s),
+            (None, Some(l)) => c.length(l),
+            (Some(_), Some(_)) => {
+                r.error(cfg.span, "give either 'SegmentLength' or 'Length', not both");
+                c
+            }
+            (None, None) => {
+                let given = |n: &str| cfg.params.iter().any(|a| a.name == n);
+                if !given("SegmentLength") && !given("Length") {
+                    r.error(cfg.span, "missing required parameter 'SegmentLength' (or 'Length')");
+                }
+                c.segment_length(0.0)
+            }
+        };
+        c = c.node_mass(r.f64_required("NodeMass")).gravity(r.f64_or("Gravity", STANDARD_GRAVITY));
+        if closed {
+            let center = to3(&r.vec_or("Center", &[0.0; 3]));
+            if let Some(radius) = r.f64_opt("Radius") {
+                c = c.initial_circle(center, radius);
+            } else {
+                c.p.center = center;
+                c = c.rebuild();
+            }
+        } else {
+            let a = to3(&r.vec_or("InitialA", &[0.0; 3]));
+            c.p.initial_a = a;
+            let b = r.vec_or("InitialB", &[f64::NAN; 3]);
+            c.p.initial_b = (!b[0].is_nan()).then(|| to3(&b));
+            c = c.rebuild();
+        }
+        r.check(&c);
+        r.finish(false)?;
+        Ok(c)
     }
+
+    /// The number of free nodes.
+    pub fn n_nodes(&self) -> usize {
+        self.network_nodes()
+    }
+    fn network_nodes(&self) -> usize {
+        self.sig.states[0].width / NODE_STATES
+    }
+    /// Whether the cable is a ring.
     pub fn is_closed(&self) -> bool {
-        self.closed
+        self.p.closed
     }
     /// Rest length of one segment.
-    pub fn segment_length(&self) -> f64 {
+    pub fn segment_length_value(&self) -> f64 {
         self.law.rest_length
     }
 }
@@ -154,9 +268,29 @@ impl SimObject for Cable {
         Self::TYPE_NAME
     }
 
+    fn check(&self) -> Vec<ParamError> {
+        let p = &self.p;
+        let mut e = Vec::new();
+        let min = if p.closed { 3 } else { 1 };
+        if p.n_nodes < min {
+            let what = if p.closed { "a closed cable needs" } else { "a cable needs" };
+            e.push(ParamError::new("Nodes", format!("{what} 'Nodes' ≥ {min}, got {}", p.n_nodes)));
+        }
+        self.law.check(&mut e);
+        match p.rest {
+            RestLength::Segment(l) => ParamError::non_negative(&mut e, "SegmentLength", l),
+            RestLength::Total(l) => ParamError::non_negative(&mut e, "Length", l),
+        }
+        ParamError::positive(&mut e, "NodeMass", p.node_mass);
+        if let (true, Some(radius)) = (p.closed, p.radius) {
+            ParamError::non_negative(&mut e, "Radius", radius);
+        }
+        e
+    }
+
     fn default_initial_state(&self, _: usize, x0: &mut [f64]) -> bool {
         x0.fill(0.0);
-        let n = self.n_nodes;
+        let n = self.network_nodes();
         for (i, node) in x0.chunks_exact_mut(NODE_STATES).enumerate() {
             let p = match self.initial {
                 InitialShape::Line { a, b } => {
@@ -165,7 +299,11 @@ impl SimObject for Cable {
                 }
                 InitialShape::Circle { center, radius } => {
                     let theta = 2.0 * PI * i as f64 / n as f64;
-                    [center[0] + radius * theta.cos(), center[1] + radius * theta.sin(), center[2]]
+                    [
+                        center[0] + radius * crate::math::cos(theta),
+                        center[1] + radius * crate::math::sin(theta),
+                        center[2],
+                    ]
                 }
             };
             node[..3].copy_from_slice(&p);
@@ -227,7 +365,7 @@ mod tests {
     use crate::objects::Inputs;
 
     fn cable(params: &[(&str, &str)]) -> Cable {
-        Cable::build(&object_config(Cable::TYPE_NAME, "C", params)).unwrap()
+        Cable::from_config(&object_config(Cable::TYPE_NAME, "C", params)).unwrap()
     }
 
     /// Random positions around the default line (so segment lengths vary around the rest
@@ -462,7 +600,7 @@ mod tests {
 
     #[test]
     fn parameter_errors() {
-        let errs = |p: &[(&str, &str)]| Cable::build(&object_config(Cable::TYPE_NAME, "C", p)).unwrap_err();
+        let errs = |p: &[(&str, &str)]| Cable::from_config(&object_config(Cable::TYPE_NAME, "C", p)).unwrap_err();
         let e = errs(&[("Stiffness", "1"), ("NodeMass", "1")]);
         assert!(e.iter().any(|e| e.message.contains("missing required parameter 'Nodes'")));
         assert!(e.iter().any(|e| e.message.contains("'SegmentLength' (or 'Length')")));

@@ -11,13 +11,20 @@
 //! value (an `<InitialCondition>` must give it); `Vel` starts at rest.
 
 use super::params::ParamReader;
-use super::{Analytical, Eval, PortSpec, Signature, SimObject};
+use super::{Analytical, Eval, ParamError, PortSpec, Signature, SimObject};
 use crate::config::{InputError, ObjectConfig};
 use crate::linalg::CsrPattern;
 
 /// Standard gravity, m/s² (the default `Gravity` of every built-in object).
 pub const STANDARD_GRAVITY: f64 = 9.81;
 
+/// A point mass (see the module documentation).
+///
+/// ```
+/// use fhsim::objects::mass::Mass;
+/// let m = Mass::new("M1").mass(10.0);
+/// assert_eq!(m.mass_value(), 10.0);
+/// ```
 #[derive(Clone, Debug)]
 pub struct Mass {
     sig: Signature,
@@ -26,31 +33,51 @@ pub struct Mass {
 }
 
 impl Mass {
+    /// The `SimObject` name in the input file.
     pub const TYPE_NAME: &'static str = "Body/Mass";
 
-    pub fn build(cfg: &ObjectConfig) -> Result<Self, Vec<InputError>> {
-        let mut r = ParamReader::new(cfg);
-        let mass = r.f64_required("Mass");
-        let mass = r.positive("Mass", mass);
-        let gravity = r.f64_or("Gravity", STANDARD_GRAVITY);
-        r.finish(false)?;
-        Ok(Mass {
+    /// A mass of 1 kg under standard gravity; set the parameters with the methods below.
+    pub fn new(name: impl Into<String>) -> Self {
+        Mass {
             sig: Signature {
-                name: cfg.name.clone(),
+                name: name.into(),
                 states: vec![PortSpec::new("Pos", 3), PortSpec::new("Vel", 3)],
                 inputs: vec![PortSpec::new("Force", 3)],
                 outputs: vec![PortSpec::new("Pos", 3), PortSpec::new("Vel", 3)],
             },
-            mass,
-            gravity,
-        })
+            mass: 1.0,
+            gravity: STANDARD_GRAVITY,
+        }
     }
 
-    pub fn mass(&self) -> f64 {
+    /// `Mass`, kg (> 0).
+    pub fn mass(mut self, mass: f64) -> Self {
+        self.mass = mass;
+        self
+    }
+
+    /// `Gravity`, m/s² along +z (down).
+    pub fn gravity(mut self, gravity: f64) -> Self {
+        self.gravity = gravity;
+        self
+    }
+
+    /// From a `<Lib SimObject="Body/Mass">` element: the XML names of the parameters.
+    pub fn from_config(cfg: &ObjectConfig) -> Result<Self, Vec<InputError>> {
+        let mut r = ParamReader::new(cfg);
+        let m = Mass::new(&cfg.name).mass(r.f64_required("Mass")).gravity(r.f64_or("Gravity", STANDARD_GRAVITY));
+        r.check(&m);
+        r.finish(false)?;
+        Ok(m)
+    }
+
+    /// The mass, kg.
+    pub fn mass_value(&self) -> f64 {
         self.mass
     }
 
-    pub fn gravity(&self) -> f64 {
+    /// The gravity, m/s².
+    pub fn gravity_value(&self) -> f64 {
         self.gravity
     }
 
@@ -66,6 +93,13 @@ impl SimObject for Mass {
     }
     fn type_name(&self) -> &'static str {
         Self::TYPE_NAME
+    }
+
+    fn check(&self) -> Vec<ParamError> {
+        let mut e = Vec::new();
+        ParamError::positive(&mut e, "Mass", self.mass);
+        ParamError::finite(&mut e, "Gravity", [self.gravity]);
+        e
     }
 
     fn default_initial_state(&self, group: usize, x0: &mut [f64]) -> bool {
@@ -128,7 +162,7 @@ mod tests {
     use crate::objects::Inputs;
 
     fn mass(params: &[(&str, &str)]) -> Mass {
-        Mass::build(&object_config(Mass::TYPE_NAME, "M1", params)).unwrap()
+        Mass::from_config(&object_config(Mass::TYPE_NAME, "M1", params)).unwrap()
     }
 
     #[test]
@@ -142,7 +176,7 @@ mod tests {
         let mut y = [0.0; 3];
         m.output(1, &Eval { t: 0.0, x: &x, u: Inputs::new(&force, &[0, 3]) }, &mut y);
         assert_eq!(y, [-0.5, 0.25, 2.0]);
-        assert_eq!(mass(&[("Mass", "1")]).gravity(), STANDARD_GRAVITY);
+        assert_eq!(mass(&[("Mass", "1")]).gravity_value(), STANDARD_GRAVITY);
     }
 
     #[test]
@@ -169,7 +203,7 @@ mod tests {
 
     #[test]
     fn bad_parameters_are_reported() {
-        let errs = |p: &[(&str, &str)]| Mass::build(&object_config(Mass::TYPE_NAME, "M1", p)).unwrap_err();
+        let errs = |p: &[(&str, &str)]| Mass::from_config(&object_config(Mass::TYPE_NAME, "M1", p)).unwrap_err();
         assert!(errs(&[])[0].message.contains("missing required parameter 'Mass'"));
         assert!(errs(&[("Mass", "-1")])[0].message.contains("must be > 0"));
         assert!(errs(&[("Mass", "x")])[0].message.contains("not a finite number"));

@@ -15,19 +15,24 @@ mod lumped;
 pub mod mass;
 pub mod net_panel;
 pub mod params;
+pub mod registry;
 pub mod spring;
 pub mod testing;
 
 use crate::linalg::CsrPattern;
+pub use registry::Registry;
 
 /// A named state group or port and its width.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct PortSpec {
+    /// The name (`Pos`, `Force`, …).
     pub name: String,
+    /// The number of scalar values.
     pub width: usize,
 }
 
 impl PortSpec {
+    /// A group or port `name` of `width` values.
     pub fn new(name: impl Into<String>, width: usize) -> Self {
         PortSpec { name: name.into(), width }
     }
@@ -37,9 +42,13 @@ impl PortSpec {
 /// and hand it out through [`SimObject::signature`]; the accessors read it.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct Signature {
+    /// The instance name (`Name="M1"`).
     pub name: String,
+    /// The state groups, laid out consecutively in this order.
     pub states: Vec<PortSpec>,
+    /// The input ports, in port order.
     pub inputs: Vec<PortSpec>,
+    /// The output ports, in port order.
     pub outputs: Vec<PortSpec>,
 }
 
@@ -56,13 +65,16 @@ impl<'a> Inputs<'a> {
         debug_assert_eq!(*offsets.last().unwrap_or(&0), values.len());
         Inputs { values, offsets }
     }
+    /// The inputs of an object without input ports.
     pub fn none() -> Inputs<'static> {
         Inputs { values: &[], offsets: &[0] }
     }
+    /// The values of input port `i`.
     #[inline]
     pub fn port(&self, i: usize) -> &'a [f64] {
         &self.values[self.offsets[i]..self.offsets[i + 1]]
     }
+    /// All input values, concatenated.
     pub fn all(&self) -> &'a [f64] {
         self.values
     }
@@ -71,9 +83,11 @@ impl<'a> Inputs<'a> {
 /// Everything an object's functions are evaluated at.
 #[derive(Clone, Copy, Debug)]
 pub struct Eval<'a> {
+    /// The time t.
     pub t: f64,
     /// The object's own states (empty for a stateless object).
     pub x: &'a [f64],
+    /// The object's input values u.
     pub u: Inputs<'a>,
 }
 
@@ -91,8 +105,46 @@ pub struct Analytical {
 }
 
 impl Analytical {
+    /// Every derivative analytical.
     pub const ALL: Analytical = Analytical { jac_x: true, jac_u: true, out_jac_x: true, out_jac_u: true };
+    /// No analytical derivative: all are filled by finite differences.
     pub const NONE: Analytical = Analytical { jac_x: false, jac_u: false, out_jac_x: false, out_jac_u: false };
+}
+
+/// A parameter value an object rejects: [`SimObject::check`] returns these. The XML path
+/// reports each at the attribute `param` (the parameter's XML name); a model built in code
+/// reports it with the object's name.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ParamError {
+    /// The parameter's name in the input file (`Mass`, `Stiffness`).
+    pub param: &'static str,
+    /// The whole message, e.g. `parameter 'Mass' must be > 0, got -1`.
+    pub message: String,
+}
+
+impl ParamError {
+    /// A message about `param`.
+    pub fn new(param: &'static str, message: impl Into<String>) -> Self {
+        ParamError { param, message: message.into() }
+    }
+    /// Adds an error unless `v > 0`.
+    pub fn positive(errors: &mut Vec<ParamError>, param: &'static str, v: f64) {
+        if !(v > 0.0 && v.is_finite()) {
+            errors.push(ParamError::new(param, format!("parameter '{param}' must be > 0, got {v}")));
+        }
+    }
+    /// Adds an error unless `v ≥ 0`.
+    pub fn non_negative(errors: &mut Vec<ParamError>, param: &'static str, v: f64) {
+        if !(v >= 0.0 && v.is_finite()) {
+            errors.push(ParamError::new(param, format!("parameter '{param}' must be ≥ 0, got {v}")));
+        }
+    }
+    /// Adds an error unless every value is finite.
+    pub fn finite(errors: &mut Vec<ParamError>, param: &'static str, values: impl IntoIterator<Item = f64>) {
+        if let Some(v) = values.into_iter().find(|v| !v.is_finite()) {
+            errors.push(ParamError::new(param, format!("parameter '{param}': {v} is not a finite number")));
+        }
+    }
 }
 
 /// A block of the model: states, ports, ODE, outputs and (optionally) their derivatives.
@@ -111,17 +163,27 @@ pub trait SimObject: Send {
     /// The type (`SimObject="Body/Mass"`).
     fn type_name(&self) -> &'static str;
 
+    /// The parameter values this object rejects (none by default). Called once when the
+    /// model is built, by the XML path and the typed builder alike: the one place a
+    /// parameter's valid range is written.
+    fn check(&self) -> Vec<ParamError> {
+        Vec::new()
+    }
+
     /// Named state groups, laid out consecutively in this order.
     fn states(&self) -> &[PortSpec] {
         &self.signature().states
     }
+    /// Input ports, in port order.
     fn inputs(&self) -> &[PortSpec] {
         &self.signature().inputs
     }
+    /// Output ports, in port order.
     fn outputs(&self) -> &[PortSpec] {
         &self.signature().outputs
     }
 
+    /// The number of states: the widths of the state groups summed.
     fn n_states(&self) -> usize {
         self.states().iter().map(|s| s.width).sum()
     }
@@ -149,6 +211,7 @@ pub trait SimObject: Send {
         self.n_states() == 0
     }
 
+    /// Which derivative value methods (`jac_x`, `jac_u`, …) are implemented (none by default).
     fn analytical(&self) -> Analytical {
         Analytical::NONE
     }
@@ -157,6 +220,7 @@ pub trait SimObject: Send {
     fn jac_x_pattern(&self) -> Option<CsrPattern> {
         None
     }
+    /// ∂f/∂x at `e`, one value per entry of [`SimObject::jac_x_pattern`].
     fn jac_x(&self, e: &Eval<'_>, values: &mut [f64]) {
         let _ = (e, values);
     }
@@ -166,6 +230,7 @@ pub trait SimObject: Send {
         let _ = input;
         None
     }
+    /// ∂f/∂u_input at `e`, one value per entry of [`SimObject::jac_u_pattern`].
     fn jac_u(&self, input: usize, e: &Eval<'_>, values: &mut [f64]) {
         let _ = (input, e, values);
     }
@@ -175,6 +240,7 @@ pub trait SimObject: Send {
         let _ = output;
         None
     }
+    /// ∂y_output/∂x at `e`, one value per entry of [`SimObject::out_jac_x_pattern`].
     fn out_jac_x(&self, output: usize, e: &Eval<'_>, values: &mut [f64]) {
         let _ = (output, e, values);
     }
@@ -184,6 +250,7 @@ pub trait SimObject: Send {
         let _ = (output, input);
         None
     }
+    /// ∂y_output/∂u_input at `e`, one value per entry of [`SimObject::out_jac_u_pattern`].
     fn out_jac_u(&self, output: usize, input: usize, e: &Eval<'_>, values: &mut [f64]) {
         let _ = (output, input, e, values);
     }
@@ -214,41 +281,5 @@ pub trait SimObject: Send {
     /// ∂(implicit part)/∂u_input in the pattern of [`SimObject::jac_u_pattern`].
     fn jac_u_implicit(&self, input: usize, e: &Eval<'_>, values: &mut [f64]) {
         self.jac_u(input, e, values)
-    }
-}
-
-/// The object libraries this build has (`LibName="…"`): all built-in objects are in `base`.
-pub const LIBRARIES: &[&str] = &["base"];
-
-/// The SimObject types this build knows, as written in `SimObject="…"`.
-pub const TYPES: &[&str] = &[
-    mass::Mass::TYPE_NAME,
-    spring::Spring::TYPE_NAME,
-    cable::Cable::TYPE_NAME,
-    net_panel::NetPanel::TYPE_NAME,
-    "Equations",
-];
-
-/// Build an object from its `<Lib>` element.
-pub fn build(cfg: &crate::config::ObjectConfig) -> Result<Box<dyn SimObject>, Vec<crate::config::InputError>> {
-    fn boxed<T: SimObject + 'static>(o: T) -> Box<dyn SimObject> {
-        Box::new(o)
-    }
-    if !LIBRARIES.contains(&cfg.lib_name.as_str()) {
-        return Err(vec![crate::config::InputError::new(
-            cfg.lib_name_span,
-            format!("unknown LibName '{}'; valid: {}", cfg.lib_name, LIBRARIES.join(", ")),
-        )]);
-    }
-    match cfg.sim_object.as_str() {
-        mass::Mass::TYPE_NAME => mass::Mass::build(cfg).map(boxed),
-        spring::Spring::TYPE_NAME => spring::Spring::build(cfg).map(boxed),
-        cable::Cable::TYPE_NAME => cable::Cable::build(cfg).map(boxed),
-        net_panel::NetPanel::TYPE_NAME => net_panel::NetPanel::build(cfg).map(boxed),
-        "Equations" => equations::Equations::build(cfg).map(boxed),
-        _ => Err(vec![crate::config::InputError::new(
-            cfg.sim_object_span,
-            format!("unknown SimObject '{}'; valid: {}", cfg.sim_object, TYPES.join(", ")),
-        )]),
     }
 }

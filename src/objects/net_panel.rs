@@ -23,10 +23,27 @@ use super::link::SpringLaw;
 use super::lumped::{Link, Network, NODE_STATES};
 use super::mass::STANDARD_GRAVITY;
 use super::params::ParamReader;
-use super::{Analytical, Eval, PortSpec, Signature, SimObject};
+use super::{Analytical, Eval, ParamError, PortSpec, Signature, SimObject};
 use crate::config::{InputError, ObjectConfig};
 use crate::linalg::CsrPattern;
 
+/// The parameters as given; the network is derived from them by `NetPanel::rebuild`.
+#[derive(Clone, Debug)]
+struct PanelParams {
+    stiffness: f64,
+    diagonal_stiffness: Option<f64>,
+    damping: f64,
+    node_mass: f64,
+    gravity: f64,
+}
+
+/// A net panel (see the module documentation).
+///
+/// ```
+/// use fhsim::objects::{net_panel::NetPanel, SimObject};
+/// let p = NetPanel::new("Net", 4, 5).stiffness(200.0).spacing(0.5).node_mass(0.1);
+/// assert_eq!(p.n_states(), 6 * 20);
+/// ```
 #[derive(Clone, Debug)]
 pub struct NetPanel {
     sig: Signature,
@@ -34,32 +51,76 @@ pub struct NetPanel {
     cols: usize,
     spacing: f64,
     origin: [f64; 3],
+    p: PanelParams,
     network: Network,
 }
 
 impl NetPanel {
+    /// The `SimObject` name in the input file.
     pub const TYPE_NAME: &'static str = "NetPanel";
 
-    pub fn build(cfg: &ObjectConfig) -> Result<Self, Vec<InputError>> {
-        let mut r = ParamReader::new(cfg);
-        let rows = r.usize_required("Rows", 2);
-        let cols = r.usize_required("Cols", 2);
-        let stiffness = r.f64_required("Stiffness");
-        let stiffness = r.non_negative("Stiffness", stiffness);
-        let diagonal_stiffness = r.f64_or("DiagonalStiffness", stiffness);
-        let diagonal_stiffness = r.non_negative("DiagonalStiffness", diagonal_stiffness);
-        let damping = r.f64_or("Damping", 0.0);
-        let damping = r.non_negative("Damping", damping);
-        let spacing = r.f64_required("Spacing");
-        let spacing = r.positive("Spacing", spacing);
-        let node_mass = r.f64_required("NodeMass");
-        let node_mass = r.positive("NodeMass", node_mass);
-        let gravity = r.f64_or("Gravity", STANDARD_GRAVITY);
-        let origin = r.vec_or("Origin", &[0.0; 3]);
-        r.finish(false)?;
+    /// A `rows`×`cols` panel (`Rows`, `Cols`, each ≥ 2) of spacing 1 m, stiffness 0 and
+    /// node mass 1 kg; set the parameters with the methods below.
+    pub fn new(name: impl Into<String>, rows: usize, cols: usize) -> Self {
+        let p = PanelParams {
+            stiffness: 0.0,
+            diagonal_stiffness: None,
+            damping: 0.0,
+            node_mass: 1.0,
+            gravity: STANDARD_GRAVITY,
+        };
+        let network = Network::new(0, 1.0, 0.0, Vec::new(), Vec::new(), Vec::new());
+        let sig = Signature { name: name.into(), ..Signature::default() };
+        NetPanel { sig, rows, cols, spacing: 1.0, origin: [0.0; 3], p, network }.rebuild()
+    }
 
-        let edge = SpringLaw { stiffness, damping, rest_length: spacing };
-        let diagonal = SpringLaw { stiffness: diagonal_stiffness, damping, rest_length: spacing * SQRT_2 };
+    /// `Stiffness` of the edge springs, N/m (≥ 0).
+    pub fn stiffness(mut self, k: f64) -> Self {
+        self.p.stiffness = k;
+        self.rebuild()
+    }
+    /// `DiagonalStiffness`, N/m (default: `Stiffness`).
+    pub fn diagonal_stiffness(mut self, k: f64) -> Self {
+        self.p.diagonal_stiffness = Some(k);
+        self.rebuild()
+    }
+    /// `Damping` of every link, N·s/m (≥ 0).
+    pub fn damping(mut self, c: f64) -> Self {
+        self.p.damping = c;
+        self.rebuild()
+    }
+    /// `Spacing`: the rest length of an edge, m (> 0).
+    pub fn spacing(mut self, s: f64) -> Self {
+        self.spacing = s;
+        self.rebuild()
+    }
+    /// `NodeMass`, kg (> 0).
+    pub fn node_mass(mut self, m: f64) -> Self {
+        self.p.node_mass = m;
+        self.rebuild()
+    }
+    /// `Gravity`, m/s² along +z.
+    pub fn gravity(mut self, g: f64) -> Self {
+        self.p.gravity = g;
+        self.rebuild()
+    }
+    /// `Origin`: where node (0, 0) starts.
+    pub fn origin(mut self, o: [f64; 3]) -> Self {
+        self.origin = o;
+        self
+    }
+
+    /// Derive the links and the network from the parameters.
+    fn rebuild(mut self) -> Self {
+        // At least 2×2 is built even when `check` will reject the size (never a panic first).
+        let (rows, cols) = (self.rows.max(2), self.cols.max(2));
+        let p = &self.p;
+        let edge = SpringLaw { stiffness: p.stiffness, damping: p.damping, rest_length: self.spacing };
+        let diagonal = SpringLaw {
+            stiffness: p.diagonal_stiffness.unwrap_or(p.stiffness),
+            damping: p.damping,
+            rest_length: self.spacing * SQRT_2,
+        };
         let node = |r: usize, c: usize| r * cols + c;
         let mut links = Vec::new();
         for r in 0..rows {
@@ -83,25 +144,37 @@ impl NetPanel {
         for (r, c) in [(0, 0), (0, cols - 1), (rows - 1, 0), (rows - 1, cols - 1)] {
             pinned[node(r, c)] = true;
         }
-        let network = Network::new(n_nodes, node_mass, gravity, pinned, links, Vec::new());
-        Ok(NetPanel {
-            sig: Signature {
-                name: cfg.name.clone(),
-                states: vec![PortSpec::new("Nodes", NODE_STATES * n_nodes)],
-                inputs: Vec::new(),
-                outputs: Vec::new(),
-            },
-            rows,
-            cols,
-            spacing,
-            origin: [origin[0], origin[1], origin[2]],
-            network,
-        })
+        self.network = Network::new(n_nodes, p.node_mass, p.gravity, pinned, links, Vec::new());
+        self.sig.states = vec![PortSpec::new("Nodes", NODE_STATES * n_nodes)];
+        self
     }
 
+    /// From a `<Lib SimObject="NetPanel">` element: the XML names of the parameters.
+    pub fn from_config(cfg: &ObjectConfig) -> Result<Self, Vec<InputError>> {
+        let mut r = ParamReader::new(cfg);
+        let rows = r.usize_required("Rows", 2);
+        let cols = r.usize_required("Cols", 2);
+        let mut p = NetPanel::new(&cfg.name, rows, cols).stiffness(r.f64_required("Stiffness"));
+        if let Some(k) = r.f64_opt("DiagonalStiffness") {
+            p = p.diagonal_stiffness(k);
+        }
+        let p = p
+            .damping(r.f64_or("Damping", 0.0))
+            .spacing(r.f64_required("Spacing"))
+            .node_mass(r.f64_required("NodeMass"))
+            .gravity(r.f64_or("Gravity", STANDARD_GRAVITY));
+        let o = r.vec_or("Origin", &[0.0; 3]);
+        let p = p.origin([o[0], o[1], o[2]]);
+        r.check(&p);
+        r.finish(false)?;
+        Ok(p)
+    }
+
+    /// `Rows`: the number of node rows, r = 0..Rows (along x).
     pub fn rows(&self) -> usize {
         self.rows
     }
+    /// `Cols`: the number of node columns, c = 0..Cols (along y).
     pub fn cols(&self) -> usize {
         self.cols
     }
@@ -117,6 +190,23 @@ impl SimObject for NetPanel {
     }
     fn type_name(&self) -> &'static str {
         Self::TYPE_NAME
+    }
+
+    fn check(&self) -> Vec<ParamError> {
+        let mut e = Vec::new();
+        for (param, v) in [("Rows", self.rows), ("Cols", self.cols)] {
+            if v < 2 {
+                e.push(ParamError::new(param, format!("parameter '{param}' must be ≥ 2, got {v}")));
+            }
+        }
+        ParamError::non_negative(&mut e, "Stiffness", self.p.stiffness);
+        if let Some(k) = self.p.diagonal_stiffness {
+            ParamError::non_negative(&mut e, "DiagonalStiffness", k);
+        }
+        ParamError::non_negative(&mut e, "Damping", self.p.damping);
+        ParamError::positive(&mut e, "Spacing", self.spacing);
+        ParamError::positive(&mut e, "NodeMass", self.p.node_mass);
+        e
     }
 
     fn default_initial_state(&self, _: usize, x0: &mut [f64]) -> bool {
@@ -155,7 +245,7 @@ mod tests {
     use crate::objects::Inputs;
 
     fn panel(params: &[(&str, &str)]) -> NetPanel {
-        NetPanel::build(&object_config(NetPanel::TYPE_NAME, "N", params)).unwrap()
+        NetPanel::from_config(&object_config(NetPanel::TYPE_NAME, "N", params)).unwrap()
     }
 
     fn random_state(p: &NetPanel, rng: &mut TestRng) -> Vec<f64> {
@@ -259,7 +349,7 @@ mod tests {
             "N",
             &[("Rows", "1"), ("Stiffness", "1"), ("Spacing", "0"), ("NodeMass", "1")],
         );
-        let e = NetPanel::build(&cfg).unwrap_err();
+        let e = NetPanel::from_config(&cfg).unwrap_err();
         let msgs: Vec<_> = e.iter().map(|e| e.message.as_str()).collect();
         assert!(msgs[0].contains("'Rows': '1' is not a whole number ≥ 2"), "{msgs:?}");
         assert!(msgs[1].contains("missing required parameter 'Cols'"), "{msgs:?}");

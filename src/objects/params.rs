@@ -1,6 +1,7 @@
 //! Reading an object's parameters from its `<Lib>` attributes, with errors that name the
 //! object, the attribute and its position, and that list the valid names.
 
+use super::SimObject;
 use crate::config::{Attr, InputError, ObjectConfig, Span};
 
 /// Hands out an object's attributes by name and, at [`ParamReader::finish`], rejects any it
@@ -8,14 +9,18 @@ use crate::config::{Attr, InputError, ObjectConfig, Span};
 pub struct ParamReader<'a> {
     cfg: &'a ObjectConfig,
     asked: Vec<&'static str>,
+    /// Parameters whose text could not be read (their range is then not checked again).
+    unreadable: Vec<&'static str>,
     errors: Vec<InputError>,
 }
 
 impl<'a> ParamReader<'a> {
+    /// A reader over `cfg`'s attributes, none asked for yet.
     pub fn new(cfg: &'a ObjectConfig) -> Self {
-        ParamReader { cfg, asked: Vec::new(), errors: Vec::new() }
+        ParamReader { cfg, asked: Vec::new(), unreadable: Vec::new(), errors: Vec::new() }
     }
 
+    /// The `<Lib>` element being read.
     pub fn object(&self) -> &'a ObjectConfig {
         self.cfg
     }
@@ -33,10 +38,12 @@ impl<'a> ParamReader<'a> {
         ));
     }
 
+    /// A finite number, or `default` when the attribute is absent.
     pub fn f64_or(&mut self, name: &'static str, default: f64) -> f64 {
         self.f64_opt(name).unwrap_or(default)
     }
 
+    /// A finite number that must be given (an error and 0 otherwise).
     pub fn f64_required(&mut self, name: &'static str) -> f64 {
         match self.f64_opt(name) {
             Some(v) => v,
@@ -45,17 +52,20 @@ impl<'a> ParamReader<'a> {
                 if !self.cfg.params.iter().any(|a| a.name == name) {
                     self.error(span, format!("missing required parameter '{name}'"));
                 }
+                self.unreadable.push(name);
                 0.0
             }
         }
     }
 
+    /// A finite number, or `None` when the attribute is absent or unreadable (an error then).
     pub fn f64_opt(&mut self, name: &'static str) -> Option<f64> {
         let a = self.attr(name)?;
         match a.value.trim().parse::<f64>() {
             Ok(v) if v.is_finite() => Some(v),
             _ => {
                 self.error(a.value_span, format!("parameter '{name}': '{}' is not a finite number", a.value));
+                self.unreadable.push(name);
                 None
             }
         }
@@ -66,22 +76,16 @@ impl<'a> ParamReader<'a> {
         self.cfg.params.iter().find(|a| a.name == name).map_or(self.cfg.span, |a| a.value_span)
     }
 
-    /// A positive number.
-    pub fn positive(&mut self, name: &'static str, v: f64) -> f64 {
-        if v <= 0.0 {
-            let span = self.value_span(name);
-            self.error(span, format!("parameter '{name}' must be > 0, got {v}"));
+    /// Report the object's [`SimObject::check`] errors, each at its parameter's value (at the
+    /// `<Lib` tag when the parameter is absent); a parameter whose text could not be read
+    /// has been reported already.
+    pub fn check(&mut self, object: &dyn SimObject) {
+        for e in object.check() {
+            if !self.unreadable.contains(&e.param) {
+                let span = self.value_span(e.param);
+                self.error(span, e.message);
+            }
         }
-        v
-    }
-
-    /// A number ≥ 0.
-    pub fn non_negative(&mut self, name: &'static str, v: f64) -> f64 {
-        if v < 0.0 {
-            let span = self.value_span(name);
-            self.error(span, format!("parameter '{name}' must be ≥ 0, got {v}"));
-        }
-        v
     }
 
     /// A whole number ≥ `min` that must be given (`min` is returned after an error).
@@ -90,22 +94,27 @@ impl<'a> ParamReader<'a> {
             self.asked.push(name);
             let span = self.cfg.span;
             self.error(span, format!("missing required parameter '{name}'"));
+            self.unreadable.push(name);
             return min;
         }
         self.usize_or(name, min, min)
     }
 
+    /// A whole number ≥ `min`, or `default` when absent or after an error.
     pub fn usize_or(&mut self, name: &'static str, default: usize, min: usize) -> usize {
         let Some(a) = self.attr(name) else { return default };
         match a.value.trim().parse::<usize>() {
             Ok(v) if v >= min => v,
             _ => {
                 self.error(a.value_span, format!("parameter '{name}': '{}' is not a whole number ≥ {min}", a.value));
+                self.unreadable.push(name);
                 default
             }
         }
     }
 
+    /// `true`/`1`/`yes` or `false`/`0`/`no` (any case), or `default` when absent or after an
+    /// error.
     pub fn bool_or(&mut self, name: &'static str, default: bool) -> bool {
         let Some(a) = self.attr(name) else { return default };
         match a.value.trim().to_ascii_lowercase().as_str() {
@@ -113,6 +122,7 @@ impl<'a> ParamReader<'a> {
             "false" | "0" | "no" => false,
             _ => {
                 self.error(a.value_span, format!("parameter '{name}': '{}' is not true or false", a.value));
+                self.unreadable.push(name);
                 default
             }
         }
@@ -129,6 +139,7 @@ impl<'a> ParamReader<'a> {
                     a.value_span,
                     format!("parameter '{name}': '{}' is not a list of {} numbers", a.value, default.len()),
                 );
+                self.unreadable.push(name);
                 default.to_vec()
             }
         }

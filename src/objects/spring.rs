@@ -12,7 +12,7 @@
 
 use super::link::{sub, SpringLaw};
 use super::params::ParamReader;
-use super::{Analytical, Eval, PortSpec, Signature, SimObject};
+use super::{Analytical, Eval, ParamError, PortSpec, Signature, SimObject};
 use crate::config::{InputError, ObjectConfig};
 use crate::linalg::CsrPattern;
 
@@ -22,6 +22,13 @@ const POS_B: usize = 1;
 const VEL_A: usize = 2;
 const VEL_B: usize = 3;
 
+/// A spring–damper between two points (see the module documentation).
+///
+/// ```
+/// use fhsim::objects::spring::Spring;
+/// let s = Spring::new("S1").stiffness(100.0).damping(2.0).rest_length(1.0);
+/// assert_eq!(s.stiffness_value(), 100.0);
+/// ```
 #[derive(Clone, Debug)]
 pub struct Spring {
     sig: Signature,
@@ -29,30 +36,60 @@ pub struct Spring {
 }
 
 impl Spring {
+    /// The `SimObject` name in the input file.
     pub const TYPE_NAME: &'static str = "Spring";
 
-    pub fn build(cfg: &ObjectConfig) -> Result<Self, Vec<InputError>> {
-        let mut r = ParamReader::new(cfg);
-        let law = read_law(&mut r);
-        r.finish(false)?;
-        Ok(Spring {
+    /// A spring of stiffness 0, no damping and rest length 0; set them with the methods below.
+    pub fn new(name: impl Into<String>) -> Self {
+        Spring {
             sig: Signature {
-                name: cfg.name.clone(),
+                name: name.into(),
                 states: Vec::new(),
                 inputs: ["PosA", "PosB", "VelA", "VelB"].iter().map(|&n| PortSpec::new(n, 3)).collect(),
                 outputs: vec![PortSpec::new("ForceA", 3), PortSpec::new("ForceB", 3)],
             },
-            law,
-        })
+            law: SpringLaw { stiffness: 0.0, damping: 0.0, rest_length: 0.0 },
+        }
     }
 
-    pub fn stiffness(&self) -> f64 {
+    /// `Stiffness`, N/m (≥ 0).
+    pub fn stiffness(mut self, k: f64) -> Self {
+        self.law.stiffness = k;
+        self
+    }
+    /// `Damping`, N·s/m (≥ 0).
+    pub fn damping(mut self, c: f64) -> Self {
+        self.law.damping = c;
+        self
+    }
+    /// `RestLength`, m (≥ 0).
+    pub fn rest_length(mut self, l0: f64) -> Self {
+        self.law.rest_length = l0;
+        self
+    }
+
+    /// From a `<Lib SimObject="Spring">` element: the XML names of the parameters.
+    pub fn from_config(cfg: &ObjectConfig) -> Result<Self, Vec<InputError>> {
+        let mut r = ParamReader::new(cfg);
+        let s = Spring::new(&cfg.name)
+            .stiffness(r.f64_required("Stiffness"))
+            .damping(r.f64_or("Damping", 0.0))
+            .rest_length(r.f64_or("RestLength", 0.0));
+        r.check(&s);
+        r.finish(false)?;
+        Ok(s)
+    }
+
+    /// The stiffness, N/m.
+    pub fn stiffness_value(&self) -> f64 {
         self.law.stiffness
     }
-    pub fn damping(&self) -> f64 {
+    /// The damping, N·s/m.
+    pub fn damping_value(&self) -> f64 {
         self.law.damping
     }
-    pub fn rest_length(&self) -> f64 {
+    /// The rest length, m.
+    pub fn rest_length_value(&self) -> f64 {
         self.law.rest_length
     }
 
@@ -75,15 +112,13 @@ impl Spring {
     }
 }
 
-/// `Stiffness` (required), `Damping` and `RestLength` (default 0), all ≥ 0.
-pub(crate) fn read_law(r: &mut ParamReader<'_>) -> SpringLaw {
-    let stiffness = r.f64_required("Stiffness");
-    let stiffness = r.non_negative("Stiffness", stiffness);
-    let damping = r.f64_or("Damping", 0.0);
-    let damping = r.non_negative("Damping", damping);
-    let rest_length = r.f64_or("RestLength", 0.0);
-    let rest_length = r.non_negative("RestLength", rest_length);
-    SpringLaw { stiffness, damping, rest_length }
+impl SpringLaw {
+    /// The errors of a law's parameters, under the XML names of `Spring`, `Cable` and
+    /// `NetPanel`.
+    pub(crate) fn check(&self, errors: &mut Vec<ParamError>) {
+        ParamError::non_negative(errors, "Stiffness", self.stiffness);
+        ParamError::non_negative(errors, "Damping", self.damping);
+    }
 }
 
 impl SimObject for Spring {
@@ -92,6 +127,13 @@ impl SimObject for Spring {
     }
     fn type_name(&self) -> &'static str {
         Self::TYPE_NAME
+    }
+
+    fn check(&self) -> Vec<ParamError> {
+        let mut e = Vec::new();
+        self.law.check(&mut e);
+        ParamError::non_negative(&mut e, "RestLength", self.law.rest_length);
+        e
     }
 
     fn ode(&self, _: &Eval<'_>, _: &mut [f64]) {}
@@ -154,7 +196,7 @@ mod tests {
     use crate::objects::Inputs;
 
     fn spring(params: &[(&str, &str)]) -> Spring {
-        Spring::build(&object_config(Spring::TYPE_NAME, "S", params)).unwrap()
+        Spring::from_config(&object_config(Spring::TYPE_NAME, "S", params)).unwrap()
     }
 
     fn forces(s: &Spring, u: &[f64]) -> ([f64; 3], [f64; 3]) {
@@ -230,7 +272,7 @@ mod tests {
     #[test]
     fn negative_parameters_are_rejected() {
         let cfg = object_config(Spring::TYPE_NAME, "S", &[("Stiffness", "-1"), ("Damping", "-2"), ("Mass", "1")]);
-        let e = Spring::build(&cfg).unwrap_err();
+        let e = Spring::from_config(&cfg).unwrap_err();
         assert_eq!(e.len(), 3, "{e:?}");
         assert!(e[0].message.contains("'Stiffness' must be ≥ 0"));
         assert!(e[1].message.contains("'Damping' must be ≥ 0"));

@@ -31,18 +31,32 @@ pub enum Derivative {
     /// ∂f/∂x.
     JacX,
     /// ∂f/∂u for one input port.
-    JacU { input: usize },
+    JacU {
+        /// The input port.
+        input: usize,
+    },
     /// ∂y/∂x for one output port.
-    OutJacX { output: usize },
+    OutJacX {
+        /// The output port.
+        output: usize,
+    },
     /// ∂y/∂u for one (output, input) pair.
-    OutJacU { output: usize, input: usize },
+    OutJacU {
+        /// The output port.
+        output: usize,
+        /// The input port.
+        input: usize,
+    },
 }
 
 /// One compared entry.
 #[derive(Clone, Debug, PartialEq)]
 pub struct EntryCheck {
+    /// The derivative the entry belongs to.
     pub derivative: Derivative,
+    /// The row (the component of f or of the output).
     pub row: usize,
+    /// The column, within the state vector or the input port.
     pub col: usize,
     /// The analytical value (0 outside the pattern).
     pub analytical: f64,
@@ -78,6 +92,7 @@ pub struct DerivativeReport {
 }
 
 impl DerivativeReport {
+    /// The largest error over the compared entries (0 when none was compared).
     pub fn worst_rel_error(&self) -> f64 {
         self.worst.as_ref().map_or(0.0, |w| w.rel_error)
     }
@@ -311,10 +326,12 @@ pub fn object_config(sim_object: &str, name: &str, params: &[(&str, &str)]) -> O
 pub struct TestRng(u64);
 
 impl TestRng {
+    /// A generator whose state starts at `seed`.
     pub fn new(seed: u64) -> Self {
         TestRng(seed)
     }
 
+    /// The next 64 random bits.
     pub fn next_u64(&mut self) -> u64 {
         self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
         let mut z = self.0;
@@ -401,11 +418,14 @@ mod tests {
             &[("Nodes", "3"), ("Stiffness", "1"), ("SegmentLength", "1"), ("NodeMass", "1")],
             &[("Rows", "3"), ("Cols", "3"), ("Stiffness", "1"), ("Spacing", "1"), ("NodeMass", "1")],
         ];
-        for (ty, p) in crate::objects::TYPES.iter().zip(params) {
-            let obj = crate::objects::build(&object_config(ty, "X", p)).unwrap();
+        let registry = crate::objects::Registry::builtin();
+        let types: Vec<&str> = registry.types("base").collect();
+        assert_eq!(types, ["Body/Mass", "Spring", "Cable", "NetPanel", "Equations"]);
+        for (ty, p) in types.iter().zip(params) {
+            let obj = registry.build(&object_config(ty, "X", p)).unwrap();
             assert_eq!((obj.type_name(), obj.name()), (*ty, "X"));
         }
-        let e = crate::objects::build(&object_config("Body/Rigid", "X", &[])).err().unwrap();
+        let e = registry.build(&object_config("Body/Rigid", "X", &[])).err().unwrap();
         assert!(e[0].message.contains("unknown SimObject 'Body/Rigid'; valid: Body/Mass, Spring, Cable, NetPanel"));
     }
 

@@ -1,7 +1,7 @@
 //! CSV output: `Time,` then one column per observed state; numbers printed with the
 //! shortest representation that reads back to the same f64.
 
-use super::{ObserveError, Observer};
+use super::{ObserveError, Observer, StateView};
 use std::io::Write;
 
 /// Shortest round-trip text of `v`: plain for moderate magnitudes, exponent form otherwise.
@@ -14,41 +14,49 @@ pub fn format_f64(v: f64) -> String {
     }
 }
 
+/// Writes `Time,` and the chosen states' names, then one line per output time.
 pub struct CsvObserver<W: Write> {
     name: String,
     out: W,
-    columns: Vec<usize>,
-    header: Vec<String>,
+    columns: Option<Vec<usize>>,
     line: String,
 }
 
 impl<W: Write> CsvObserver<W> {
-    /// `columns`: the state indices written, `names`: all state names.
-    pub fn new(name: impl Into<String>, out: W, columns: Vec<usize>, names: &[String]) -> Self {
-        let header = columns.iter().map(|&i| names[i].clone()).collect();
-        CsvObserver { name: name.into(), out, columns, header, line: String::new() }
+    /// `name` names the observer in errors (the file it writes); `columns` are the state
+    /// indices written, in this order (`None`: all states).
+    pub fn new(name: impl Into<String>, out: W, columns: Option<Vec<usize>>) -> Self {
+        CsvObserver { name: name.into(), out, columns, line: String::new() }
     }
 
     fn err(&self, e: std::io::Error) -> ObserveError {
         ObserveError { name: self.name.clone(), source: e }
     }
+
+    /// The writer back, after [`Observer::finish`].
+    pub fn into_inner(self) -> W {
+        self.out
+    }
 }
 
 impl<W: Write> Observer for CsvObserver<W> {
-    fn name(&self) -> &str {
-        &self.name
-    }
-
-    fn on_start(&mut self) -> Result<(), ObserveError> {
-        let line = format!("Time,{}\n", self.header.join(","));
+    fn start(&mut self, names: &[String]) -> Result<(), ObserveError> {
+        let columns = self.columns.get_or_insert_with(|| (0..names.len()).collect());
+        let mut line = String::from("Time");
+        for &i in columns.iter() {
+            line.push(',');
+            line.push_str(&names[i]);
+        }
+        line.push('\n');
         self.out.write_all(line.as_bytes()).map_err(|e| self.err(e))
     }
 
-    fn on_output(&mut self, t: f64, x: &[f64]) -> Result<(), ObserveError> {
+    fn observe(&mut self, t: f64, view: &StateView<'_>) -> Result<(), ObserveError> {
         use std::fmt::Write as _;
+        let x = view.values();
         self.line.clear();
         self.line.push_str(&format_f64(t));
-        for &i in &self.columns {
+        for &i in self.columns.as_deref().unwrap_or_default() {
             self.line.push(',');
             let _ = write!(self.line, "{}", format_f64(x[i]));
         }
@@ -57,7 +65,7 @@ impl<W: Write> Observer for CsvObserver<W> {
         r.map_err(|e| self.err(e))
     }
 
-    fn on_finish(&mut self) -> Result<(), ObserveError> {
+    fn finish(&mut self) -> Result<(), ObserveError> {
         let r = self.out.flush();
         r.map_err(|e| self.err(e))
     }
@@ -82,10 +90,10 @@ mod tests {
         let names = vec!["M.Pos[0]".to_string(), "M.Pos[1]".to_string()];
         let mut buf = Vec::new();
         {
-            let mut o = CsvObserver::new("csv", &mut buf, vec![1], &names);
-            o.on_start().unwrap();
-            o.on_output(0.5, &[1.0, 2.0]).unwrap();
-            o.on_finish().unwrap();
+            let mut o = CsvObserver::new("csv", &mut buf, Some(vec![1]));
+            o.start(&names).unwrap();
+            o.observe(0.5, &StateView::new(&names, &[1.0, 2.0])).unwrap();
+            o.finish().unwrap();
         }
         assert_eq!(String::from_utf8(buf).unwrap(), "Time,M.Pos[1]\n0.5,2\n");
     }

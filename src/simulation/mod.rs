@@ -1,223 +1,376 @@
-//! From a validated configuration to a runnable simulation: build the objects, assemble the
-//! model, choose the linear solver, construct the integrator. The one place that maps
-//! configuration terms onto the layers below (which never see XML).
+//! A runnable simulation: the model, its integrator and the run loop that calls the
+//! observers. One way in, whether the model comes from an FhSim XML file
+//! ([`Simulation::from_xml_str`]) or is built in code ([`ModelBuilder`] and
+//! [`SimulationBuilder`]); the XML path is a thin layer that maps the file's names onto the
+//! same typed values.
+//!
+//! ```
+//! use fhsim::prelude::*;
+//!
+//! let xml = r#"<Contents>
+//!   <OBJECTS>
+//!     <Lib LibName="base" SimObject="Equations" Name="decay">
+//!       <State Name="y" Initial="1" Rate="-y"/>
+//!     </Lib>
+//!   </OBJECTS>
+//!   <SIMULATION>
+//!     <Timing TStart="0" TEnd="1"/>
+//!     <Integrator Method="BDF"><Tolerances RelTol="1e-8" AbsTol="1e-10"/></Integrator>
+//!   </SIMULATION>
+//! </Contents>"#;
+//! let mut sim = Simulation::from_xml_str(xml)?;
+//! let mut rec = Recorder::new();
+//! sim.run(&mut rec)?;
+//! let y = sim.state_by_name("decay.y").unwrap();
+//! assert!((y - (-1.0f64).exp()).abs() < 1e-6);
+//! assert_eq!(rec.times().len(), 101); // no observer in the file: 101 output times
+//! # Ok::<(), fhsim::Error>(())
+//! ```
 
+mod build;
+mod builder;
+mod error;
 mod sundials;
 
-use crate::config::{
-    Backend, InputError, JacobianPolicy, LinearSolverType, Method, NonlinearSolverKind, Ordering, SimConfig, Span,
-    Warning,
+pub use build::build_model;
+pub use builder::{
+    BackwardEuler, Bdf, Connection, EngineSolver, LinearSolver, MethodOptions, ModelBuilder, RungeKutta,
+    SimulationBuilder,
 };
-use crate::integrate::backward_euler::{BackwardEuler, BackwardEulerOptions};
-use crate::integrate::Integrator;
-use crate::linalg::factory::{build_engine_solver, BuildError, SolverChoice, SparseOrderingChoice};
-use crate::model::{Model, ModelSpec};
-use crate::objects;
+pub use error::{Error, InputErrors, RunError};
+
+use crate::config::{self, SimConfig, StateSelection, Warning};
+use crate::integrate::{IntegrationError, Integrator, IntegratorStats, StopFlag};
+use crate::model::Model;
+use crate::objects::Registry;
+use crate::observe::{merge_times, Observer, StateView};
 use serde::Serialize;
+
+/// `MaxSteps` when the input gives none: steps between two output times (CVODE's `mxstep`
+/// counts the same way). SUNDIALS' own default, 500, stops a default Robertson or Van der Pol
+/// run long before its end; a limit is still there so that a run that stalls ends.
+pub const DEFAULT_MAX_STEPS: u64 = 100_000;
 
 /// What was resolved at setup: the configuration keys of the run statistics.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct RunInfo {
+    /// `<Integrator Method>`, as written (`BDF`, `BackwardEuler_i`).
     pub method: String,
+    /// `engine` or `sundials`.
     pub backend: String,
+    /// How the Jacobian is stored (`dense`, `band`, `sparse`, `none`).
     pub jacobian_type: String,
+    /// The linear solver used.
     pub linear_solver: String,
+    /// The rule of the FhSim 3.1 manual's `auto` table that chose the solver.
     pub auto_rule: Option<u8>,
+    /// Why `auto` chose it.
     pub auto_reason: Option<String>,
+    /// The SPGMR preconditioner.
     pub preconditioner: Option<String>,
+    /// The number of states.
     pub n_states: usize,
+    /// Structural non-zeros of the Jacobian.
     pub jacobian_nnz: usize,
+    /// The Jacobian's upper bandwidth (after reordering, where the solver reorders).
     pub bandwidth_upper: usize,
+    /// The Jacobian's lower bandwidth.
     pub bandwidth_lower: usize,
+    /// Connected components of the coupling graph.
     pub n_components: usize,
+    /// The state names, in state order.
     pub state_names: Vec<String>,
     /// DIRK, ARK, ERK: the Butcher table(s) in ARKODE's names.
     pub butcher_table: Option<String>,
+    /// The warnings, as `LINE:COL: message`.
     pub warnings: Vec<String>,
 }
 
+/// The end of a successful run.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunOutcome {
+    /// The time reached (`TEnd`).
+    pub t_final: f64,
+    /// The state there.
+    pub final_state: Vec<f64>,
+    /// The integrator's counters.
+    pub stats: IntegratorStats,
+}
+
+/// One `<Observer>` of the input, resolved: the states it writes and its output times.
+#[derive(Clone, Debug, PartialEq)]
+pub struct OutputSpec {
+    /// The index of the `<Observer>` in the input file.
+    pub observer: usize,
+    /// The state indices it writes, in its order.
+    pub columns: Vec<usize>,
+    /// Its output times within [TStart, TEnd], sorted.
+    pub times: Vec<f64>,
+}
+
+/// A model with its integrator, ready to run.
 pub struct Simulation {
-    pub model: Model,
-    pub integrator: Box<dyn Integrator>,
-    pub info: RunInfo,
-    pub t0: f64,
-    pub t_end: f64,
-    pub warnings: Vec<Warning>,
+    model: Model,
+    integrator: Box<dyn Integrator>,
+    info: RunInfo,
+    config: SimConfig,
+    warnings: Vec<Warning>,
+    outputs: Vec<OutputSpec>,
+    output_times: Vec<f64>,
+    /// The time of `x`, and whether the simulation has moved from its start.
+    t: f64,
+    x: Vec<f64>,
+    moved: bool,
 }
 
 impl std::fmt::Debug for Simulation {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Simulation").field("info", &self.info).finish()
+        f.debug_struct("Simulation").field("info", &self.info).field("t", &self.t).finish()
     }
 }
 
-/// Build the model alone (objects + wiring + Jacobian plans).
-pub fn build_model(cfg: &SimConfig, policy: JacobianPolicy) -> Result<Model, Vec<InputError>> {
-    let mut errors = Vec::new();
-    let mut objs = Vec::new();
-    for o in &cfg.objects {
-        match objects::build(o) {
-            Ok(obj) => objs.push(obj),
-            Err(mut e) => errors.append(&mut e),
-        }
-    }
-    if !errors.is_empty() {
-        errors.sort_by_key(|e| e.span);
-        return Err(errors);
-    }
-    let spec = ModelSpec { config: cfg, object_spans: cfg.objects.iter().map(|o| o.span).collect(), policy };
-    Model::assemble(objs, &spec).map_err(|mut e| {
-        e.sort_by_key(|e| e.span);
-        e
-    })
-}
-
-pub(crate) fn not_supported(span: Span, what: impl AsRef<str>) -> Vec<InputError> {
-    vec![InputError::new(span, format!("{} is not supported yet", what.as_ref()))]
-}
-
-fn engine_choice(cfg: &SimConfig) -> SolverChoice {
-    let ls = &cfg.integrator.linear_solver;
-    match ls.ty.unwrap_or(LinearSolverType::Auto) {
-        LinearSolverType::Auto => SolverChoice::Auto,
-        LinearSolverType::Dense => SolverChoice::Dense,
-        LinearSolverType::Band => SolverChoice::Band { lower: ls.band_lower, upper: ls.band_upper },
-        LinearSolverType::Sparse => SolverChoice::Sparse {
-            ordering: match ls.ordering.unwrap_or_default() {
-                Ordering::NestedDissection => SparseOrderingChoice::NestedDissection,
-                Ordering::Colamd => SparseOrderingChoice::Colamd,
-                Ordering::Natural => SparseOrderingChoice::Natural,
-            },
-        },
-        LinearSolverType::Iterative => SolverChoice::Iterative {
-            max_iter: ls.max_iter,
-            tol: ls.tol,
-            fill_factor: ls.fill_factor,
-            drop_tol: ls.drop_tol,
-        },
-        LinearSolverType::IterativeGmres | LinearSolverType::Spgmr => SolverChoice::IterativeGmres {
-            max_iter: ls.max_iter,
-            tol: ls.tol,
-            restart: ls.restart,
-            fill_factor: ls.fill_factor,
-            drop_tol: ls.drop_tol,
-        },
-        LinearSolverType::BlockTridiagonal => SolverChoice::BlockTridiagonal,
-        LinearSolverType::NearTridiagonal => SolverChoice::NearTridiagonal,
-        LinearSolverType::Component => SolverChoice::Component,
-    }
+/// 101 evenly spaced times from `t0` to `t1`: the output times of an observer without
+/// `TOutput`, and of a file without observers.
+pub fn default_output_times(t0: f64, t1: f64) -> Vec<f64> {
+    (0..=100).map(|k| if k == 100 { t1 } else { t0 + (t1 - t0) * k as f64 / 100.0 }).collect()
 }
 
 impl Simulation {
-    pub fn new(cfg: &SimConfig) -> Result<Simulation, Vec<InputError>> {
-        let ic = &cfg.integrator;
-        let backend = ic.method.backend();
-        // The Engine ignores <Jacobian Policy> (the config has already warned): analytical
-        // where objects supply it, differences elsewhere.
-        let policy = match backend {
-            Backend::Engine => JacobianPolicy::Auto,
-            Backend::Sundials => ic.jacobian.policy,
-        };
-        let mut model = build_model(cfg, policy)?;
-        if let Some(v) = &ic.diagnostics.jacobian_verify {
-            model.enable_jacobian_verify(v.tol, ic.diagnostics.once);
-        }
+    /// Build from a validated configuration with the built-in objects.
+    pub fn new(cfg: &SimConfig) -> Result<Simulation, InputErrors> {
+        Simulation::with_registry(cfg, &Registry::builtin())
+    }
 
-        // Everything is valid: now what is not built yet.
-        let integrator: Box<dyn Integrator>;
-        let mut info = RunInfo {
-            method: ic.method.keyword().to_string(),
-            backend: match backend {
-                Backend::Engine => "engine",
-                Backend::Sundials => "sundials",
-            }
-            .into(),
-            n_states: model.n_states(),
-            jacobian_nnz: model.exact_pattern().nnz(),
-            n_components: model.n_components(),
-            state_names: model.state_names().to_vec(),
-            warnings: Vec::new(),
-            ..Default::default()
+    /// Build from a validated configuration, with the objects of `registry`.
+    pub fn with_registry(cfg: &SimConfig, registry: &Registry) -> Result<Simulation, InputErrors> {
+        let objects = build::build_objects(cfg, registry)?;
+        Simulation::assemble(objects, cfg.clone())
+    }
+
+    /// Parse, validate and build an FhSim XML input with the built-in objects.
+    pub fn from_xml_str(xml: &str) -> Result<Simulation, Error> {
+        Simulation::from_xml_str_with(xml, &Registry::builtin())
+    }
+
+    /// Parse, validate and build an FhSim XML input with the objects of `registry`.
+    pub fn from_xml_str_with(xml: &str, registry: &Registry) -> Result<Simulation, Error> {
+        let cfg = config::parse_str(xml).map_err(InputErrors::new)?;
+        Ok(Simulation::with_registry(&cfg, registry)?)
+    }
+
+    /// Read and build an FhSim XML file; its errors name the file (native targets only: the
+    /// library does no other file I/O).
+    #[cfg(not(target_arch = "wasm32"))]
+    pub fn from_xml_file(path: impl AsRef<std::path::Path>) -> Result<Simulation, Error> {
+        Simulation::from_xml_file_with(path, &Registry::builtin())
+    }
+
+    /// [`Simulation::from_xml_file`] with the objects of `registry`.
+    #[cfg(not(target_arch = "wasm32"))]
+    pub fn from_xml_file_with(path: impl AsRef<std::path::Path>, registry: &Registry) -> Result<Simulation, Error> {
+        let path = path.as_ref();
+        let name = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| Error::Read { path: name.clone(), source })?;
+        Simulation::from_xml_str_with(&text, registry).map_err(|e| match e {
+            Error::Input(i) => Error::Input(i.in_source(name)),
+            other => other,
+        })
+    }
+
+    /// The one assembly path: objects (from the registry or from code) + the configuration's
+    /// wiring, method, timing and observers.
+    pub(crate) fn assemble(objects: build::BuiltObjects, config: SimConfig) -> Result<Simulation, InputErrors> {
+        let policy = build::jacobian_policy(&config);
+        let mut model = build::assemble_model(objects, &config, policy)?;
+        let built = build::build_integrator(&config, &mut model)?;
+        let outputs = resolve_outputs(&config, &model)?;
+        let output_times = if outputs.is_empty() {
+            default_output_times(config.timing.t_start, config.timing.t_end)
+        } else {
+            merge_times(outputs.iter().map(|o| o.times.as_slice()))
         };
-        let (lo, up) = model.exact_pattern().bandwidths();
-        info.bandwidth_lower = lo;
-        info.bandwidth_upper = up;
-        let mut warnings = cfg.warnings.clone();
-        match ic.method {
-            Method::BackwardEulerI => {
-                if ic.linear_solver.nonlinear == NonlinearSolverKind::FixedPoint {
-                    return Err(not_supported(
-                        ic.linear_solver.span,
-                        "NonlinearSolver=\"fixed_point\" on BackwardEuler_i",
-                    ));
-                }
-                // A fixed-step method has no use for these: say so rather than ignore them.
-                if ic.tolerances.span != ic.span {
-                    warnings.push(Warning {
-                        span: ic.tolerances.span,
-                        message:
-                            "<Tolerances> has no effect on BackwardEuler_i (fixed step; Newton stops at <Newton Tol>)"
-                                .into(),
-                    });
-                }
-                let sc = &ic.step_control;
-                for (name, given) in [("StepMax", sc.step_max.is_some()), ("Step0", sc.step0.is_some())] {
-                    if given {
-                        warnings.push(Warning {
-                            span: sc.span,
-                            message: format!("<StepControl {name}> has no effect on BackwardEuler_i (fixed step)"),
-                        });
-                    }
-                }
-                let built = build_engine_solver(&engine_choice(cfg), model.structure()).map_err(|e| match e {
-                    BuildError::NotSupported(what) => {
-                        not_supported(ic.linear_solver.ty_span, format!("<LinearSolver Type> '{what}'"))
-                    }
-                    BuildError::Structure(s) => vec![InputError::new(ic.linear_solver.ty_span, s.to_string())],
-                })?;
-                let d = built.solver.describe();
-                info.linear_solver = d.name.clone();
-                info.auto_rule = built.auto_rule;
-                info.auto_reason = built.auto_reason.clone();
-                info.jacobian_type = if built.solver.needs_dense_jacobian() { "dense" } else { "sparse" }.into();
-                if let (Some(l), Some(u)) = (d.bandwidth_lower, d.bandwidth_upper) {
-                    info.bandwidth_lower = l;
-                    info.bandwidth_upper = u;
-                }
-                let h = sc.fixed_step.expect("validated: FixedStep is present on the Engine backend");
-                let mut opts = BackwardEulerOptions::new(h);
-                if let Some(m) = sc.step_min {
-                    opts.h_min = m;
-                }
-                if let Some(m) = sc.max_steps {
-                    opts.max_steps = m;
-                }
-                opts.newton_max_iters = ic.newton.max_iters;
-                opts.newton_tol = ic.newton.tol;
-                integrator = Box::new(BackwardEuler::new(
-                    &model,
-                    cfg.timing.t_start,
-                    model.initial_state(),
-                    cfg.timing.t_end,
-                    opts,
-                    built.solver,
-                ));
+        let x = model.initial_state().to_vec();
+        Ok(Simulation {
+            model,
+            integrator: built.integrator,
+            info: built.info,
+            t: config.timing.t_start,
+            config,
+            warnings: built.warnings,
+            outputs,
+            output_times,
+            x,
+            moved: false,
+        })
+    }
+
+    /// What was resolved at setup (method, linear solver, sparsity, state names).
+    pub fn info(&self) -> &RunInfo {
+        &self.info
+    }
+
+    /// The integrator's counters so far.
+    pub fn stats(&self) -> IntegratorStats {
+        self.integrator.stats()
+    }
+
+    /// The input's warnings (also in [`RunInfo::warnings`]).
+    pub fn warnings(&self) -> &[Warning] {
+        &self.warnings
+    }
+
+    /// The configuration the simulation was built from.
+    pub fn config(&self) -> &SimConfig {
+        &self.config
+    }
+
+    /// The assembled model.
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    /// The assembled model, mutable (diagnostics, Jacobian evaluation).
+    pub fn model_mut(&mut self) -> &mut Model {
+        &mut self.model
+    }
+
+    /// `<Timing TStart>`.
+    pub fn t_start(&self) -> f64 {
+        self.config.timing.t_start
+    }
+
+    /// `<Timing TEnd>`.
+    pub fn t_end(&self) -> f64 {
+        self.config.timing.t_end
+    }
+
+    /// The time of [`Simulation::state`].
+    pub fn t(&self) -> f64 {
+        self.t
+    }
+
+    /// The states at [`Simulation::t`], with their names.
+    pub fn state(&self) -> StateView<'_> {
+        StateView::new(self.model.state_names(), &self.x)
+    }
+
+    /// One state at [`Simulation::t`], by name (`M1.Pos[2]`, `rober.y1`).
+    pub fn state_by_name(&self, name: &str) -> Option<f64> {
+        self.state().get(name)
+    }
+
+    /// The input file's observers, resolved.
+    pub fn outputs(&self) -> &[OutputSpec] {
+        &self.outputs
+    }
+
+    /// The times [`Simulation::run`] calls its observer at: the union of the file's observer
+    /// times, or 101 evenly spaced times when it has none.
+    pub fn output_times(&self) -> &[f64] {
+        &self.output_times
+    }
+
+    /// Replace the output times (sorted; times outside the simulated interval are skipped).
+    /// The step sequence does not depend on them.
+    pub fn set_output_times(&mut self, times: Vec<f64>) {
+        self.output_times = times;
+    }
+
+    /// A flag another thread (a signal handler) may set to end the run after the current
+    /// step, with the output so far kept.
+    pub fn set_stop_flag(&mut self, flag: StopFlag) {
+        self.integrator.set_stop_flag(flag);
+    }
+
+    /// Integrate to `t` (≤ `TEnd`): afterwards [`Simulation::state`] is the state at `t`.
+    pub fn advance_to(&mut self, t: f64) -> Result<(), RunError> {
+        let t_end = self.t_end();
+        let dir = if t_end >= self.t_start() { 1.0 } else { -1.0 };
+        let past_end = dir * (t - t_end) > 1e-12 * t_end.abs().max(1.0);
+        if past_end || dir * (t - self.t) < 0.0 || !t.is_finite() {
+            return Err(RunError::OutsideInterval { t, t_now: self.t, t_end });
+        }
+        if t == self.t && !self.moved {
+            return Ok(());
+        }
+        let result = self.integrator.advance(&mut self.model, t.min(t_end), &mut self.x);
+        self.moved = true;
+        match result {
+            Ok(()) => {
+                self.t = t;
+                Ok(())
             }
-            Method::Bdf => {
-                let (bdf, lin_info) = sundials::build_bdf(cfg, &mut model, &mut warnings)?;
-                lin_info.record(&mut info);
-                integrator = Box::new(bdf);
-            }
-            Method::Dirk | Method::Ark | Method::Erk => {
-                let (rk, lin_info) = sundials::build_rk(cfg, &mut model, &mut warnings)?;
-                lin_info.record(&mut info);
-                info.butcher_table = Some(rk.table_name());
-                integrator = Box::new(rk);
+            Err(e) => {
+                // The integrators leave the last state reached in x.
+                self.t = e.t;
+                Err(RunError::Integration(e))
             }
         }
-        warnings.sort_by_key(|w| w.span);
-        info.warnings = warnings.iter().map(|w| format!("{}: {}", w.span, w.message)).collect();
-        Ok(Simulation { model, integrator, info, t0: cfg.timing.t_start, t_end: cfg.timing.t_end, warnings })
+    }
+
+    /// Run from where the simulation is to `TEnd`, calling `observer` at every output time
+    /// still ahead (the start time included on a fresh simulation). After a failure the
+    /// observer is still finished, so its output up to the failure is kept.
+    pub fn run(&mut self, observer: &mut dyn Observer) -> Result<RunOutcome, RunError> {
+        observer.start(self.model.state_names())?;
+        let result = self.run_loop(observer);
+        let finished = observer.finish();
+        result?;
+        finished?;
+        Ok(RunOutcome { t_final: self.t, final_state: self.x.clone(), stats: self.stats() })
+    }
+
+    fn run_loop(&mut self, observer: &mut dyn Observer) -> Result<(), RunError> {
+        let (t0, t_end) = (self.t, self.t_end());
+        let fresh = !self.moved;
+        let times: Vec<f64> =
+            self.output_times.iter().copied().filter(|&t| (t > t0 || (fresh && t == t0)) && t <= t_end).collect();
+        for &t in &times {
+            self.advance_to(t)?;
+            observer.observe(t, &StateView::new(self.model.state_names(), &self.x))?;
+        }
+        if self.t < t_end || !self.moved {
+            self.advance_to(t_end)?;
+        }
+        Ok(())
+    }
+
+    /// The Jacobian ∂f/∂x at (t, x) as a sparse matrix in the model's exact pattern.
+    pub fn jacobian_at(&mut self, t: f64, x: &[f64]) -> Result<sprs::CsMat<f64>, IntegrationError> {
+        self.model.jacobian_csmat(t, x).map_err(|e| IntegrationError {
+            t,
+            reason: crate::integrate::FailReason::RhsNonFinite(e),
+            stats: Box::new(self.stats()),
+        })
+    }
+}
+
+/// Resolve the file's observers: their state columns and their times within the interval.
+fn resolve_outputs(cfg: &SimConfig, model: &Model) -> Result<Vec<OutputSpec>, InputErrors> {
+    let (t0, t1) = (cfg.timing.t_start, cfg.timing.t_end);
+    let mut errors = Vec::new();
+    let mut outputs = Vec::new();
+    for (k, o) in cfg.observers.iter().enumerate() {
+        let columns = match &o.states {
+            StateSelection::All => (0..model.n_states()).collect(),
+            sel => match model.select_states(sel) {
+                Ok(c) => c,
+                Err(mut e) => {
+                    errors.append(&mut e);
+                    continue;
+                }
+            },
+        };
+        let times = match &o.times {
+            Some(t) => t.iter().copied().filter(|&t| t >= t0.min(t1) && t <= t0.max(t1)).collect(),
+            None => default_output_times(t0, t1),
+        };
+        outputs.push(OutputSpec { observer: k, columns, times });
+    }
+    if errors.is_empty() {
+        Ok(outputs)
+    } else {
+        Err(InputErrors::new(errors))
     }
 }
 

@@ -1,7 +1,8 @@
 //! The SUNDIALS-side methods (BDF, DIRK, ARK, ERK): their options from `<Tolerances>`,
 //! `<StepControl>` and `<SundialsExtra>`, and the Jacobian and linear solver they share.
 
-use super::not_supported;
+use super::build::not_supported;
+use super::DEFAULT_MAX_STEPS;
 use crate::config::{
     ExtraValue, InputError, JacobianPolicy, JacobianType, LinearSolverType, Method, NonlinearSolverKind,
     Preconditioner, RkDefaults, SimConfig, Warning,
@@ -71,7 +72,7 @@ pub(super) fn build_bdf(
     let ic = &cfg.integrator;
     let ls = &ic.linear_solver;
     let sc = &ic.step_control;
-    let mut o = BdfOptions { rtol: ic.tolerances.rel_tol, ..BdfOptions::default() };
+    let mut o = BdfOptions { rtol: ic.tolerances.rel_tol, pow: ic.pow, ..BdfOptions::default() };
     o.atol = if ic.tolerances.per_state.is_empty() {
         AbsTol::Scalar(ic.tolerances.abs_tol)
     } else {
@@ -82,9 +83,7 @@ pub(super) fn build_bdf(
     if let Some(v) = extra_int(cfg, "CVodeSetMaxOrd") {
         o.max_order = v as usize;
     }
-    if let Some(v) = sc.max_steps.or(extra_int(cfg, "CVodeSetMaxNumSteps").map(|v| v as u64)) {
-        o.max_steps = v;
-    }
+    o.max_steps = sc.max_steps.or(extra_int(cfg, "CVodeSetMaxNumSteps").map(|v| v as u64)).unwrap_or(DEFAULT_MAX_STEPS);
     o.h0 = sc.step0.or(extra_real(cfg, "CVodeSetInitStep"));
     if let Some(v) = sc.step_min.or(extra_real(cfg, "CVodeSetMinStep")) {
         o.h_min = v;
@@ -307,6 +306,7 @@ pub(super) fn build_rk(
         RkDefaults::Sundials641 => (RkOptions::arkode_641(erk), DefaultsOf::Sundials641),
     };
     o.rtol = ic.tolerances.rel_tol;
+    o.adapt.pow = ic.pow;
     o.atol = if ic.tolerances.per_state.is_empty() {
         AbsTol::Scalar(ic.tolerances.abs_tol)
     } else {
@@ -327,9 +327,8 @@ pub(super) fn build_rk(
         o.h_min = v;
     }
     o.h_max = sc.step_max.or(extra_real(cfg, "ARKodeSetMaxStep"));
-    if let Some(v) = sc.max_steps.or(extra_int(cfg, "ARKodeSetMaxNumSteps").map(|v| v as u64)) {
-        o.max_steps = v;
-    }
+    o.max_steps =
+        sc.max_steps.or(extra_int(cfg, "ARKodeSetMaxNumSteps").map(|v| v as u64)).unwrap_or(DEFAULT_MAX_STEPS);
     apply_adaptivity_keys(cfg, &mut o.adapt);
     let int = |key: &str| extra_int(cfg, key);
     let real = |key: &str| extra_real(cfg, key);

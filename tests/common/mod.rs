@@ -2,11 +2,8 @@
 #![allow(dead_code)]
 
 use fhsim::config::{self, SimConfig};
-use fhsim::integrate::engine;
-use fhsim::observe::{ObserveError, Observer, ObserverSet};
+use fhsim::observe::Recorder;
 use fhsim::simulation::Simulation;
-use std::cell::RefCell;
-use std::rc::Rc;
 
 /// `fhsim run FILE -o DIR --stats STATS --quiet`, ready to run or spawn.
 pub fn run_command(file: &std::path::Path, dir: &std::path::Path, stats: &std::path::Path) -> std::process::Command {
@@ -29,36 +26,18 @@ pub fn fixture(name: &str) -> String {
 /// Outputs as recorded: (t, x) pairs.
 pub type Trajectory = Vec<(f64, Vec<f64>)>;
 
-/// Records every output (t, x) in memory.
-pub struct Recorder(pub Rc<RefCell<Trajectory>>);
-
-impl Observer for Recorder {
-    fn name(&self) -> &str {
-        "recorder"
-    }
-    fn on_output(&mut self, t: f64, x: &[f64]) -> Result<(), ObserveError> {
-        self.0.borrow_mut().push((t, x.to_vec()));
-        Ok(())
-    }
-}
-
 /// Run a whole input at the given output times; returns the recorded states.
 pub fn run_recorded(text: &str, times: Vec<f64>) -> (Simulation, Trajectory) {
-    let cfg = parse(text);
-    let sim = Simulation::new(&cfg).unwrap_or_else(|e| panic!("setup errors: {e:#?}"));
+    let sim = Simulation::from_xml_str(text).unwrap_or_else(|e| panic!("setup errors: {e}"));
     run_simulation(sim, times)
 }
 
 /// Run a built simulation at the given output times; returns it with the recorded states.
 pub fn run_simulation(mut sim: Simulation, times: Vec<f64>) -> (Simulation, Trajectory) {
-    let rec = Rc::new(RefCell::new(Vec::new()));
-    let mut obs = ObserverSet::new();
-    obs.add(Box::new(Recorder(rec.clone())), times);
-    let x0 = sim.model.initial_state().to_vec();
-    let (t0, t1) = (sim.t0, sim.t_end);
-    engine::run(&mut sim.model, sim.integrator.as_mut(), t0, &x0, t1, &mut obs, &mut |_| {}).expect("run");
-    drop(obs);
-    let out = Rc::try_unwrap(rec).expect("the observers are gone").into_inner();
+    sim.set_output_times(times);
+    let mut rec = Recorder::new();
+    sim.run(&mut rec).expect("run");
+    let out = (0..rec.times().len()).map(|k| (rec.times()[k], rec.row(k).to_vec())).collect();
     (sim, out)
 }
 

@@ -57,8 +57,11 @@ const RDIV: f64 = 2.0;
 /// The nonlinear iteration (`NonlinearSolver`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum NonlinearKind {
+    /// Newton iteration over the configured linear solver (SUNNonlinSol_Newton, CVODE's
+    /// default).
     #[default]
     Newton,
+    /// Anderson-accelerated fixed-point iteration, no linear solver (SUNNonlinSol_FixedPoint).
     FixedPoint,
 }
 
@@ -66,7 +69,10 @@ pub enum NonlinearKind {
 /// whose CVODE default 500 is per `CVode` call; here it is per `advance` call too).
 #[derive(Clone, Debug, PartialEq)]
 pub struct BdfOptions {
+    /// Relative tolerance (`<Tolerances RelTol>`, CVodeSStolerances' `reltol`).
     pub rtol: f64,
+    /// Absolute tolerance, one value or one per state (`<Tolerances AbsTol>`,
+    /// CVodeSStolerances / CVodeSVtolerances).
     pub atol: AbsTol,
     /// CVodeSetMaxOrd (1..=5).
     pub max_order: usize,
@@ -96,8 +102,13 @@ pub struct BdfOptions {
     pub eps_lin: f64,
     /// Anderson depth of the fixed-point iteration.
     pub fixed_point_depth: usize,
+    /// The nonlinear iteration (CVodeSetNonlinearSolver).
     pub nonlinear: NonlinearKind,
+    /// Where J comes from (CVodeSetJacFn, or one of CVODE's difference quotients).
     pub jacobian: JacobianSource,
+    /// The `pow` of the step-size and order selection (the portable one unless a test
+    /// reproduces a run of CVODE on the platform's).
+    pub pow: crate::math::Pow,
 }
 
 impl Default for BdfOptions {
@@ -121,6 +132,7 @@ impl Default for BdfOptions {
             fixed_point_depth: 0,
             nonlinear: NonlinearKind::Newton,
             jacobian: JacobianSource::Analytical,
+            pow: crate::math::Pow::Portable,
         }
     }
 }
@@ -128,10 +140,22 @@ impl Default for BdfOptions {
 /// Invalid options or initial data (a configuration error, reported at startup).
 #[derive(Clone, Debug, Error, PartialEq)]
 pub enum BdfError {
+    /// An option or the initial data is out of range.
     #[error("BDF option {option}: {reason}")]
-    InvalidOption { option: &'static str, reason: String },
+    InvalidOption {
+        /// The option, by its CVODE setter (`CVodeSetMaxOrd`) or input name (`RelTol`, `TEnd`).
+        option: &'static str,
+        /// Why it was rejected.
+        reason: String,
+    },
+    /// An initial error weight is not positive (CVODE's `CV_ILL_INPUT` from cvInitialSetup).
     #[error("error weight {index} is not positive (rtol·|y0| + atol = {value:e})")]
-    BadErrorWeight { index: usize, value: f64 },
+    BadErrorWeight {
+        /// The state index i.
+        index: usize,
+        /// The denominator `rtol·|y0_i| + atol_i`.
+        value: f64,
+    },
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -164,6 +188,7 @@ struct Core {
     atol: Vec<f64>,
     qmax: usize,
     mxstep: u64,
+    pow: crate::math::Pow,
     hin: f64,
     hmin: f64,
     hmax_inv: f64,
@@ -322,6 +347,7 @@ impl Bdf {
             atol,
             qmax,
             mxstep: o.max_steps,
+            pow: o.pow,
             hin: o.h0.unwrap_or(0.0),
             hmin: o.h_min,
             hmax_inv,
@@ -391,6 +417,7 @@ impl Bdf {
         self.core.qprime
     }
 
+    /// The step size to be tried next (CVodeGetCurrentStep, `hprime`).
     pub fn current_step(&self) -> f64 {
         self.core.hprime
     }
@@ -816,7 +843,7 @@ impl Core {
         }
         self.etamax = 1.0;
         if *nef <= MXNEF1 {
-            self.eta = 1.0 / ((BIAS2 * dsm).powf(1.0 / self.big_l as f64) + ADDON);
+            self.eta = 1.0 / (self.pow.apply(BIAS2 * dsm, 1.0 / self.big_l as f64) + ADDON);
             self.eta = ETA_MIN_EF.max(self.eta.max(self.hmin / self.h.abs()));
             if *nef >= SMALL_NEF {
                 self.eta = self.eta.min(ETA_MAX_EF);
@@ -886,7 +913,7 @@ impl Core {
             self.eta = 1.0;
             return;
         }
-        self.etaq = 1.0 / ((BIAS2 * dsm).powf(1.0 / self.big_l as f64) + ADDON);
+        self.etaq = 1.0 / (self.pow.apply(BIAS2 * dsm, 1.0 / self.big_l as f64) + ADDON);
         if self.qwait != 0 {
             self.eta = self.etaq;
             self.qprime = self.q;
@@ -922,7 +949,7 @@ impl Core {
     fn compute_etaqm1(&self) -> f64 {
         if self.q > 1 {
             let ddn = wrms_norm(self.col(self.q), &self.ewt) * self.tq[1];
-            1.0 / ((BIAS1 * ddn).powf(1.0 / self.q as f64) + ADDON)
+            1.0 / (self.pow.apply(BIAS1 * ddn, 1.0 / self.q as f64) + ADDON)
         } else {
             0.0
         }
@@ -932,14 +959,14 @@ impl Core {
         if self.q == self.qmax || self.saved_tq5 == 0.0 {
             return 0.0;
         }
-        let cquot = (self.tq[5] / self.saved_tq5) * (self.h / self.tau[2]).powi(self.big_l as i32);
+        let cquot = (self.tq[5] / self.saved_tq5) * crate::math::powi(self.h / self.tau[2], self.big_l as i32);
         let n = self.n;
         let qmax = self.qmax;
         for i in 0..n {
             self.tempv[i] = self.acor[i] - cquot * self.zn[qmax * n + i];
         }
         let dup = wrms_norm(&self.tempv, &self.ewt) * self.tq[3];
-        1.0 / ((BIAS3 * dup).powf(1.0 / (self.big_l + 1) as f64) + ADDON)
+        1.0 / (self.pow.apply(BIAS3 * dup, 1.0 / (self.big_l + 1) as f64) + ADDON)
     }
 
     fn choose_eta(&mut self) {
@@ -1117,10 +1144,10 @@ impl Bdf {
         zn[n..2 * n].copy_from_slice(tempv);
         c.h = c.hin;
         if c.h == 0.0 {
-            let mut tout_hin = tout;
-            if c.tstopset && (tout - c.tn) * (tout - c.tstop) > 0.0 {
-                tout_hin = c.tstop;
-            }
+            // Toward the stop time, not the first output time: the step sequence must not
+            // depend on what the observers ask for. This is what one CVode call to TEnd with
+            // the stop time set does (the CVODE 6.4.1 reference runs' protocol).
+            let tout_hin = if c.tstopset { c.tstop } else { tout };
             if let Err(f) = c.hin(sys, tout_hin) {
                 return Err(self.step_fail(f));
             }

@@ -98,8 +98,12 @@ fn dense(n: usize) -> BdfLinear {
     BdfLinear::Direct(Box::new(DenseSolver::new(n)))
 }
 
+/// The options of the CVODE 6.4.1 reference runs. Their CVODE called the platform's `pow`
+/// (glibc's) in its step and order selection; with the same `pow` the runs below are
+/// reproduced step for step (fhsim's default, the portable `pow`, can differ in the last bit
+/// of a step-size factor, and a few steps later in the step sequence).
 fn opts(rtol: f64, atol: AbsTol) -> BdfOptions {
-    BdfOptions { rtol, atol, max_steps: 100_000_000, ..BdfOptions::default() }
+    BdfOptions { rtol, atol, max_steps: 100_000_000, pow: crate::math::Pow::Platform, ..BdfOptions::default() }
 }
 
 fn assert_accuracy(label: &str, r: &Run, c: &Cvode) {

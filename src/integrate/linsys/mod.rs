@@ -30,7 +30,12 @@ pub enum JacobianSource {
     /// cvLsDenseDQJac / arkLsDenseDQJac.
     DqDense,
     /// cvLsBandDQJac / arkLsBandDQJac with the given half-bandwidths.
-    DqBand { ml: usize, mu: usize },
+    DqBand {
+        /// Lower half-bandwidth.
+        ml: usize,
+        /// Upper half-bandwidth.
+        mu: usize,
+    },
     /// Column-coloured DQ over the CSR pattern.
     DqSparse,
     /// No matrix (matrix-free SPGMR with DQ J·v).
@@ -39,6 +44,7 @@ pub enum JacobianSource {
 
 /// The preconditioner of SPGMR.
 pub enum Preconditioner {
+    /// No preconditioning (the side is then `PrecSide::None`).
     None,
     /// `P = diag(I − γJ)` from the system's Jacobian diagonal.
     Jacobi,
@@ -48,13 +54,17 @@ pub enum Preconditioner {
 
 /// The linear side of the nonlinear iteration.
 pub enum LinearMethod {
+    /// A direct solver (DENSE, BAND or an Engine solver) that factorizes `M` at each setup.
     Direct(Box<dyn LinearSolver>),
     /// SUNDIALS' SPGMR (modified Gram–Schmidt, no restarts) with Krylov dimension `maxl`
     /// (CVODE's and ARKODE's default 5) and the preconditioner on `side` (the CVODE 6.4.1
     /// reference runs use `Left`).
     Spgmr {
+        /// The Krylov dimension (SUNLinSol_SPGMR's `maxl`).
         maxl: usize,
+        /// The side the preconditioner is applied on (ignored without one).
         side: PrecSide,
+        /// The preconditioner.
         precond: Preconditioner,
     },
     /// No linear solver: the fixed-point iteration.
@@ -105,26 +115,38 @@ pub enum ConvFail {
 /// The point the Newton matrix is formed at.
 #[derive(Clone, Copy, Debug)]
 pub struct Point<'a> {
+    /// The time t.
     pub t: f64,
+    /// The iterate y the matrix is formed at.
     pub y: &'a [f64],
     /// f(t, y), for difference quotients.
     pub fy: &'a [f64],
+    /// The error weights, for the difference-quotient increments and SPGMR's WRMS norm.
     pub ewt: &'a [f64],
+    /// The current step size h (in the difference-quotient minimum increment).
     pub h: f64,
+    /// γ of `M = I − γJ` (BDF: `h·rl1`; DIRK: `h·a_ii`; implicit Euler: h).
     pub gamma: f64,
 }
 
 /// The layer's counters (CVodeGetNumJacEvals, …; the same in ARKODE).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct LinearStats {
+    /// Jacobian evaluations (`nje`, CVodeGetNumJacEvals).
     pub jac_evals: u64,
+    /// Setups of the Newton matrix or preconditioner (`nsetups`, CVodeGetNumLinSolvSetups).
     pub setups: u64,
     /// Right-hand-side evaluations spent on difference quotients (J and J·v).
     pub rhs_evals_dq: u64,
+    /// SPGMR iterations (`nli`, CVodeGetNumLinIters).
     pub lin_iters: u64,
+    /// SPGMR solves that did not converge (`ncfl`, CVodeGetNumLinConvFails).
     pub lin_conv_fails: u64,
+    /// Preconditioner solves (`nps`, CVodeGetNumPrecSolves).
     pub prec_solves: u64,
+    /// Preconditioner setups that refreshed J (`npe`, CVodeGetNumPrecEvals).
     pub prec_evals: u64,
+    /// J·v products (`njtimes`, CVodeGetNumJtimesEvals).
     pub jtimes_evals: u64,
     /// Bad-Jacobian retries inside the nonlinear solver (SUNDIALS ≥ 6.2 counts them in nnf).
     pub bad_j_retries: u64,
@@ -133,7 +155,9 @@ pub struct LinearStats {
 /// Invalid combination of linear method, nonlinear iteration and Jacobian source.
 #[derive(Clone, Debug, PartialEq)]
 pub struct LinearConfigError {
+    /// The option at fault (`Jacobian`).
     pub option: &'static str,
+    /// Why the combination is invalid.
     pub reason: &'static str,
 }
 
@@ -269,6 +293,7 @@ impl LinearSystem {
         }
     }
 
+    /// The Jacobian-reuse policy in force.
     pub fn policy(&self) -> ReusePolicy {
         self.policy
     }
@@ -530,6 +555,7 @@ impl LinearSystem {
         }
     }
 
+    /// The layer's counters so far.
     pub fn stats(&self) -> LinearStats {
         self.stats
     }

@@ -9,6 +9,7 @@
 
 use super::{ConvTest, NlsError, NonlinearSystem, SysFail};
 
+/// The fixed-point solver's settings (SUNNonlinSolSetMaxIters, SUNNonlinSol_FixedPoint's `m`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FixedPointParams {
     /// Iterations per solve (CVODE's default `maxcor` = 3).
@@ -51,6 +52,7 @@ pub struct FixedPoint {
 }
 
 impl FixedPoint {
+    /// A solver for systems of size `n`, with the Anderson work space for `params.depth`.
     pub fn new(n: usize, params: FixedPointParams) -> Self {
         let m = params.depth;
         FixedPoint {
@@ -74,6 +76,7 @@ impl FixedPoint {
         }
     }
 
+    /// The settings it was built with.
     pub fn params(&self) -> FixedPointParams {
         self.params
     }

@@ -32,7 +32,9 @@ impl fmt::Display for SysFail {
 /// Outcome of one convergence test.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ConvTest {
+    /// The iteration has converged: stop with success.
     Converged,
+    /// Not converged yet: iterate again (if iterations are left).
     Continue,
     /// The iteration is diverging or too slow: stop now (recoverable).
     Diverged,
@@ -69,5 +71,6 @@ pub enum NlsError {
     ConvergenceFailure,
     /// A callback failed recoverably (e.g. a non-finite residual or a singular matrix).
     Recoverable(String),
+    /// A callback failed unrecoverably: the integration stops.
     Fatal(String),
 }

@@ -4,6 +4,7 @@
 
 use super::{ConvTest, NlsError, NonlinearSystem, SysFail};
 
+/// The Newton solver's settings (SUNNonlinSolSetMaxIters).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct NewtonParams {
     /// Iterations per solve (CVODE's default `maxcor` = 3).
@@ -31,6 +32,7 @@ pub struct Newton {
 }
 
 impl Newton {
+    /// A solver for systems of size `n`.
     pub fn new(n: usize, params: NewtonParams) -> Self {
         Newton {
             params,
@@ -43,10 +45,12 @@ impl Newton {
         }
     }
 
+    /// The current settings.
     pub fn params(&self) -> NewtonParams {
         self.params
     }
 
+    /// Set the iterations per solve (at least 1).
     pub fn set_max_iters(&mut self, m: usize) {
         self.params.max_iters = m.max(1);
     }

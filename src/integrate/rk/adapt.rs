@@ -47,17 +47,18 @@ impl Adapt {
         let e2 = self.ehist[0].max(floor);
         let e3 = self.ehist[1].max(floor);
         let [k1, k2, k3] = p.gains;
+        let pow = |x: f64, y: f64| p.pow.apply(x, y);
         let mut h_acc = match p.controller {
-            Controller::Pid => h * e1.powf(-k1 / k) * e2.powf(k2 / k) * e3.powf(-k3 / k),
-            Controller::Pi => h * e1.powf(-k1 / k) * e2.powf(k2 / k),
-            Controller::I => h * e1.powf(-k1 / k),
-            Controller::ExpGus | Controller::ImpGus | Controller::ImExGus if x.nst < 2 => h * e1.powf(-1.0 / k),
-            Controller::ExpGus => h * e1.powf(-k1 / k) * (e1 / e2).powf(-k2 / k),
-            Controller::ImpGus => h * (h / self.hhist[0]) * e1.powf(-k1 / k) * (e1 / e2).powf(-k2 / k),
+            Controller::Pid => h * pow(e1, -k1 / k) * pow(e2, k2 / k) * pow(e3, -k3 / k),
+            Controller::Pi => h * pow(e1, -k1 / k) * pow(e2, k2 / k),
+            Controller::I => h * pow(e1, -k1 / k),
+            Controller::ExpGus | Controller::ImpGus | Controller::ImExGus if x.nst < 2 => h * pow(e1, -1.0 / k),
+            Controller::ExpGus => h * pow(e1, -k1 / k) * pow(e1 / e2, -k2 / k),
+            Controller::ImpGus => h * (h / self.hhist[0]) * pow(e1, -k1 / k) * pow(e1 / e2, -k2 / k),
             Controller::ImExGus => {
                 // As coded in arkAdaptImExGus: the implicit estimate uses k3 for both exponents.
-                let imp = h * (h / self.hhist[0]) * e1.powf(-k3 / k) * (e1 / e2).powf(-k3 / k);
-                let exp = h * e1.powf(-k1 / k) * (e1 / e2).powf(-k2 / k);
+                let imp = h * (h / self.hhist[0]) * pow(e1, -k3 / k) * pow(e1 / e2, -k3 / k);
+                let exp = h * pow(e1, -k1 / k) * pow(e1 / e2, -k2 / k);
                 imp.abs().min(exp.abs()) * h.signum()
             }
         };

@@ -155,7 +155,8 @@ impl Hermite {
                 let r = rhs.full_rhs(self.tnew - 2.0 * h / 3.0, &y, &mut self.fb);
                 self.yquartic = y;
                 r?;
-                let (t2, t3, t4, t5) = (tau * tau, tau.powi(3), tau.powi(4), tau.powi(5));
+                let (t2, t3, t4, t5) =
+                    (tau * tau, crate::math::powi(tau, 3), crate::math::powi(tau, 4), crate::math::powi(tau, 5));
                 let a0 = 54.0 * t5 + 135.0 * t4 + 110.0 * t3 + 30.0 * t2;
                 let a1 = 1.0 - a0;
                 let a2 = h / 4.0 * (27.0 * t5 + 63.0 * t4 + 49.0 * t3 + 13.0 * t2);

@@ -11,12 +11,18 @@ pub enum RkMethod {
     /// ARKStep, fully implicit: f is the implicit part.
     Dirk(&'static ButcherTable),
     /// ARKStep, IMEX: the system's explicit part with `explicit`, the rest with `implicit`.
-    Ark { implicit: &'static ButcherTable, explicit: &'static ButcherTable },
+    Ark {
+        /// The table of the implicit part.
+        implicit: &'static ButcherTable,
+        /// The table of the explicit part.
+        explicit: &'static ButcherTable,
+    },
     /// ERKStep: explicit.
     Erk(&'static ButcherTable),
 }
 
 impl RkMethod {
+    /// The `Method` keyword: `DIRK`, `ARK` or `ERK`.
     pub fn keyword(&self) -> &'static str {
         match self {
             RkMethod::Dirk(_) => "DIRK",
@@ -47,11 +53,17 @@ impl RkMethod {
 /// `ARKStepSetAdaptivityMethod` numbers 0–5).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Controller {
+    /// PID controller (`ARK_ADAPT_PID`, 0; ARKODE 6.4.1's ARKStep default).
     Pid,
+    /// PI controller (`ARK_ADAPT_PI`, 1; ARKODE 6.4.1's ERKStep default).
     Pi,
+    /// I controller (`ARK_ADAPT_I`, 2; the SUNDIALS 7.3 default).
     I,
+    /// Explicit Gustafsson controller (`ARK_ADAPT_EXP_GUS`, 3).
     ExpGus,
+    /// Implicit Gustafsson controller (`ARK_ADAPT_IMP_GUS`, 4).
     ImpGus,
+    /// ImEx Gustafsson controller: the smaller of the two estimates (`ARK_ADAPT_IMEX_GUS`, 5).
     ImExGus,
 }
 
@@ -69,6 +81,7 @@ impl Controller {
         })
     }
 
+    /// A controller by its `ARKodeSetAdaptController` name, case-insensitive (`PID`, `ImExGus`).
     pub fn from_name(name: &str) -> Option<Controller> {
         let n = name.trim().to_ascii_lowercase();
         Some(match n.as_str() {
@@ -98,7 +111,9 @@ impl Controller {
 /// Step-size adaptivity (arkode_adapt.c and the `ARKodeSet…` setters of the same names).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct AdaptParams {
+    /// The controller (ARKodeSetAdaptController, or 6.x ARKStepSetAdaptivityMethod).
     pub controller: Controller,
+    /// The controller gains k1, k2, k3 (see [`Controller::default_gains`]).
     pub gains: [f64; 3],
     /// ARKodeSetSafetyFactor.
     pub safety: f64,
@@ -118,12 +133,16 @@ pub struct AdaptParams {
     pub min_reduction: f64,
     /// ARKodeSetFixedStepBounds: a proposed ratio inside (lb, ub) keeps h.
     pub fixed_lb: f64,
+    /// The upper bound `ub` of that window.
     pub fixed_ub: f64,
     /// The controller's order is the embedding's p plus this (6.4.1: 0 with the exponent
     /// 1/p; 7.3: exponents 1/(p + 1)).
     pub order_offset: u32,
     /// 6.4.1 floors the errors fed to the controller at TINY = 1e-10; 7.3 does not.
     pub error_floor: f64,
+    /// The controller's `pow` (the portable one unless a test reproduces a run of ARKODE on
+    /// the platform's).
+    pub pow: crate::math::Pow,
 }
 
 /// How the end-of-step f(t_{n+1}, y_{n+1}) is obtained.
@@ -140,18 +159,26 @@ pub enum EndOfStepRhs {
 /// [`RkOptions::arkode_641`], [`RkOptions::sundials_73`] or [`RkOptions::fhsim`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct RkOptions {
+    /// Relative tolerance (`<Tolerances RelTol>`, ARKodeSStolerances' `reltol`).
     pub rtol: f64,
+    /// Absolute tolerance, one value or one per state (`<Tolerances AbsTol>`,
+    /// ARKodeSStolerances / ARKodeSVtolerances).
     pub atol: AbsTol,
     /// ARKodeSetFixedStep (None = adaptive).
     pub fixed_step: Option<f64>,
     /// ARKodeSetInitStep (None = arkHin's estimate).
     pub h0: Option<f64>,
+    /// ARKodeSetMinStep.
     pub h_min: f64,
+    /// ARKodeSetMaxStep (None or ∞ = no limit).
     pub h_max: Option<f64>,
     /// ARKodeSetMaxNumSteps per `advance` call (0 = no limit).
     pub max_steps: u64,
+    /// ARKodeSetMaxErrTestFails.
     pub max_err_test_fails: u32,
+    /// ARKodeSetMaxConvFails.
     pub max_conv_fails: u32,
+    /// Step-size adaptivity: controller, gains and growth bounds.
     pub adapt: AdaptParams,
     /// ARKodeSetPredictorMethod 0–5.
     pub predictor: u8,
@@ -169,6 +196,7 @@ pub struct RkOptions {
     pub eps_lin: f64,
     /// ARKodeSetInterpolantDegree (None = min(5, q − 1)).
     pub interp_degree: Option<usize>,
+    /// How the end-of-step f(t_{n+1}, y_{n+1}) is obtained.
     pub end_of_step_rhs: EndOfStepRhs,
     /// SUNDIALS ≥ 6.7: an explicit first stage takes f(t_n, y_n) from the end of the last
     /// step instead of evaluating it again (6.4.1 ARKStep evaluates it).
@@ -180,6 +208,7 @@ pub struct RkOptions {
     /// at the stop time); 6.4.1 evaluates the interpolant there, which costs right-hand-side
     /// evaluations for degrees 4 and 5.
     pub copy_at_step_end: bool,
+    /// Where J comes from (ARKodeSetJacFn, or one of ARKODE's difference quotients).
     pub jacobian: JacobianSource,
     /// `NonlinearSolver="fixed_point"` with this Anderson depth.
     pub fixed_point: Option<usize>,
@@ -202,6 +231,7 @@ impl AdaptParams {
         fixed_ub: 1.5,
         order_offset: 0,
         error_floor: 1e-10,
+        pow: crate::math::Pow::Portable,
     };
     /// ERKStep 6.4.1 (ERKStepSetDefaults): PI, safety 0.99, bias 1.2, growth 25.
     pub const ERKSTEP_641: AdaptParams = AdaptParams {
@@ -302,6 +332,8 @@ impl RkOptions {
         RkOptions { deduce_implicit_rhs: !erk, predictor: if erk { 0 } else { 1 }, ..RkOptions::sundials_73(erk) }
     }
 
+    /// The defaults of SUNDIALS release `of` (ERKStep's when `erk`): [`RkOptions::arkode_641`]
+    /// or [`RkOptions::sundials_73`].
     pub fn defaults_of(of: DefaultsOf, erk: bool) -> RkOptions {
         match of {
             DefaultsOf::Sundials641 => RkOptions::arkode_641(erk),

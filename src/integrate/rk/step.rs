@@ -35,10 +35,22 @@ const UROUND: f64 = f64::EPSILON;
 /// Invalid options for a Runge–Kutta run (a configuration error, reported at startup).
 #[derive(Clone, Debug, Error, PartialEq)]
 pub enum RkError {
+    /// An option or the initial data is out of range.
     #[error("{option}: {reason}")]
-    InvalidOption { option: &'static str, reason: String },
+    InvalidOption {
+        /// The option, by its ARKODE setter (`ARKodeSetMaxStep`) or input name (`RelTol`, `TEnd`).
+        option: &'static str,
+        /// Why it was rejected.
+        reason: String,
+    },
+    /// An initial error weight is not positive (ARKODE's `ARK_ILL_INPUT` at the first step).
     #[error("error weight {index} is not positive (rtol·|y0| + atol = {value:e})")]
-    BadErrorWeight { index: usize, value: f64 },
+    BadErrorWeight {
+        /// The state index i.
+        index: usize,
+        /// The denominator `rtol·|y0_i| + atol_i`.
+        value: f64,
+    },
 }
 
 fn opt_err(option: &'static str, reason: impl Into<String>) -> RkError {

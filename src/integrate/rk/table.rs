@@ -18,17 +18,23 @@ pub enum TableKind {
 pub struct ButcherTable {
     /// ARKODE's name without the `ARKODE_` prefix.
     pub name: &'static str,
+    /// The family: DIRK or ERK.
     pub kind: TableKind,
     /// The value in `ARKODE_DIRKTableID` / `ARKODE_ERKTableID` (SUNDIALS 7.5).
     pub id: i32,
+    /// The number of stages s.
     pub stages: usize,
     /// q: the order of the propagated solution.
     pub order: u32,
     /// p: the order of the embedded solution (`None`: no embedding, fixed steps only).
     pub embedding_order: Option<u32>,
+    /// The abscissae c (s values).
     pub c: &'static [f64],
+    /// The coefficients A, row-major s×s (read with [`ButcherTable::a`]).
     pub a: &'static [f64],
+    /// The weights b of the propagated solution (s values).
     pub b: &'static [f64],
+    /// The weights d of the embedded solution (order p), when there is one.
     pub d: Option<&'static [f64]>,
 }
 
@@ -37,9 +43,13 @@ pub struct ButcherTable {
 pub struct ArkPair {
     /// `NAME_s_p_q` as ARKODE's test suite names the pair.
     pub name: &'static str,
+    /// The implicit table's name (a DIRK table, without `ARKODE_`).
     pub implicit: &'static str,
+    /// The explicit table's name (an ERK table, without `ARKODE_`).
     pub explicit: &'static str,
+    /// q: the order of the propagated solution.
     pub order: u32,
+    /// p: the order of the embedded solution (`None`: no embedding).
     pub embedding_order: Option<u32>,
 }
 
@@ -47,6 +57,7 @@ pub struct ArkPair {
 const TINY: f64 = 1e-10;
 
 impl ButcherTable {
+    /// The coefficient `A[i][j]`.
     pub fn a(&self, i: usize, j: usize) -> f64 {
         self.a[i * self.stages + j]
     }
@@ -104,14 +115,17 @@ pub fn ark_pair(key: &str) -> Option<&'static ArkPair> {
     ARK_PAIRS.iter().find(|p| p.name == key || p.name.split_once('_').is_some_and(|(family, _)| family == key))
 }
 
+/// Every built-in DIRK table.
 pub fn dirk_tables() -> &'static [ButcherTable] {
     &DIRK_TABLES
 }
 
+/// Every built-in ERK table.
 pub fn erk_tables() -> &'static [ButcherTable] {
     &ERK_TABLES
 }
 
+/// Every built-in ARK pair.
 pub fn ark_pairs() -> &'static [ArkPair] {
     &ARK_PAIRS
 }

@@ -470,6 +470,8 @@ fn rows() -> Vec<Row> {
 /// ARKODE 6.4.1's settings for a row: its defaults, or ark_robertson.c's "tuned" ones.
 fn options_of(row: &Row) -> RkOptions {
     let mut o = RkOptions::arkode_641(matches!(row.method, RkMethod::Erk(_)));
+    // The reference runs' ARKODE called the platform's pow (glibc's) in its controller.
+    o.adapt.pow = crate::math::Pow::Platform;
     o.rtol = row.rtol;
     o.atol = row.atol.clone();
     o.max_steps = 100_000_000;
@@ -599,6 +601,8 @@ fn fhsim_defaults_succeed_where_arkode_fails() {
     assert_eq!(t.name, "ESDIRK436L2SA_6_3_4");
     let opts = |mut o: RkOptions| {
         o.max_steps = 10_000_000;
+        // The reference runs' ARKODE called the platform's pow (glibc's) in its controller.
+        o.adapt.pow = crate::math::Pow::Platform;
         o
     };
     let arkode = run(

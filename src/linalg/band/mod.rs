@@ -46,12 +46,15 @@ impl BandLu {
         BandLu { n, kl, ku, ldab, ab: vec![0.0; ldab * n], ipiv: vec![0; n] }
     }
 
+    /// The matrix order n.
     pub fn n(&self) -> usize {
         self.n
     }
+    /// The sub-diagonal count `kl` (after clipping to n − 1).
     pub fn lower(&self) -> usize {
         self.kl
     }
+    /// The super-diagonal count `ku` of the matrix (after clipping; U's stored band is `kl + ku`).
     pub fn upper(&self) -> usize {
         self.ku
     }
@@ -235,6 +238,9 @@ pub struct BandSolver {
 }
 
 impl BandSolver {
+    /// Analysis: the RCM ordering (unless `params.reorder` is off), the bandwidths (detected, or
+    /// the overrides in `params`) and each CSR entry's slot in the band storage. Fails when an
+    /// entry lies outside an overridden band and `allow_outside_band` is off.
     pub fn analyse(structure: &SystemStructure, params: BandParams) -> Result<Self, StructureError> {
         let pattern = &structure.pattern;
         let n = structure.n();

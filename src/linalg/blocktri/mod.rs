@@ -41,6 +41,7 @@ pub const MAX_INTRA_OBJECT_BLOCK_SIZE: usize = 16;
 /// A block-tridiagonal partition of the states.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct BlockPartition {
+    /// States per block (the last block may be padded).
     pub block_size: usize,
     /// `ceil(n / block_size)`; the last block is padded when `block_size` does not divide n.
     pub n_blocks: usize,
@@ -336,6 +337,7 @@ impl BlockTriSolver {
         })
     }
 
+    /// The partition the solver was set up on.
     pub fn partition(&self) -> &BlockPartition {
         &self.partition
     }

@@ -101,6 +101,9 @@ fn state_owners(structure: &SystemStructure) -> Result<Vec<usize>, StructureErro
 }
 
 impl ComponentSolver {
+    /// Analysis: the connected components of the SimObject coupling graph (couplings plus pattern
+    /// entries between objects), each with its own local solver chosen by cost. Fails when a state
+    /// belongs to no object or a coupling names a missing object.
     pub fn analyse(structure: &SystemStructure, params: ComponentParams) -> Result<Self, StructureError> {
         let n = structure.n();
         let owner = state_owners(structure)?;

@@ -135,10 +135,12 @@ impl Ilut {
         })
     }
 
+    /// The matrix order n.
     pub fn n(&self) -> usize {
         self.n
     }
 
+    /// The fill factor and drop tolerance it was analysed with.
     pub fn params(&self) -> IlutParams {
         self.params
     }

@@ -24,8 +24,10 @@ use super::{
 /// Which Krylov method (`Type="iterative"` or `Type="iterative_gmres"`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum IterativeMethod {
+    /// Right-preconditioned BiCGSTAB: `Type="iterative"` (the default).
     #[default]
     Bicgstab,
+    /// Restarted GMRES (the SPGMR port): `Type="iterative_gmres"`.
     Gmres,
 }
 
@@ -42,6 +44,7 @@ impl IterativeMethod {
 /// `<LinearSolver MaxIter Tol Restart FillFactor DropTol>`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct IterativeParams {
+    /// BiCGSTAB or GMRES (`<LinearSolver Type>`).
     pub method: IterativeMethod,
     /// Krylov iterations per solve (default 500). GMRES runs whole cycles of `restart`
     /// iterations, so its limit is `MaxIter` rounded up to a multiple of `restart`.
@@ -72,6 +75,7 @@ impl Default for IterativeParams {
 }
 
 impl IterativeParams {
+    /// The ILUT part of these parameters (`FillFactor`, `DropTol`).
     pub fn ilut(&self) -> IlutParams {
         IlutParams { fill_factor: self.fill_factor, drop_tol: self.drop_tol }
     }
@@ -153,6 +157,7 @@ impl IterativeSolver {
         })
     }
 
+    /// The parameters the solver was analysed with.
     pub fn params(&self) -> IterativeParams {
         self.params
     }

@@ -19,6 +19,7 @@ use crate::linalg::LinearSolverError;
 /// Restarts allowed after a breakdown or a false convergence of the recurrence.
 const MAX_RESTARTS: usize = 1;
 
+/// Stopping parameters of [`Bicgstab`] (the Engine's `<LinearSolver MaxIter Tol>`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BicgstabParams {
     /// Iterations (each one: two operator and two preconditioner applications).
@@ -34,11 +35,14 @@ impl Default for BicgstabParams {
     }
 }
 
+/// What one [`Bicgstab::solve`] did.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BicgstabInfo {
+    /// Iterations performed, summed over restarts.
     pub iterations: usize,
     /// ‖b − A x‖₂ / ‖b‖₂ of the returned x (recomputed, not the recurrence's value).
     pub rel_residual: f64,
+    /// Whether `rel_residual` met the tolerance.
     pub converged: bool,
     /// Breakdowns met (each but the last was followed by a restart).
     pub breakdowns: usize,
@@ -67,6 +71,7 @@ enum CycleEnd {
 }
 
 impl Bicgstab {
+    /// A solver for systems of size n, with its work vectors allocated once.
     pub fn new(n: usize, params: BicgstabParams) -> Self {
         Bicgstab {
             n,
@@ -82,14 +87,17 @@ impl Bicgstab {
         }
     }
 
+    /// The system size n.
     pub fn n(&self) -> usize {
         self.n
     }
 
+    /// The current stopping parameters.
     pub fn params(&self) -> BicgstabParams {
         self.params
     }
 
+    /// Change the stopping parameters (the workspace is unaffected).
     pub fn set_params(&mut self, params: BicgstabParams) {
         self.params = params;
     }

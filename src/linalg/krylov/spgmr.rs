@@ -104,10 +104,12 @@ impl Spgmr {
         }
     }
 
+    /// The system size n the workspace was sized for.
     pub fn n(&self) -> usize {
         self.n
     }
 
+    /// The current parameters.
     pub fn params(&self) -> SpgmrParams {
         self.params
     }

@@ -35,7 +35,9 @@ pub const MAX_BLOCK_SIZE: usize = 16;
 /// `block_size` does not divide n) and the blocks outside the three diagonals.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct NearTriStructure {
+    /// States per block (uniform; the last block may be padded).
     pub block_size: usize,
+    /// `ceil(n / block_size)`.
     pub n_blocks: usize,
     /// `(block row, block column)` with `|row − col| > 1`, sorted.
     pub extra_blocks: Vec<(usize, usize)>,
@@ -141,6 +143,8 @@ pub struct NearTriSolver {
 }
 
 impl NearTriSolver {
+    /// Detects the cheapest viable partition ([`detect_near_tridiagonal`]) and sets the solver up
+    /// on it.
     pub fn analyse(structure: &SystemStructure, params: NearTriParams) -> Result<Self, StructureError> {
         let layout = detect_near_tridiagonal(structure)?;
         Self::with_structure(structure, layout, params)
@@ -186,6 +190,7 @@ impl NearTriSolver {
         })
     }
 
+    /// The partition the solver was set up on.
     pub fn layout(&self) -> &NearTriStructure {
         &self.layout
     }

@@ -129,14 +129,17 @@ impl StatePermutation {
         Some(StatePermutation { order, inverse })
     }
 
+    /// The identity permutation of `0..n`.
     pub fn identity(n: usize) -> Self {
         StatePermutation { order: (0..n).collect(), inverse: (0..n).collect() }
     }
 
+    /// The number of states n it permutes.
     pub fn len(&self) -> usize {
         self.order.len()
     }
 
+    /// True for the permutation of zero states.
     pub fn is_empty(&self) -> bool {
         self.order.is_empty()
     }
@@ -146,10 +149,12 @@ impl StatePermutation {
         &self.order
     }
 
+    /// The new position of state `old`.
     pub fn new_of(&self, old: usize) -> usize {
         self.inverse[old]
     }
 
+    /// The state that moved to position `new`.
     pub fn old_of(&self, new: usize) -> usize {
         self.order[new]
     }

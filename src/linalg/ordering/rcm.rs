@@ -65,14 +65,17 @@ impl Graph {
         Graph { xadj, adj }
     }
 
+    /// Number of nodes.
     pub fn n(&self) -> usize {
         self.xadj.len() - 1
     }
 
+    /// Node i's neighbours, sorted and without duplicates or i itself.
     pub fn neighbours(&self, i: usize) -> &[usize] {
         &self.adj[self.xadj[i]..self.xadj[i + 1]]
     }
 
+    /// Number of neighbours of node i.
     pub fn degree(&self, i: usize) -> usize {
         self.xadj[i + 1] - self.xadj[i]
     }

@@ -73,6 +73,7 @@ impl SparseOrdering {
 /// Parameters of the `sparse` solver.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct SparseParams {
+    /// `<LinearSolver Ordering>`: the fill-reducing column ordering (default nested dissection).
     pub ordering: SparseOrdering,
 }
 
@@ -176,6 +177,7 @@ impl SparseLuSolver {
         self.predicted_factor_nnz
     }
 
+    /// The column ordering the solver was analysed with.
     pub fn ordering(&self) -> SparseOrdering {
         self.ordering
     }

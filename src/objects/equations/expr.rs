@@ -6,6 +6,7 @@
 //! several rates (or by a rate and its derivatives) is computed once by the compiled program.
 //! Every traversal is iterative: a sum of 2,000 terms is a left-leaning chain 2,000 deep.
 
+use crate::math;
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
 
@@ -66,18 +67,18 @@ impl Fn1 {
     pub fn apply(self, a: f64) -> f64 {
         match self {
             Fn1::Neg => -a,
-            Fn1::Sin => a.sin(),
-            Fn1::Cos => a.cos(),
-            Fn1::Tan => a.tan(),
-            Fn1::Asin => a.asin(),
-            Fn1::Acos => a.acos(),
-            Fn1::Atan => a.atan(),
-            Fn1::Sinh => a.sinh(),
-            Fn1::Cosh => a.cosh(),
-            Fn1::Tanh => a.tanh(),
-            Fn1::Exp => a.exp(),
-            Fn1::Ln => a.ln(),
-            Fn1::Log10 => a.log10(),
+            Fn1::Sin => math::sin(a),
+            Fn1::Cos => math::cos(a),
+            Fn1::Tan => math::tan(a),
+            Fn1::Asin => math::asin(a),
+            Fn1::Acos => math::acos(a),
+            Fn1::Atan => math::atan(a),
+            Fn1::Sinh => math::sinh(a),
+            Fn1::Cosh => math::cosh(a),
+            Fn1::Tanh => math::tanh(a),
+            Fn1::Exp => math::exp(a),
+            Fn1::Ln => math::ln(a),
+            Fn1::Log10 => math::log10(a),
             Fn1::Sqrt => a.sqrt(),
             Fn1::Abs => a.abs(),
             // Unlike `f64::signum`, sign(0) = 0; NaN stays NaN.
@@ -97,7 +98,7 @@ impl Fn1 {
                     a * 0.0 + 0.0
                 }
             }
-            Fn1::Powi(n) => a.powi(n),
+            Fn1::Powi(n) => math::powi(a, n),
         }
     }
 }
@@ -110,8 +111,8 @@ impl Fn2 {
             Fn2::Sub => a - b,
             Fn2::Mul => a * b,
             Fn2::Div => a / b,
-            Fn2::Pow => a.powf(b),
-            Fn2::Atan2 => a.atan2(b),
+            Fn2::Pow => math::pow(a, b),
+            Fn2::Atan2 => math::atan2(a, b),
             // NaN-propagating (f64::min would hide a NaN from the solver). The branch taken
             // at a tie matches the derivative rule in `Graph::binary_adjoint`.
             Fn2::Min => {

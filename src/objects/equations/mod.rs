@@ -35,9 +35,12 @@
 //! identically zero (`sign(y1)`, `y1 - y1`), and a term multiplied by a parameter that is 0
 //! is folded away with its entries.
 
+mod builder;
 mod expr;
 mod parse;
 mod program;
+
+pub use builder::EquationsBuilder;
 
 use std::cell::RefCell;
 use std::collections::HashMap;
@@ -132,9 +135,12 @@ const MAX_INPUT_WIDTH: usize = 1 << 20;
 const MAX_INPUTS: usize = 1 << 11;
 
 impl Equations {
+    /// The `SimObject` name in the input file.
+    pub const TYPE_NAME: &'static str = "Equations";
+
     /// Read, check, differentiate and compile the object. Every problem of the object is
     /// reported, each at the character it is about.
-    pub fn build(cfg: &ObjectConfig) -> Result<Equations, Vec<InputError>> {
+    pub fn from_config(cfg: &ObjectConfig) -> Result<Equations, Vec<InputError>> {
         let mut reader = ParamReader::new(cfg);
         let decl = read_declarations(&mut reader, cfg);
         let (mut names, input_offsets) = resolve(&decl);

@@ -42,14 +42,14 @@ fn rows(spec: &[(&str, &[(&str, &str)])]) -> Vec<Element> {
 }
 
 fn build(spec: &[(&str, &[(&str, &str)])]) -> Equations {
-    match Equations::build(&lib(rows(spec))) {
+    match Equations::from_config(&lib(rows(spec))) {
         Ok(eq) => eq,
         Err(errors) => panic!("build failed: {errors:#?}"),
     }
 }
 
 fn build_errors(spec: &[(&str, &[(&str, &str)])]) -> Vec<InputError> {
-    match Equations::build(&lib(rows(spec))) {
+    match Equations::from_config(&lib(rows(spec))) {
         Ok(_) => panic!("build succeeded"),
         Err(errors) => errors,
     }
@@ -492,7 +492,7 @@ fn lib_attributes_are_rejected_and_every_error_is_collected() {
         span: Span { line: 1, col: 50 },
         value_span: Span { line: 1, col: 56 },
     });
-    let errors = Equations::build(&cfg).unwrap_err();
+    let errors = Equations::from_config(&cfg).unwrap_err();
     let m: Vec<&str> = errors.iter().map(|e| e.message.as_str()).collect();
     assert_eq!(errors.len(), 4, "{m:#?}");
     assert!(m.iter().any(|s| s.contains("unknown identifier 'q'")));
@@ -505,7 +505,7 @@ fn lib_attributes_are_rejected_and_every_error_is_collected() {
 fn spans_follow_newlines_in_a_value() {
     let mut e = el("State", &[("Name", "x"), ("Rate", "x +\n  2 * y")], 2);
     e.attrs[1].value_span = Span { line: 7, col: 30 };
-    let errors = Equations::build(&lib(vec![e])).unwrap_err();
+    let errors = Equations::from_config(&lib(vec![e])).unwrap_err();
     assert_eq!(errors.len(), 1);
     assert_eq!(errors[0].span, Span { line: 8, col: 7 }, "{}", errors[0].message);
 }
@@ -543,7 +543,7 @@ fn chain_spec(n: usize) -> Vec<Element> {
 #[test]
 fn a_chain_of_2000_states_is_tridiagonal_and_exact() {
     let n = 2000;
-    let eq = Equations::build(&lib(chain_spec(n))).unwrap();
+    let eq = Equations::from_config(&lib(chain_spec(n))).unwrap();
     assert_eq!(eq.n_states(), n);
     let p = eq.jac_x_pattern().unwrap();
     assert_eq!(p.nnz(), 3 * n - 2);

@@ -1,0 +1,193 @@
+//! fhsim for JavaScript (built with wasm-bindgen): `simulate(xml, options)` runs an FhSim XML
+//! input to its end and returns the recorded outputs; `simulateStreaming(xml, options,
+//! onOutput)` calls back at each output time instead. Errors are thrown as JavaScript
+//! `Error`s carrying what the CLI prints, with the line and column of each input error.
+//!
+//! ```text
+//! simulate(xml, { states?: string[] })
+//!   → { times: Float64Array, names: string[], states: Float64Array (row-major,
+//!       times.length × names.length), stats: {...}, info: {...} }
+//! thrown: Error { message, kind: "input" | "options" | "solver" | "observer",
+//!                 errors?: [{ line, col, message }], t?, stats?, partial? }
+//! ```
+//!
+//! The output times are the input's `<Observer TOutput>` times (their union), or 101 evenly
+//! spaced times when it has no observer; they never change the step sequence, so the
+//! numbers are the native `fhsim run`'s.
+
+use fhsim::config::InputError;
+use fhsim::integrate::{FailReason, IntegratorStats};
+use fhsim::observe::{ObserveError, Observer, Recorder, StateView};
+use fhsim::simulation::{Error, RunError, Simulation};
+use js_sys::{Array, Float64Array, Function, Object, Reflect, JSON};
+use wasm_bindgen::prelude::*;
+
+/// The version of the fhsim library inside.
+#[wasm_bindgen]
+pub fn version() -> String {
+    env!("CARGO_PKG_VERSION").to_string()
+}
+
+fn set(obj: &Object, key: &str, value: &JsValue) {
+    // Setting a property on a fresh plain object cannot fail.
+    let _ = Reflect::set(obj, &JsValue::from_str(key), value);
+}
+
+/// A serde value as a plain JavaScript object (through JSON: only numbers, strings, arrays).
+fn to_js<T: serde::Serialize + ?Sized>(value: &T) -> JsValue {
+    let text = serde_json::to_string(value).unwrap_or_else(|_| "null".into());
+    JSON::parse(&text).unwrap_or(JsValue::NULL)
+}
+
+fn stats_js(stats: &IntegratorStats, status: &str) -> JsValue {
+    let obj = to_js(stats);
+    if let Some(o) = obj.dyn_ref::<Object>() {
+        set(o, "status", &JsValue::from_str(status));
+    }
+    obj
+}
+
+fn js_error(kind: &str, message: &str) -> Object {
+    let e: Object = js_sys::Error::new(message).into();
+    set(&e, "kind", &JsValue::from_str(kind));
+    e
+}
+
+fn input_error(errors: &[InputError], message: &str) -> JsValue {
+    let e = js_error("input", message);
+    let list = Array::new();
+    for err in errors {
+        let item = Object::new();
+        set(&item, "line", &JsValue::from(err.span.line));
+        set(&item, "col", &JsValue::from(err.span.col));
+        set(&item, "message", &JsValue::from_str(&err.message));
+        list.push(&item);
+    }
+    set(&e, "errors", &list);
+    e.into()
+}
+
+fn build(xml: &str) -> Result<Simulation, JsValue> {
+    Simulation::from_xml_str(xml).map_err(|e| match e {
+        Error::Input(errors) => input_error(&errors, &errors.to_string()),
+        other => js_error("input", &other.to_string()).into(),
+    })
+}
+
+/// `options.states`: the names of the states to keep (all when absent).
+fn columns(sim: &Simulation, options: &JsValue) -> Result<Option<Vec<usize>>, JsValue> {
+    if options.is_undefined() || options.is_null() {
+        return Ok(None);
+    }
+    let states = Reflect::get(options, &JsValue::from_str("states")).unwrap_or(JsValue::UNDEFINED);
+    if states.is_undefined() || states.is_null() {
+        return Ok(None);
+    }
+    let Some(list) = states.dyn_ref::<Array>() else {
+        return Err(js_error("options", "options.states must be an array of state names").into());
+    };
+    let view = sim.state();
+    let mut cols = Vec::new();
+    for name in list.iter() {
+        let name = name.as_string().unwrap_or_default();
+        match view.index(&name) {
+            Some(i) => cols.push(i),
+            None => {
+                let msg = format!("options.states: no state '{name}'; the states are {}", view.names().join(", "));
+                return Err(js_error("options", &msg).into());
+            }
+        }
+    }
+    Ok(Some(cols))
+}
+
+fn result_js(rec: &Recorder, stats: &IntegratorStats, status: &str, sim: &Simulation) -> Object {
+    let out = Object::new();
+    set(&out, "times", &Float64Array::from(rec.times()).into());
+    let names: Array = rec.names().iter().map(|n| JsValue::from_str(n)).collect();
+    set(&out, "names", &names);
+    set(&out, "states", &Float64Array::from(rec.states()).into());
+    set(&out, "stats", &stats_js(stats, status));
+    set(&out, "info", &to_js(sim.info()));
+    out
+}
+
+/// A failed run as a thrown error: the time reached, the reason, the statistics so far and
+/// (for `simulate`) the outputs recorded up to then as `partial`.
+fn run_error(e: RunError, partial: Option<Object>) -> JsValue {
+    match e {
+        RunError::Integration(e) => {
+            let interrupted = e.reason == FailReason::Interrupted;
+            let msg = format!("{e}\nhint: {}", e.reason.hint());
+            let err = js_error("solver", &msg);
+            set(&err, "t", &JsValue::from(e.t));
+            set(&err, "stats", &stats_js(&e.stats, if interrupted { "interrupted" } else { "failed" }));
+            if let Some(p) = partial {
+                set(&err, "partial", &p);
+            }
+            err.into()
+        }
+        RunError::Observer(e) => js_error("observer", &e.to_string()).into(),
+        other => js_error("solver", &other.to_string()).into(),
+    }
+}
+
+/// Run `xml` to its end and return the outputs (see the crate documentation).
+#[wasm_bindgen]
+pub fn simulate(xml: &str, options: JsValue) -> Result<JsValue, JsValue> {
+    let mut sim = build(xml)?;
+    let mut rec = match columns(&sim, &options)? {
+        Some(c) => Recorder::with_columns(c),
+        None => Recorder::new(),
+    };
+    match sim.run(&mut rec) {
+        Ok(out) => Ok(result_js(&rec, &out.stats, "ok", &sim).into()),
+        Err(e) => {
+            let partial = result_js(&rec, &sim.stats(), "failed", &sim);
+            Err(run_error(e, Some(partial)))
+        }
+    }
+}
+
+/// Calls a JavaScript function `(t, values)` at each output time.
+struct Callback<'a> {
+    f: &'a Function,
+    columns: Option<Vec<usize>>,
+    buf: Vec<f64>,
+}
+
+impl Observer for Callback<'_> {
+    fn observe(&mut self, t: f64, view: &StateView<'_>) -> Result<(), ObserveError> {
+        let x = view.values();
+        self.buf.clear();
+        match &self.columns {
+            Some(c) => self.buf.extend(c.iter().map(|&i| x[i])),
+            None => self.buf.extend_from_slice(x),
+        }
+        let values = Float64Array::from(self.buf.as_slice());
+        self.f.call2(&JsValue::NULL, &JsValue::from(t), &values).map(|_| ()).map_err(|e| ObserveError {
+            name: "onOutput".into(),
+            source: std::io::Error::other(e.as_string().unwrap_or_else(|| format!("{e:?}"))),
+        })
+    }
+}
+
+/// Run `xml` to its end, calling `onOutput(t, values)` at each output time; returns
+/// `{ names, stats, info }`.
+#[wasm_bindgen(js_name = simulateStreaming)]
+pub fn simulate_streaming(xml: &str, options: JsValue, on_output: &Function) -> Result<JsValue, JsValue> {
+    let mut sim = build(xml)?;
+    let columns = columns(&sim, &options)?;
+    let all = sim.state().names().to_vec();
+    let names: Array = match &columns {
+        Some(c) => c.iter().map(|&i| JsValue::from_str(&all[i])).collect(),
+        None => all.iter().map(|n| JsValue::from_str(n)).collect(),
+    };
+    let mut cb = Callback { f: on_output, columns, buf: Vec::new() };
+    let out = sim.run(&mut cb).map_err(|e| run_error(e, None))?;
+    let result = Object::new();
+    set(&result, "names", &names);
+    set(&result, "stats", &stats_js(&out.stats, "ok"));
+    set(&result, "info", &to_js(sim.info()));
+    Ok(result.into())
+}

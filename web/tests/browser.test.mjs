@@ -1,0 +1,122 @@
+// The page end to end in headless Chromium (Debian's, driven by playwright-core): run the
+// quickstart, compare what was handed to uPlot with the native CLI's CSV to 1e-12, then run
+// a file with a misspelt SimObject and check the error is shown at its line:col.
+//
+// Needs: web/pkg/ (bash web/build.sh), target/release/fhsim, node_modules (npm ci), and a
+// Chromium at /usr/bin/chromium or $CHROMIUM. A missing one fails the test.
+import { test, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import { mkdtempSync, rmSync } from 'node:fs';
+import { tmpdir } from 'node:os';
+import { join } from 'node:path';
+import { chromium } from 'playwright-core';
+import { start } from '../serve.mjs';
+import { NATIVE, PKG_WEB, badQuickstart, compareToCsv, requireFile, runNative } from './helpers.mjs';
+
+const TIMEOUT = 60_000;
+const CHROMIUM = process.env.CHROMIUM || '/usr/bin/chromium';
+
+let server;
+let baseUrl;
+let context;
+let page;
+let profile;
+const pageErrors = [];
+
+before(async () => {
+  requireFile(PKG_WEB, 'build the wasm packages first: bash web/build.sh');
+  requireFile(NATIVE, 'build the native CLI first: cargo build --release');
+  requireFile(CHROMIUM, 'install Chromium (apt-get install chromium) or set CHROMIUM');
+  ({ server, url: baseUrl } = await start(0));
+  profile = mkdtempSync(join(tmpdir(), 'fhsim-chromium-'));
+  context = await chromium.launchPersistentContext(profile, {
+    executablePath: CHROMIUM,
+    headless: true,
+    // No background traffic: the machine has no network, and these requests only fail slowly.
+    args: [
+      '--no-sandbox', '--disable-gpu', '--disable-background-networking', '--disable-component-update',
+      '--disable-sync', '--no-first-run', '--disable-quic',
+    ],
+    timeout: TIMEOUT,
+  });
+  context.setDefaultTimeout(TIMEOUT);
+  page = context.pages()[0] ?? (await context.newPage());
+  page.on('console', (msg) => {
+    if (msg.type() === 'error' || msg.type() === 'warning') console.log(`[page ${msg.type()}] ${msg.text()}`);
+  });
+  page.on('pageerror', (e) => {
+    pageErrors.push(e);
+    console.log(`[page error] ${e.stack ?? e}`);
+  });
+  page.on('requestfailed', (r) => console.log(`[request failed] ${r.url()} ${r.failure()?.errorText}`));
+  page.on('response', (r) => { if (r.status() >= 400) console.log(`[HTTP ${r.status()}] ${r.url()}`); });
+});
+
+after(async () => {
+  await context?.close();
+  server?.close();
+  if (profile) rmSync(profile, { recursive: true, force: true });
+});
+
+/** Clicks Run and waits until the run has ended; returns the final status. */
+async function runAndWait() {
+  await page.click('#run'); // waits for the button to be enabled (worker loaded)
+  await page.waitForFunction(() => ['done', 'error'].includes(document.body.dataset.status), null, {
+    timeout: TIMEOUT,
+  });
+  return page.evaluate(() => document.body.dataset.status);
+}
+
+test('quickstart: the plotted series equal the native CSV to 1e-12', { timeout: 3 * TIMEOUT }, async () => {
+  await page.goto(`${baseUrl}web/index.html`);
+  await page.selectOption('#fixture', 'fixtures/quickstart.xml');
+  const status = await runAndWait();
+  assert.equal(status, 'done', `status after Run; #errors: ${await page.textContent('#errors')}`);
+
+  const csv = runNative('fixtures/quickstart.xml')['positions.csv'];
+  assert.ok(csv, 'the native run wrote positions.csv');
+
+  // The default plot: a few states, each as long as the time axis.
+  let plot = await page.evaluate(() => window.fhsimPlot);
+  const defaults = Object.keys(plot.series);
+  assert.ok(defaults.length > 0, 'some states are plotted by default');
+  for (const name of defaults) assert.equal(plot.series[name].length, plot.x.length, `${name} length`);
+
+  // Choose three of the CSV's columns and check what uPlot got.
+  const chosen = [csv.names[0], csv.names[13], csv.names[csv.names.length - 1]];
+  await page.click('#states-none');
+  for (const name of chosen) await page.check(`#states input[value="${name}"]`);
+  plot = await page.evaluate(() => window.fhsimPlot);
+  assert.deepEqual(Object.keys(plot.series).sort(), [...chosen].sort(), 'plotted series are the ticked ones');
+  const sub = { names: chosen, rows: csv.rows.map((r) => [r[0], ...chosen.map((n) => r[1 + csv.names.indexOf(n)])]) };
+  compareToCsv(sub, plot.x, Object.keys(plot.series), (k, name) => plot.series[name][k], 'plot');
+  assert.equal(plot.x.length, csv.rows.length, 'the plot has the observer times');
+
+  // And the whole result the page kept.
+  const last = await page.evaluate(() => window.fhsimLast);
+  const col = new Map(last.names.map((n, j) => [n, j]));
+  compareToCsv(csv, last.times, last.names, (k, n) => last.states[k * last.names.length + col.get(n)], 'fhsimLast');
+
+  const statsText = await page.textContent('#stats');
+  assert.match(statsText, /steps/, 'the statistics table lists steps');
+});
+
+test('a misspelt SimObject is shown at its line:col', { timeout: 3 * TIMEOUT }, async () => {
+  const bad = badQuickstart();
+  await page.fill('#editor', bad.xml);
+  const status = await runAndWait();
+  assert.equal(status, 'error', 'status after Run');
+
+  const errors = await page.textContent('#errors');
+  assert.ok(errors.includes(`${bad.line}:${bad.col}: ${bad.message}`), `#errors shows ${bad.line}:${bad.col}: ${errors}`);
+  const marked = await page.$$eval('#gutter > div.error', (ds) => ds.map((d) => Number(d.dataset.line)));
+  assert.ok(marked.includes(bad.line), `the gutter marks line ${bad.line}: ${marked}`);
+
+  // Clicking the message puts the caret at line:col.
+  await page.click(`#errors li[data-line="${bad.line}"]`);
+  const caret = await page.evaluate(() => document.getElementById('editor').selectionStart);
+  const lines = bad.xml.split('\n');
+  const offset = lines.slice(0, bad.line - 1).reduce((s, l) => s + l.length + 1, 0) + bad.col - 1;
+  assert.equal(caret, offset, 'caret at the error');
+  assert.deepEqual(pageErrors, [], 'no uncaught page errors');
+});

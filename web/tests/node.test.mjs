@@ -1,0 +1,156 @@
+// The wasm build (web/pkg-node, wasm-bindgen --target nodejs) against the native CLI:
+// the same fixtures must give the same numbers to 1e-12 relative, the streaming form the
+// same numbers as the batch form, and bad input an error at the right line:col.
+//
+// Needs: web/pkg-node/ (bash web/build.sh) and target/release/fhsim (cargo build --release).
+// A missing one fails the test; nothing here is skipped.
+import { test, before } from 'node:test';
+import assert from 'node:assert/strict';
+import { execFileSync } from 'node:child_process';
+import { mkdtempSync, rmSync, writeFileSync } from 'node:fs';
+import { createRequire } from 'node:module';
+import { tmpdir } from 'node:os';
+import { join } from 'node:path';
+import {
+  NATIVE, PKG_NODE, badQuickstart, compareToCsv, fixture, requireFile, runNative,
+} from './helpers.mjs';
+
+const FIXTURES = ['fixtures/quickstart.xml', 'fixtures/bdf/robertson.xml'];
+
+let wasm;
+before(() => {
+  requireFile(PKG_NODE, 'build the wasm packages first: bash web/build.sh');
+  requireFile(NATIVE, 'build the native CLI first: cargo build --release');
+  wasm = createRequire(import.meta.url)(PKG_NODE);
+  assert.equal(typeof wasm.simulate, 'function', 'pkg-node exports simulate');
+  assert.equal(typeof wasm.simulateStreaming, 'function', 'pkg-node exports simulateStreaming');
+});
+
+/** Row k, column `name` of a simulate() result. */
+const getter = (r) => {
+  const col = new Map(r.names.map((n, j) => [n, j]));
+  return (k, name) => r.states[k * r.names.length + col.get(name)];
+};
+
+function checkShape(r, label) {
+  assert.ok(r.times instanceof Float64Array, `${label}: times is a Float64Array`);
+  assert.ok(r.states instanceof Float64Array, `${label}: states is a Float64Array`);
+  assert.ok(Array.isArray(r.names), `${label}: names is an array`);
+  assert.equal(r.states.length, r.times.length * r.names.length, `${label}: states is times × names`);
+  for (let k = 1; k < r.times.length; k++) assert.ok(r.times[k] > r.times[k - 1], `${label}: times increase`);
+  assert.equal(r.stats.status, 'ok', `${label}: stats.status`);
+  assert.ok(r.stats.steps > 0, `${label}: stats.steps > 0`);
+  assert.equal(typeof r.info.method, 'string', `${label}: info.method`);
+}
+
+for (const rel of FIXTURES) {
+  test(`${rel}: simulate matches the native CLI's CSV to 1e-12`, () => {
+    const xml = fixture(rel);
+    const r = wasm.simulate(xml);
+    checkShape(r, rel);
+    assert.equal(r.info.n_states, r.names.length, 'all states are output without options.states');
+
+    const csvs = runNative(rel);
+    assert.ok(Object.keys(csvs).length > 0, `${rel}: the native run wrote no CSV`);
+    const csvTimes = new Set();
+    for (const [file, csv] of Object.entries(csvs)) {
+      assert.ok(csv.rows.length > 0, `${file} has rows`);
+      compareToCsv(csv, r.times, r.names, getter(r), `${rel} ${file}`);
+      for (const row of csv.rows) csvTimes.add(row[0]);
+    }
+    // The output times are the union of the observers' times.
+    assert.equal(r.times.length, csvTimes.size, `${rel}: output times are the observers' times`);
+  });
+
+  test(`${rel}: options.states keeps the chosen columns with the same numbers`, () => {
+    const xml = fixture(rel);
+    const full = wasm.simulate(xml);
+    const keep = full.names.filter((_, j) => j % 2 === 0).slice(0, 5);
+    const part = wasm.simulate(xml, { states: keep });
+    checkShape(part, `${rel} (filtered)`);
+    assert.deepEqual([...part.names].sort(), [...keep].sort(), 'names are the kept ones');
+    assert.deepEqual(Array.from(part.times), Array.from(full.times), 'same times');
+    const gf = getter(full);
+    const gp = getter(part);
+    for (let k = 0; k < part.times.length; k++) {
+      for (const name of keep) assert.equal(gp(k, name), gf(k, name), `${name} at row ${k}`);
+    }
+  });
+
+  test(`${rel}: simulateStreaming gives the same numbers as simulate`, () => {
+    const xml = fixture(rel);
+    const r = wasm.simulate(xml);
+    const times = [];
+    const rows = [];
+    const out = wasm.simulateStreaming(xml, {}, (t, values) => {
+      assert.equal(typeof t, 'number');
+      assert.ok(values instanceof Float64Array, 'values is a Float64Array');
+      times.push(t);
+      rows.push(Float64Array.from(values)); // copy: the view may be reused
+    });
+    assert.deepEqual(Array.from(out.names), Array.from(r.names), 'same names');
+    assert.equal(out.stats.status, 'ok');
+    assert.equal(out.stats.steps, r.stats.steps, 'same number of steps');
+    assert.deepEqual(times, Array.from(r.times), 'same output times');
+    const n = r.names.length;
+    rows.forEach((row, k) => {
+      assert.equal(row.length, n, `row ${k} has ${n} values`);
+      for (let j = 0; j < n; j++) {
+        if (!Object.is(row[j], r.states[k * n + j])) {
+          assert.fail(`row ${k} ${r.names[j]}: streaming ${row[j]} vs batch ${r.states[k * n + j]}`);
+        }
+      }
+    });
+  });
+}
+
+test('a file without observers gives 101 times from TStart to TEnd', () => {
+  const xml = fixture('fixtures/topology/cable.xml');
+  assert.ok(!xml.includes('<Observer'), 'cable.xml still has no observer');
+  const r = wasm.simulate(xml);
+  checkShape(r, 'cable.xml');
+  assert.equal(r.times.length, 101);
+  assert.equal(r.times[0], 0);
+  assert.equal(r.times[100], 1);
+});
+
+test('a misspelt SimObject throws kind "input" at its line:col', () => {
+  const bad = badQuickstart();
+
+  // The native CLI names the same position (this pins down what "col" means).
+  const dir = mkdtempSync(join(tmpdir(), 'fhsim-bad-'));
+  let nativeErr = '';
+  try {
+    writeFileSync(join(dir, 'bad.xml'), bad.xml);
+    execFileSync(NATIVE, ['run', join(dir, 'bad.xml'), '-o', join(dir, 'out'), '--quiet'], { stdio: 'pipe' });
+    assert.fail('the native CLI accepted the bad file');
+  } catch (e) {
+    nativeErr = String(e.stderr ?? e.message);
+  } finally {
+    rmSync(dir, { recursive: true, force: true });
+  }
+  assert.ok(
+    nativeErr.includes(`:${bad.line}:${bad.col}: ${bad.message}`),
+    `native error names ${bad.line}:${bad.col}: ${nativeErr}`,
+  );
+
+  let err;
+  try {
+    wasm.simulate(bad.xml);
+  } catch (e) {
+    err = e;
+  }
+  assert.ok(err instanceof Error, 'simulate threw an Error');
+  assert.equal(err.kind, 'input', 'kind');
+  assert.ok(err.message.includes(`${bad.line}:${bad.col}: ${bad.message}`), `message: ${err.message}`);
+  assert.ok(Array.isArray(err.errors) && err.errors.length >= 1, 'errors is a non-empty array');
+  assert.equal(err.errors[0].line, bad.line, 'errors[0].line');
+  assert.equal(err.errors[0].col, bad.col, 'errors[0].col');
+  assert.ok(err.errors[0].message.includes(bad.message), `errors[0].message: ${err.errors[0].message}`);
+
+  // The streaming form reports the same error, before any output.
+  let calls = 0;
+  assert.throws(() => wasm.simulateStreaming(bad.xml, {}, () => calls++), (e) => e.kind === 'input'
+    && e.errors?.[0]?.line === bad.line && e.errors?.[0]?.col === bad.col);
+  assert.equal(calls, 0, 'no output for bad input');
+});
