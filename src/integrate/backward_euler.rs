@@ -84,9 +84,8 @@ impl NonlinearSystem for Stage<'_> {
         }
         *self.rhs_evals += 1;
         if let Err(e) = self.sys.rhs(self.t1, self.x1, self.f) {
-            let msg = e.to_string();
-            *self.rhs_failure = Some(e);
-            return Err(SysFail::Recoverable(msg));
+            *self.rhs_failure = Some(e.clone());
+            return Err(SysFail::Recoverable(e.into()));
         }
         for ((r, y), f) in r.iter_mut().zip(ycor).zip(self.f.iter()) {
             *r = y - self.h * f;

@@ -247,6 +247,27 @@ pub struct IntegratorStats {
     pub rhs_evals_implicit: u64,
 }
 
+/// Why a callback of an implicit stage (the Jacobian, the linear setup or solve, the
+/// right-hand side) failed. Typed so that a failure reaches the caller as what it is.
+#[derive(Clone, Debug, Error, PartialEq)]
+pub enum StageError {
+    /// The right-hand side could not be evaluated (not finite).
+    #[error(transparent)]
+    Rhs(#[from] RhsError),
+    /// The linear solver failed (singular matrix, no convergence, non-finite values).
+    #[error(transparent)]
+    LinearSolver(#[from] crate::linalg::LinearSolverError),
+    /// The Jacobian has a NaN or an infinity.
+    #[error("the Jacobian is not finite at t = {t}")]
+    JacobianNotFinite {
+        /// Where it was evaluated.
+        t: f64,
+    },
+    /// SUNDIALS' SPGMR did not reach its tolerance (SUNLS_RES_REDUCED or a failure).
+    #[error("SPGMR did not converge")]
+    KrylovNoConvergence,
+}
+
 /// Why an integration stopped early, in CVODE's terms.
 #[derive(Clone, Debug, Error, PartialEq)]
 pub enum FailReason {
@@ -289,7 +310,14 @@ pub enum FailReason {
     /// / `CV_LSOLVE_FAIL`), with its message; also used for an error weight that became
     /// non-positive.
     #[error("linear solver failure: {0}")]
-    LinearSolver(String),
+    LinearSolver(StageError),
+    /// An error weight `1/(RelTol·|y| + AbsTol)` became non-positive or not finite
+    /// (CVODE's and ARKODE's illegal-input failure).
+    #[error("an error weight became non-positive at t = {t}")]
+    BadErrorWeight {
+        /// The time of the state whose weight failed.
+        t: f64,
+    },
     /// The stop flag was set (SIGINT/SIGTERM): the run ended after the last completed step.
     #[error("interrupted after the step to this time")]
     Interrupted,
@@ -311,6 +339,9 @@ impl FailReason {
             FailReason::StepBelowMinimum { .. } => "lower <StepControl StepMin>, or loosen <Tolerances>",
             FailReason::RhsNonFinite(_) => "the model produced NaN or Inf: check its parameters and initial state",
             FailReason::LinearSolver(_) => "try another <LinearSolver Type>, or check the Jacobian with <JacobianVerify/>",
+            FailReason::BadErrorWeight { .. } => {
+                "a state reached a size where RelTol·|y| + AbsTol is 0: give <Tolerances AbsTol> > 0 for every state"
+            }
             FailReason::Interrupted => "the output up to the last output time reached is kept",
         }
     }

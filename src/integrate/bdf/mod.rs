@@ -172,7 +172,7 @@ enum StepFail {
     ConvFailure { ncf: u32 },
     RepeatedRhs(RhsError),
     UnrecoverableRhs(RhsError),
-    Linear(String),
+    Linear(crate::integrate::StageError),
 }
 
 #[allow(clippy::large_enum_variant)]
@@ -1058,9 +1058,8 @@ impl NonlinearSystem for StepSystem<'_> {
         }
         let t = c.tn;
         if let Err(e) = c.rhs(self.sys, t, RhsBuf::YToFtemp) {
-            let m = e.to_string();
-            c.rhs_fail = Some(e);
-            return Err(SysFail::Recoverable(m));
+            c.rhs_fail = Some(e.clone());
+            return Err(SysFail::Recoverable(e.into()));
         }
         for i in 0..n {
             r[i] = c.rl1 * c.zn[n + i] + ycor[i] - c.gamma * c.ftemp[i];
@@ -1221,7 +1220,7 @@ impl Integrator for Bdf {
             let c = &mut self.core;
             if c.nst > 0 && c.set_ewt_from_zn0().is_err() {
                 y.copy_from_slice(&c.zn[..n]);
-                let reason = FailReason::LinearSolver(format!("an error weight became non-positive at t = {}", c.tn));
+                let reason = FailReason::BadErrorWeight { t: c.tn };
                 return Err(self.fail(reason));
             }
             if c.mxstep > 0 && nstloc >= c.mxstep {

@@ -15,7 +15,7 @@ mod krylov;
 
 use crate::integrate::dq::{wrms_norm, DqJacobian};
 use crate::integrate::nonlinear::SysFail;
-use crate::integrate::{JacobianStorage, OdeSystem, RhsError};
+use crate::integrate::{JacobianStorage, OdeSystem, RhsError, StageError};
 use crate::linalg::krylov::spgmr::{Spgmr, SpgmrParams};
 use crate::linalg::krylov::PrecSide;
 use crate::linalg::{LinearSolver, LinearSolverStats};
@@ -379,7 +379,7 @@ impl LinearSystem {
                 if let Linear::Direct(solver) = &mut self.linear {
                     let view = self.jac.view(structure);
                     if let Err(e) = solver.factorize(p.gamma, &view) {
-                        result = Err(SysFail::Recoverable(e.to_string()));
+                        result = Err(SysFail::Recoverable(e.into()));
                     }
                 }
             }
@@ -415,10 +415,10 @@ impl LinearSystem {
                 self.stats.rhs_evals_dq += sys.jacobian_fd_rhs_evals().saturating_sub(before);
                 if let Err(e) = r {
                     self.rhs_fail = Some(e.clone());
-                    return Err(SysFail::Recoverable(e.to_string()));
+                    return Err(SysFail::Recoverable(e.into()));
                 }
                 if self.jac.values.iter().any(|v| !v.is_finite()) {
-                    return Err(SysFail::Recoverable(format!("the Jacobian is not finite at t = {t}")));
+                    return Err(SysFail::Recoverable(StageError::JacobianNotFinite { t }));
                 }
             }
             Jac::Dq(dq) => match dq.evaluate(sys, t, p.y, p.fy, p.ewt, p.h, &mut self.jac) {
@@ -426,7 +426,7 @@ impl LinearSystem {
                 Err(e) => {
                     self.stats.rhs_evals_dq += dq.evals_per_jacobian() as u64;
                     self.rhs_fail = Some(e.clone());
-                    return Err(SysFail::Recoverable(e.to_string()));
+                    return Err(SysFail::Recoverable(e.into()));
                 }
             },
             Jac::None => {}
@@ -468,14 +468,14 @@ impl LinearSystem {
             }
             Precon::Solver(s) => {
                 let view = self.jac.view(structure);
-                s.factorize(gamma, &view).map_err(|e| SysFail::Recoverable(e.to_string()))
+                s.factorize(gamma, &view).map_err(|e| SysFail::Recoverable(e.into()))
             }
         }
     }
 
     /// cvLsSolve / arkLsSolve: `M x = b` in place. A direct solve is scaled by
     /// `2/(1 + γ/γ_p)` when γ moved since the setup; SPGMR solves to the WRMS tolerance
-    /// `eps_lin · tol` (CVODE: tol = tq[4]; ARKODE: the Newton tolerance), accepting a
+    /// `eps_lin · tol` (CVODE: tol = `tq[4]`; ARKODE: the Newton tolerance), accepting a
     /// reduced residual on the first iteration (`curiter == 0`) as SUNDIALS does.
     pub fn solve(
         &mut self,
@@ -488,7 +488,7 @@ impl LinearSystem {
         self.rhs_fail = None;
         match &mut self.linear {
             Linear::Direct(solver) => {
-                solver.solve_in_place(b).map_err(|e| SysFail::Recoverable(e.to_string()))?;
+                solver.solve_in_place(b).map_err(|e| SysFail::Recoverable(e.into()))?;
                 let gamrat = p.gamma / self.gammap;
                 if gamrat != 1.0 {
                     let s = 2.0 / (1.0 + gamrat);
@@ -542,15 +542,14 @@ impl LinearSystem {
             self.stats.lin_conv_fails += 1;
         }
         if let Some(e) = failed {
-            let m = e.to_string();
-            self.rhs_fail = Some(e);
-            return Err(SysFail::Recoverable(m));
+            self.rhs_fail = Some(e.clone());
+            return Err(SysFail::Recoverable(e.into()));
         }
         match outcome.status {
             KrylovStatus::Success => Ok(()),
             KrylovStatus::ResidualReduced if curiter == 0 => Ok(()),
             KrylovStatus::ResidualReduced | KrylovStatus::Failed => {
-                Err(SysFail::Recoverable("SPGMR did not converge".into()))
+                Err(SysFail::Recoverable(StageError::KrylovNoConvergence))
             }
         }
     }

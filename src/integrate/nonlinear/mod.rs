@@ -9,22 +9,22 @@ pub mod newton;
 pub use fixed_point::{FixedPoint, FixedPointParams};
 pub use newton::{Newton, NewtonParams};
 
+use super::StageError;
 use std::fmt;
 
 /// A failure inside a callback of the nonlinear system.
 #[derive(Clone, Debug, PartialEq)]
 pub enum SysFail {
     /// Retry is possible (with a fresh Jacobian or a smaller step).
-    Recoverable(String),
+    Recoverable(StageError),
     /// Give up the integration.
-    Fatal(String),
+    Fatal(StageError),
 }
 
 impl fmt::Display for SysFail {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            SysFail::Recoverable(m) => write!(f, "{m}"),
-            SysFail::Fatal(m) => write!(f, "{m}"),
+            SysFail::Recoverable(e) | SysFail::Fatal(e) => write!(f, "{e}"),
         }
     }
 }
@@ -70,7 +70,7 @@ pub enum NlsError {
     /// Did not converge; the integrator may retry with a smaller step.
     ConvergenceFailure,
     /// A callback failed recoverably (e.g. a non-finite residual or a singular matrix).
-    Recoverable(String),
+    Recoverable(StageError),
     /// A callback failed unrecoverably: the integration stops.
-    Fatal(String),
+    Fatal(StageError),
 }

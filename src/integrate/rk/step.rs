@@ -617,9 +617,8 @@ impl NonlinearSystem for StageSystem<'_> {
         c.ycur = y;
         if let Err(e) = res {
             c.fi = f;
-            let m = e.to_string();
-            c.rhs_fail = Some(e);
-            return Err(SysFail::Recoverable(m));
+            c.rhs_fail = Some(e.clone());
+            return Err(SysFail::Recoverable(e.into()));
         }
         for i in 0..n {
             r[i] = zcor[i] - c.sdata[i] - c.gamma * f[is * n + i];
@@ -1113,9 +1112,7 @@ impl Integrator for Rk {
             if c.c.nst > 0 && c.set_ewt().is_err() {
                 y.copy_from_slice(&c.yn);
                 let t = c.tn;
-                return Err(
-                    self.fail(FailReason::LinearSolver(format!("an error weight became non-positive at t = {t}")))
-                );
+                return Err(self.fail(FailReason::BadErrorWeight { t }));
             }
             if c.o.max_steps > 0 && nstloc >= c.o.max_steps {
                 y.copy_from_slice(&c.yn);

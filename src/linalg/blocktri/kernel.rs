@@ -113,7 +113,8 @@ pub(crate) trait BlockOps: Send {
     type Block: Clone + Send;
     type Piv: Clone + Send;
     /// The kernels are built for AVX2 + FMA: [`Thomas`] runs them through its `*_avx2_fma`
-    /// entry points.
+    /// entry points (x86_64 only: read nowhere else).
+    #[cfg_attr(not(target_arch = "x86_64"), allow(dead_code))]
     const AVX2_FMA: bool = false;
     fn bs(&self) -> usize;
     fn zero_block(&self) -> Self::Block;

@@ -4,7 +4,7 @@
 //! diagonal), a map from J's CSR entries to M's CSC slots, and the column ordering `Q`:
 //!
 //! - `nd` (default): the in-house multilevel nested dissection of
-//!   [`crate::linalg::ordering::nested_dissection`] on the graph of `M + Mᵀ`;
+//!   [`crate::linalg::ordering::nested_dissection()`] on the graph of `M + Mᵀ`;
 //! - `colamd`: faer's COLAMD (Davis et al., ACM TOMS 30, 2004), which orders for `MᵀM`;
 //! - `natural`: the identity.
 //!

@@ -28,7 +28,9 @@ fn attr(name: &str, value: impl Into<String>) -> Attr {
 }
 
 impl Equations {
-    /// Start declaring an `Equations` object called `name`.
+    /// Start declaring an `Equations` object called `name` (like the other objects'
+    /// `new`, but the declarations must be compiled before there is an object).
+    #[allow(clippy::new_ret_no_self)]
     pub fn new(name: impl Into<String>) -> EquationsBuilder {
         EquationsBuilder { name: name.into(), children: Vec::new() }
     }
