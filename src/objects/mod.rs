@@ -200,7 +200,7 @@ pub trait SimObject: Send {
     /// `dxdt ← f(t, x, u)`.
     fn ode(&self, e: &Eval<'_>, dxdt: &mut [f64]);
 
-    /// `y ← output port `port` at (t, x, u)`.
+    /// `y ←` output port `port` at (t, x, u).
     fn output(&self, port: usize, e: &Eval<'_>, y: &mut [f64]);
 
     /// Whether output `port` depends on the inputs (direct feed-through). Outputs of

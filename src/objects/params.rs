@@ -128,7 +128,7 @@ impl<'a> ParamReader<'a> {
         }
     }
 
-    /// A comma list of exactly `n` finite numbers.
+    /// A comma list of exactly `default.len()` finite numbers.
     pub fn vec_or(&mut self, name: &'static str, default: &[f64]) -> Vec<f64> {
         let Some(a) = self.attr(name) else { return default.to_vec() };
         let parsed: Result<Vec<f64>, _> = a.value.split(',').map(|s| s.trim().parse::<f64>()).collect();

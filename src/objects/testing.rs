@@ -412,15 +412,18 @@ mod tests {
 
     #[test]
     fn registry_builds_every_type_and_rejects_unknown_ones() {
-        let params: [&[(&str, &str)]; 4] = [
+        let params: [&[(&str, &str)]; 5] = [
             &[("Mass", "1")],
             &[("Stiffness", "1")],
             &[("Nodes", "3"), ("Stiffness", "1"), ("SegmentLength", "1"), ("NodeMass", "1")],
             &[("Rows", "3"), ("Cols", "3"), ("Stiffness", "1"), ("Spacing", "1"), ("NodeMass", "1")],
+            // Equations takes child elements, not attributes: with none it is an empty object.
+            &[],
         ];
         let registry = crate::objects::Registry::builtin();
         let types: Vec<&str> = registry.types("base").collect();
         assert_eq!(types, ["Body/Mass", "Spring", "Cable", "NetPanel", "Equations"]);
+        assert_eq!(types.len(), params.len());
         for (ty, p) in types.iter().zip(params) {
             let obj = registry.build(&object_config(ty, "X", p)).unwrap();
             assert_eq!((obj.type_name(), obj.name()), (*ty, "X"));
