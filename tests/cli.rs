@@ -26,8 +26,8 @@ fn temp_dir(name: &str) -> PathBuf {
     d
 }
 
-/// Each row: file, `line:col`, message fragment. Checks exit 2, no panic, and an error line
-/// `error: FILE:LINE:COL: …fragment…`.
+/// Each row: file, `line:col`, the exact message. Checks exit 2, no panic, and that the first
+/// error printed is `error: FILE:LINE:COL: message`, to the character.
 fn run_cases(table: &Path) -> usize {
     let dir = table.parent().unwrap();
     let text = std::fs::read_to_string(table).unwrap();
@@ -39,16 +39,14 @@ fn run_cases(table: &Path) -> usize {
         let file = dir.join(cols[0]);
         let out = fhsim(&["check", file.to_str().unwrap()]);
         let stderr = String::from_utf8_lossy(&out.stderr);
-        let want = format!("{}:{}: ", file.display(), cols[1]);
-        let ok = out.status.code() == Some(2)
-            && !stderr.contains("panicked")
-            && stderr.lines().any(|l| l.starts_with("error: ") && l.contains(&want) && l.contains(cols[2]));
-        if !ok {
+        let want = format!("error: {}:{}: {}", file.display(), cols[1], cols[2]);
+        let first = stderr.lines().find(|l| l.starts_with("error: "));
+        if out.status.code() != Some(2) || stderr.contains("panicked") || first != Some(want.as_str()) {
             failures.push(format!(
-                "{}: status {:?}, wanted '{want}…{}', got:\n{stderr}",
+                "{}: status {:?}\n  wanted {want}\n  got    {}",
                 cols[0],
                 out.status.code(),
-                cols[2]
+                first.unwrap_or("")
             ));
         }
         n += 1;
@@ -67,7 +65,7 @@ fn bad_input_suite_reports_line_and_column() {
         assert!(p.exists(), "{} is missing", p.display());
         total += run_cases(&p);
     }
-    assert!(total >= 25, "only {total} bad-input cases");
+    assert!(total >= 100, "only {total} bad-input cases");
 }
 
 #[test]

@@ -674,15 +674,24 @@ fn observers(cx: &mut Ctx<'_>, el: &XElement, timing: Option<&Timing>) -> Vec<Ob
     cx.check_attrs(el, &[]);
     cx.check_children(el, &[("Observer", MANY)]);
     let mut out = Vec::new();
+    // Each file once: two observers writing one file would interleave their rows.
+    let mut files: Vec<(String, Span)> = Vec::new();
     for obs in children(el, "Observer") {
         cx.check_attrs(obs, &["Type", "File", "TOutput", "States"]);
         cx.check_children(obs, &[]);
         let kind = cx.required(obs, "Type").and_then(|a| cx.keyword("Observer", a, &[("Csv", ())]));
         let file = cx.required(obs, "File").and_then(|a| {
-            if a.attr.value.trim().is_empty() {
+            let name = a.attr.value.trim();
+            if name.is_empty() {
                 cx.bad_value("Observer", a, "the file name is empty");
                 return None;
             }
+            if let Some((_, first)) = files.iter().find(|(f, _)| f == name) {
+                let msg = format!("the observer at {first} writes this file already; give each observer its own file");
+                cx.bad_value("Observer", a, &msg);
+                return None;
+            }
+            files.push((name.to_string(), obs.span));
             Some(a.attr.value.clone())
         });
         let times = match obs.attr("TOutput") {

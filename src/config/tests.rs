@@ -716,12 +716,12 @@ fn bad_input_fixtures_match_cases_tsv() {
     for (n, row) in tsv.lines().enumerate().filter(|(_, l)| !l.trim().is_empty() && !l.starts_with('#')) {
         let cols: Vec<&str> = row.split('\t').collect();
         assert_eq!(cols.len(), 3, "cases.tsv line {}: {row:?}", n + 1);
-        let (file, pos, fragment) = (cols[0], cols[1], cols[2]);
+        let (file, pos, message) = (cols[0], cols[1], cols[2]);
         let text = std::fs::read_to_string(dir.join(file)).unwrap_or_else(|e| panic!("{file}: {e}"));
         let errors = parse_str(&text).expect_err(file);
         let first = &errors[0];
         assert_eq!(first.span.to_string(), pos, "{file}: {errors:#?}");
-        assert!(first.message.contains(fragment), "{file}: {:?} lacks {fragment:?}", first.message);
+        assert_eq!(first.message, message, "{file}");
         listed.push(file.to_string());
     }
     let mut on_disk: Vec<String> = std::fs::read_dir(&dir)
@@ -734,7 +734,7 @@ fn bad_input_fixtures_match_cases_tsv() {
     on_disk.sort();
     listed.sort();
     assert_eq!(listed, on_disk, "every fixture is listed once in cases.tsv");
-    assert!(listed.len() >= 20);
+    assert!(listed.len() >= 80);
 }
 
 // ---------------------------------------------------------------------------------------

@@ -630,6 +630,8 @@ fn initial_state(
                             ic.values.len()
                         ),
                     ));
+                    // Reported once: not again as a missing initial condition.
+                    given[o][g] = true;
                     continue;
                 }
                 let start: usize = objects[o].states()[..g].iter().map(|s| s.width).sum();

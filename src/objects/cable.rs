@@ -25,7 +25,7 @@
 use std::f64::consts::PI;
 
 use super::link::SpringLaw;
-use super::lumped::{Anchor, Link, Network, NODE_STATES};
+use super::lumped::{rebuilding_setters, Anchor, Link, Network, MAX_NODES, NODE_STATES};
 use super::mass::STANDARD_GRAVITY;
 use super::params::ParamReader;
 use super::{Analytical, Eval, ParamError, PortSpec, Signature, SimObject};
@@ -110,15 +110,15 @@ impl Cable {
         self.p.closed = closed;
         self.rebuild()
     }
-    /// `Stiffness` of a segment, N/m (≥ 0).
-    pub fn stiffness(mut self, k: f64) -> Self {
-        self.p.stiffness = k;
-        self.rebuild()
-    }
-    /// `Damping` of a segment's dashpot, N·s/m (≥ 0).
-    pub fn damping(mut self, c: f64) -> Self {
-        self.p.damping = c;
-        self.rebuild()
+    rebuilding_setters! {
+        /// `Stiffness` of a segment, N/m (≥ 0).
+        stiffness => stiffness;
+        /// `Damping` of a segment's dashpot, N·s/m (≥ 0).
+        damping => damping;
+        /// `NodeMass`, kg (> 0).
+        node_mass => node_mass;
+        /// `Gravity`, m/s² along +z.
+        gravity => gravity;
     }
     /// `SegmentLength`: the rest length of one segment, m.
     pub fn segment_length(mut self, l: f64) -> Self {
@@ -128,16 +128,6 @@ impl Cable {
     /// `Length`: the unstretched length of the whole line, m.
     pub fn length(mut self, l: f64) -> Self {
         self.p.rest = RestLength::Total(l);
-        self.rebuild()
-    }
-    /// `NodeMass`, kg (> 0).
-    pub fn node_mass(mut self, m: f64) -> Self {
-        self.p.node_mass = m;
-        self.rebuild()
-    }
-    /// `Gravity`, m/s² along +z.
-    pub fn gravity(mut self, g: f64) -> Self {
-        self.p.gravity = g;
         self.rebuild()
     }
     /// `InitialA` and `InitialB`: the ends of the initial straight line (open cable).
@@ -159,7 +149,13 @@ impl Cable {
         let closed = p.closed;
         // At least one node (three closed) is built even when `check` will reject the count,
         // so that the object never panics before it is reported.
-        let n = if closed { p.n_nodes.max(3) } else { p.n_nodes.max(1) };
+        let n = if p.n_nodes > MAX_NODES {
+            1
+        } else if closed {
+            p.n_nodes.max(3)
+        } else {
+            p.n_nodes.max(1)
+        };
         let n_segments = if closed { n } else { n + 1 };
         let rest_length = match p.rest {
             RestLength::Segment(l) => l,
@@ -275,6 +271,12 @@ impl SimObject for Cable {
         if p.n_nodes < min {
             let what = if p.closed { "a closed cable needs" } else { "a cable needs" };
             e.push(ParamError::new("Nodes", format!("{what} 'Nodes' ≥ {min}, got {}", p.n_nodes)));
+        }
+        if p.n_nodes > MAX_NODES {
+            e.push(ParamError::new(
+                "Nodes",
+                format!("parameter 'Nodes' must be at most {MAX_NODES}, got {}", p.n_nodes),
+            ));
         }
         self.law.check(&mut e);
         match p.rest {

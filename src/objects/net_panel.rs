@@ -20,7 +20,7 @@
 use std::f64::consts::SQRT_2;
 
 use super::link::SpringLaw;
-use super::lumped::{Link, Network, NODE_STATES};
+use super::lumped::{rebuilding_setters, Link, Network, MAX_NODES, NODE_STATES};
 use super::mass::STANDARD_GRAVITY;
 use super::params::ParamReader;
 use super::{Analytical, Eval, ParamError, PortSpec, Signature, SimObject};
@@ -74,34 +74,24 @@ impl NetPanel {
         NetPanel { sig, rows, cols, spacing: 1.0, origin: [0.0; 3], p, network }.rebuild()
     }
 
-    /// `Stiffness` of the edge springs, N/m (≥ 0).
-    pub fn stiffness(mut self, k: f64) -> Self {
-        self.p.stiffness = k;
-        self.rebuild()
+    rebuilding_setters! {
+        /// `Stiffness` of the edge springs, N/m (≥ 0).
+        stiffness => stiffness;
+        /// `Damping` of every link, N·s/m (≥ 0).
+        damping => damping;
+        /// `NodeMass`, kg (> 0).
+        node_mass => node_mass;
+        /// `Gravity`, m/s² along +z.
+        gravity => gravity;
     }
     /// `DiagonalStiffness`, N/m (default: `Stiffness`).
     pub fn diagonal_stiffness(mut self, k: f64) -> Self {
         self.p.diagonal_stiffness = Some(k);
         self.rebuild()
     }
-    /// `Damping` of every link, N·s/m (≥ 0).
-    pub fn damping(mut self, c: f64) -> Self {
-        self.p.damping = c;
-        self.rebuild()
-    }
     /// `Spacing`: the rest length of an edge, m (> 0).
     pub fn spacing(mut self, s: f64) -> Self {
         self.spacing = s;
-        self.rebuild()
-    }
-    /// `NodeMass`, kg (> 0).
-    pub fn node_mass(mut self, m: f64) -> Self {
-        self.p.node_mass = m;
-        self.rebuild()
-    }
-    /// `Gravity`, m/s² along +z.
-    pub fn gravity(mut self, g: f64) -> Self {
-        self.p.gravity = g;
         self.rebuild()
     }
     /// `Origin`: where node (0, 0) starts.
@@ -113,7 +103,8 @@ impl NetPanel {
     /// Derive the links and the network from the parameters.
     fn rebuild(mut self) -> Self {
         // At least 2×2 is built even when `check` will reject the size (never a panic first).
-        let (rows, cols) = (self.rows.max(2), self.cols.max(2));
+        let too_many = self.rows.checked_mul(self.cols).is_none_or(|n| n > MAX_NODES);
+        let (rows, cols) = if too_many { (2, 2) } else { (self.rows.max(2), self.cols.max(2)) };
         let p = &self.p;
         let edge = SpringLaw { stiffness: p.stiffness, damping: p.damping, rest_length: self.spacing };
         let diagonal = SpringLaw {
@@ -198,6 +189,15 @@ impl SimObject for NetPanel {
             if v < 2 {
                 e.push(ParamError::new(param, format!("parameter '{param}' must be ≥ 2, got {v}")));
             }
+        }
+        if self.rows.checked_mul(self.cols).is_none_or(|n| n > MAX_NODES) {
+            e.push(ParamError::new(
+                "Rows",
+                format!(
+                    "a panel of {} × {} nodes is too large; Rows·Cols must be at most {MAX_NODES}",
+                    self.rows, self.cols
+                ),
+            ));
         }
         ParamError::non_negative(&mut e, "Stiffness", self.p.stiffness);
         if let Some(k) = self.p.diagonal_stiffness {

@@ -74,19 +74,8 @@ pub trait Observer {
     }
 }
 
+/// A borrowed observer is one (so that `(&mut a, &mut b)` pairs observers kept by the caller).
 impl<O: Observer + ?Sized> Observer for &mut O {
-    fn start(&mut self, names: &[String]) -> Result<(), ObserveError> {
-        (**self).start(names)
-    }
-    fn observe(&mut self, t: f64, view: &StateView<'_>) -> Result<(), ObserveError> {
-        (**self).observe(t, view)
-    }
-    fn finish(&mut self) -> Result<(), ObserveError> {
-        (**self).finish()
-    }
-}
-
-impl<O: Observer + ?Sized> Observer for Box<O> {
     fn start(&mut self, names: &[String]) -> Result<(), ObserveError> {
         (**self).start(names)
     }
