@@ -149,9 +149,28 @@ impl ParamError {
 
 /// A block of the model: states, ports, ODE, outputs and (optionally) their derivatives.
 ///
-/// Pattern methods return the structurally non-zero entries of each derivative (`None`:
-/// unknown, treated as dense). Value methods write one value per pattern entry, in CSR
-/// order, and are called only when [`SimObject::analytical`] says they exist.
+/// The contract, which the model and every integrator rely on:
+/// - The [`Signature`] (state groups, input and output ports, their widths) is fixed when
+///   the object is built; the model lays the states out in that order and wires the ports
+///   by name. [`SimObject::check`] reports invalid parameters before anything is evaluated.
+/// - [`SimObject::ode`] and [`SimObject::output`] are pure functions of `(t, x, u)`: the
+///   same inputs give the same bits, with no state kept between calls (integrators evaluate
+///   at trial points they then reject), and they do not allocate (they run inside every
+///   Newton iteration). A non-finite rate is caught by the model, which names the object
+///   and the state, and fails the step recoverably.
+/// - An output that does not depend on the inputs (the default for a stateful object,
+///   [`SimObject::output_feedthrough`]) is what breaks a loop such as body → spring → body;
+///   a loop through feed-through outputs only is an algebraic loop, reported at assembly.
+/// - Pattern methods return the structurally non-zero entries of each derivative (`None`:
+///   unknown, treated as dense); the pattern must not change between calls. Value methods
+///   write one value per pattern entry, in CSR order, and are called only when
+///   [`SimObject::analytical`] says they exist; where one is missing the model fills that
+///   block by finite differences over this object alone. `<JacobianVerify/>` compares every
+///   analytical block with central differences.
+/// - `Send`: a simulation moves to another thread whole.
+///
+/// `examples/custom_object.rs` implements one (a damped pendulum), registers it for input
+/// files with a [`Registry`] and uses it from a [`crate::simulation::ModelBuilder`].
 pub trait SimObject: Send {
     /// The name, state groups and ports.
     fn signature(&self) -> &Signature;
