@@ -40,7 +40,8 @@ pub fn xml(data: &[u8]) {
 /// A `TOutput`-style time list.
 pub fn time_list(data: &[u8]) {
     let Some(text) = text(data) else { return };
-    if let Err(e) = config::parse_time_list(&text, Span { line: 1, col: 1 }) {
+    // 10⁴ times at most (not the input files' 10⁷): the same code, every run fast.
+    if let Err(e) = config::parse_time_list_with_limit(&text, Span { line: 1, col: 1 }, 10_000) {
         assert!(e.span.line >= 1, "an unlocated time-list error: {}", e.message);
     }
 }

@@ -14,7 +14,7 @@ mod validate;
 mod xml;
 
 pub use parse::parse_str;
-pub use times::parse_time_list;
+pub use times::{parse_time_list, parse_time_list_with_limit, MAX_TIMES};
 pub use types::*;
 
 #[cfg(test)]

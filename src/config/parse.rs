@@ -711,7 +711,7 @@ fn observers(cx: &mut Ctx<'_>, el: &XElement, timing: Option<&Timing>) -> Vec<Ob
 
 fn output_times(cx: &mut Ctx<'_>, a: &XAttr, timing: Option<&Timing>) -> Option<Vec<f64>> {
     let lines = cx.lines;
-    let times = match parse_time_list_at(&a.attr.value, &|i| xml::value_pos(lines, a, i)) {
+    let times = match parse_time_list_at(&a.attr.value, &|i| xml::value_pos(lines, a, i), super::times::MAX_TIMES) {
         Ok(t) => t,
         Err(e) => {
             cx.errors.push(e);

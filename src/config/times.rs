@@ -4,7 +4,7 @@ use super::types::{InputError, Span};
 
 /// More output times than this from one list is a mistake (e.g. a step of `1e-300`), not a
 /// request: refuse it instead of allocating without bound.
-const MAX_TIMES: usize = 10_000_000;
+pub const MAX_TIMES: usize = 10_000_000;
 
 /// Two times closer than this (relative) are the same output time.
 const DEDUP_REL: f64 = 1e-12;
@@ -13,14 +13,26 @@ const DEDUP_REL: f64 = 1e-12;
 /// relative). `span` is the position of the first character of `text`, which is assumed to
 /// be on one line (error positions inside it are `span.col` plus the character offset).
 pub fn parse_time_list(text: &str, span: Span) -> Result<Vec<f64>, InputError> {
-    parse_time_list_at(text, &|byte: usize| {
-        let chars = text.get(..byte).map_or(0, |s| s.chars().count());
-        Span { line: span.line, col: span.col.saturating_add(u32::try_from(chars).unwrap_or(u32::MAX)) }
-    })
+    parse_time_list_with_limit(text, span, MAX_TIMES)
 }
 
-/// [`parse_time_list`] with a caller-supplied map from byte offsets in `text` to positions.
-pub(crate) fn parse_time_list_at(text: &str, pos: &dyn Fn(usize) -> Span) -> Result<Vec<f64>, InputError> {
+/// [`parse_time_list`] refusing more than `max_times` times instead of [`MAX_TIMES`] (the
+/// fuzz target uses a small limit so that every run stays fast through the same code).
+pub fn parse_time_list_with_limit(text: &str, span: Span, max_times: usize) -> Result<Vec<f64>, InputError> {
+    let pos = |byte: usize| {
+        let chars = text.get(..byte).map_or(0, |s| s.chars().count());
+        Span { line: span.line, col: span.col.saturating_add(u32::try_from(chars).unwrap_or(u32::MAX)) }
+    };
+    parse_time_list_at(text, &pos, max_times)
+}
+
+/// [`parse_time_list_with_limit`] with a caller-supplied map from byte offsets in `text` to
+/// positions.
+pub(crate) fn parse_time_list_at(
+    text: &str,
+    pos: &dyn Fn(usize) -> Span,
+    max_times: usize,
+) -> Result<Vec<f64>, InputError> {
     let mut times = Vec::new();
     if text.trim().is_empty() {
         return Err(InputError::new(
@@ -44,8 +56,8 @@ pub(crate) fn parse_time_list_at(text: &str, pos: &dyn Fn(usize) -> Span) -> Res
                     v[k] = time_number(b, at + off + l, pos)?;
                 }
                 let [t0, step, t1] = v;
-                let budget = MAX_TIMES.saturating_sub(times.len());
-                expand_range(t0, step, t1, budget, pos(at), body, &mut times)?;
+                let budget = max_times.saturating_sub(times.len());
+                expand_range(t0, step, t1, budget, max_times, pos(at), body, &mut times)?;
             }
             _ => {
                 return Err(InputError::new(
@@ -54,8 +66,8 @@ pub(crate) fn parse_time_list_at(text: &str, pos: &dyn Fn(usize) -> Span) -> Res
                 ))
             }
         }
-        if times.len() > MAX_TIMES {
-            return Err(InputError::new(pos(at), format!("TOutput gives more than {MAX_TIMES} output times")));
+        if times.len() > max_times {
+            return Err(InputError::new(pos(at), format!("TOutput gives more than {max_times} output times")));
         }
     }
     times.sort_by(f64::total_cmp);
@@ -63,11 +75,13 @@ pub(crate) fn parse_time_list_at(text: &str, pos: &dyn Fn(usize) -> Span) -> Res
     Ok(times)
 }
 
+#[allow(clippy::too_many_arguments)]
 fn expand_range(
     t0: f64,
     step: f64,
     t1: f64,
     budget: usize,
+    max_times: usize,
     at: Span,
     body: &str,
     times: &mut Vec<f64>,
@@ -83,7 +97,7 @@ fn expand_range(
     if !n.is_finite() || n >= budget as f64 {
         return Err(InputError::new(
             at,
-            format!("TOutput gives more than {MAX_TIMES} output times (at range '{body}')"),
+            format!("TOutput gives more than {max_times} output times (at range '{body}')"),
         ));
     }
     let n = n as usize;

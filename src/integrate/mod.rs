@@ -117,7 +117,20 @@ pub enum RhsError {
         /// The object whose derivative is not finite (`system` when an integrator's own
         /// check of f found it).
         object: String,
-        /// The state's name, when known (marked `(Jacobian row)` for a Jacobian entry).
+        /// The state's name, when known.
+        state: Option<String>,
+        /// The time of the evaluation.
+        t: f64,
+    },
+    /// A non-finite entry of ∂f/∂x: recoverable as a non-finite derivative is.
+    #[error(
+        "the Jacobian of '{object}' is not finite at t = {t}{}",
+        .state.as_ref().map_or(String::new(), |s| format!(" (in the row of state {s})"))
+    )]
+    JacobianNonFinite {
+        /// The object whose block holds the entry.
+        object: String,
+        /// The state of the entry's row, when known.
         state: Option<String>,
         /// The time of the evaluation.
         t: f64,
@@ -304,7 +317,7 @@ pub enum FailReason {
     },
     /// The right-hand side was not finite where no retry is left: at the first evaluation,
     /// or on every retry of a step (CVODE's `CV_FIRST_RHSFUNC_ERR` / `CV_REPTD_RHSFUNC_ERR`).
-    #[error("the right-hand side is not finite and the failure is unrecoverable: {0}")]
+    #[error("the model produced a non-finite value and the failure is unrecoverable: {0}")]
     RhsNonFinite(RhsError),
     /// A failure of the linear-system layer that no retry resolves (CVODE's `CV_LSETUP_FAIL`
     /// / `CV_LSOLVE_FAIL`), with its message; also used for an error weight that became
@@ -338,6 +351,14 @@ impl FailReason {
             }
             FailReason::StepBelowMinimum { .. } => "lower <StepControl StepMin>, or loosen <Tolerances>",
             FailReason::RhsNonFinite(_) => "the model produced NaN or Inf: check its parameters and initial state",
+            FailReason::LinearSolver(StageError::LinearSolver(crate::linalg::LinearSolverError::Singular { .. })) => {
+                "the Newton matrix I − γJ is singular at this step: let the step shrink (a lower <StepControl StepMin>), or check the Jacobian with <JacobianVerify/>"
+            }
+            FailReason::LinearSolver(
+                StageError::KrylovNoConvergence | StageError::LinearSolver(crate::linalg::LinearSolverError::NoConvergence { .. }),
+            ) => {
+                "the iterative solver did not converge: raise <LinearSolver MaxIter>, use a preconditioner, or choose a direct <LinearSolver Type>"
+            }
             FailReason::LinearSolver(_) => "try another <LinearSolver Type>, or check the Jacobian with <JacobianVerify/>",
             FailReason::BadErrorWeight { .. } => {
                 "a state reached a size where RelTol·|y| + AbsTol is 0: give <Tolerances AbsTol> > 0 for every state"

@@ -585,6 +585,49 @@ impl OdeSystem for Kaps {
     }
 }
 
+/// Fault injection: `inner` whose first `failures` Jacobian evaluations report a non-finite
+/// entry, as a model whose Jacobian overflows near one state does. Every implicit method
+/// must recover (refresh J and cut the step, as CVODE does after a recoverable failure of
+/// its linear setup) and then take the steps it takes on `inner`.
+pub struct FaultyJacobian<P: OdeSystem> {
+    /// The problem.
+    pub inner: P,
+    /// Failures still to inject.
+    pub failures: u32,
+    /// Failures injected so far.
+    pub injected: u32,
+}
+
+impl<P: OdeSystem> FaultyJacobian<P> {
+    /// `inner` with `failures` failing Jacobian evaluations first.
+    pub fn new(inner: P, failures: u32) -> Self {
+        FaultyJacobian { inner, failures, injected: 0 }
+    }
+}
+
+impl<P: OdeSystem> OdeSystem for FaultyJacobian<P> {
+    fn n_states(&self) -> usize {
+        self.inner.n_states()
+    }
+    fn structure(&self) -> &SystemStructure {
+        self.inner.structure()
+    }
+    fn rhs(&mut self, t: f64, y: &[f64], f: &mut [f64]) -> Result<(), RhsError> {
+        self.inner.rhs(t, y, f)
+    }
+    fn jacobian_is_analytical(&self) -> bool {
+        self.inner.jacobian_is_analytical()
+    }
+    fn jacobian(&mut self, t: f64, y: &[f64], jac: &mut JacobianStorage) -> Result<(), RhsError> {
+        if self.failures > 0 {
+            self.failures -= 1;
+            self.injected += 1;
+            return Err(RhsError::JacobianNonFinite { object: "faulty".into(), state: Some("y[0]".into()), t });
+        }
+        self.inner.jacobian(t, y, jac)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -704,8 +704,9 @@ impl Model {
         if let Some(k) = jac.values.iter().position(|v| !v.is_finite()) {
             let (row, _) = self.structure.pattern.entries().nth(k).unwrap_or((0, 0));
             let obj = self.structure.objects.iter().find(|r| row >= r.offset && row < r.offset + r.len);
-            let state = self.state_names.get(row).map(|s| format!("{s} (Jacobian row)"));
-            return Err(RhsError::NonFinite { object: obj.map_or(String::new(), |r| r.name.clone()), state, t });
+            let state = self.state_names.get(row).cloned();
+            let object = obj.map_or(String::new(), |r| r.name.clone());
+            return Err(RhsError::JacobianNonFinite { object, state, t });
         }
         jac.scatter_to_dense(&self.structure);
         Ok(())

@@ -300,10 +300,11 @@ fn add_block(values: &mut [f64], slots: &BlockSlots, k: &[[f64; 3]; 3], scale: f
     }
 }
 
-/// The most nodes one `Cable` or `NetPanel` may have: 6·10⁶ states, whose Jacobian and
-/// solver storage already take gigabytes. A larger count is an input error (reported by
-/// `check`, and never allocated before it: the objects build at most this many).
-pub const MAX_NODES: usize = 1_000_000;
+/// The most nodes one `Cable` or `NetPanel` may have: 6·10⁵ states, which take about 270 MB
+/// to assemble (measured: 10⁶ nodes took 2.7 GB and 25 s before the first step). A larger
+/// count is an input error, reported by `check` and never allocated before it (the objects
+/// build at most this many).
+pub const MAX_NODES: usize = 100_000;
 
 /// Builder setters of `Cable` and `NetPanel` that store one parameter (in `self.p`) and
 /// derive the object again from all of them.

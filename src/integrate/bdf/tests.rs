@@ -511,6 +511,39 @@ fn non_finite_rhs_is_recoverable_then_fatal() {
     assert!((y[0] - (1.0 - e.t)).abs() < 1e-8, "the state at the failure time is returned");
 }
 
+/// A non-finite Jacobian is recoverable: the step is cut and J evaluated again (a failed
+/// linear setup, CONV_RECVR in CVODE). After three injected failures the run finishes
+/// Robertson as accurately as without them.
+#[test]
+fn non_finite_jacobian_is_recoverable() {
+    use crate::integrate::problems::FaultyJacobian;
+    let r = read_ref("robertson");
+    let clean = run_case(
+        "robertson clean",
+        &mut Robertson::default(),
+        &Robertson::y0(),
+        Robertson::T_FINAL,
+        opts(1e-6, AbsTol::Scalar(1e-10)),
+        dense(3),
+        &r,
+        None,
+    );
+    let mut sys = FaultyJacobian::new(Robertson::default(), 3);
+    let faulty = run_case(
+        "robertson faulty J",
+        &mut sys,
+        &Robertson::y0(),
+        Robertson::T_FINAL,
+        opts(1e-6, AbsTol::Scalar(1e-10)),
+        dense(3),
+        &r,
+        None,
+    );
+    assert_eq!(sys.injected, 3);
+    assert!(faulty.stats.newton_conv_fails >= 3, "{:?}", faulty.stats);
+    assert!(faulty.scd >= clean.scd - 0.3, "scd {:.2} against {:.2}", faulty.scd, clean.scd);
+}
+
 #[test]
 fn options_are_validated() {
     let mut sys = Forced::new();

@@ -648,3 +648,30 @@ fn fhsim_defaults_succeed_where_arkode_fails() {
     // ARKODE 6.4.1 with this table: 5284 steps, 1181 error-test failures (reference runs).
     assert!(s.steps < 2000 && s.err_test_fails < 200, "{s:?}");
 }
+
+/// A non-finite Jacobian is recoverable under DIRK too: the stage's step is cut and J
+/// evaluated again; after three injected failures Robertson finishes within its tolerance
+/// (the cut start leads to another step sequence, and Robertson at rtol 1e-6 ends with
+/// 2.5–4.5 correct digits depending on it).
+#[test]
+fn non_finite_jacobian_is_recoverable() {
+    use crate::integrate::problems::FaultyJacobian;
+    let t = super::table::default_dirk(4, DefaultsOf::Sundials73).unwrap();
+    let opts = || {
+        let mut o = RkOptions::fhsim(false);
+        o.max_steps = 10_000_000;
+        o
+    };
+    let run_on = |sys: &mut dyn OdeSystem| {
+        run(sys, &Robertson::y0(), Robertson::T_FINAL, RkMethod::Dirk(t), opts(), dense(3)).expect("finishes")
+    };
+    let (_, clean) = run_on(&mut Robertson::default());
+    let mut sys = FaultyJacobian::new(Robertson::default(), 3);
+    let (s, y) = run_on(&mut sys);
+    assert_eq!(sys.injected, 3);
+    assert!(s.newton_conv_fails >= 3, "{s:?}");
+    let r = read_ref("robertson");
+    let (faulty, clean) = (scd(&y, &r), scd(&clean, &r));
+    println!("robertson DIRK: scd {faulty:.2} after 3 injected Jacobian failures, {clean:.2} without");
+    assert!(faulty >= 2.5, "scd {faulty:.2} against {clean:.2}");
+}
