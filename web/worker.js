@@ -7,8 +7,8 @@
 //               { id, ok: false, error: { message, kind, errors, t, stats }, elapsedMs }
 import init, { simulate, version } from './pkg/fhsim_wasm.js';
 
-// serde-produced values may arrive as Map (serde_wasm_bindgen's default for maps);
-// turn them into plain objects so the page can iterate over them uniformly.
+// The package builds stats and info with JSON.parse, so they are plain objects already; a
+// Map (what serde_wasm_bindgen would give) is turned into one too, so the page never cares.
 function plain(v) {
   if (v instanceof Map) return Object.fromEntries([...v].map(([k, x]) => [k, plain(x)]));
   if (Array.isArray(v)) return v.map(plain);

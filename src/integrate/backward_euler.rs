@@ -262,6 +262,8 @@ impl Integrator for BackwardEuler {
                 h = 0.5 * (self.t_stop - self.t);
             }
             let mut first_attempt = true;
+            // Failed attempts at this step (the count a failure reports, as BDF and RK do).
+            let mut fails = 0u32;
             loop {
                 if steps_here >= self.opts.max_steps {
                     y.copy_from_slice(&self.x);
@@ -279,12 +281,13 @@ impl Integrator for BackwardEuler {
                         return Err(self.fail(FailReason::LinearSolver(m)));
                     }
                     Err(e) => {
+                        fails += 1;
                         let half = 0.5 * h;
                         if half < self.opts.h_min {
                             let reason = match (self.rhs_failure.take(), e) {
                                 (Some(rhs), _) => FailReason::RhsNonFinite(rhs),
                                 (None, NlsError::Recoverable(m)) => FailReason::LinearSolver(m),
-                                _ => FailReason::ConvergenceFailures { fails: self.newton.conv_fails as u32, h },
+                                _ => FailReason::ConvergenceFailures { fails, h },
                             };
                             y.copy_from_slice(&self.x);
                             return Err(self.fail(reason));

@@ -301,7 +301,7 @@ pub enum FailReason {
     /// The nonlinear solver failed to converge `fails` times on one step (`CV_CONV_FAILURE`).
     #[error("the nonlinear solver failed to converge repeatedly ({fails} times) with h = {h:e}")]
     ConvergenceFailures {
-        /// Convergence failures on the step (for `BackwardEuler_i`: over the whole run).
+        /// Convergence failures on the step (`BackwardEuler_i`: its halvings).
         fails: u32,
         /// The step size of the last attempt.
         h: f64,
