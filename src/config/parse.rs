@@ -358,6 +358,12 @@ fn integrator(cx: &mut Ctx<'_>, el: &XElement) -> Option<IntegratorConfig> {
             )
             .unwrap_or_default(),
     };
+    if let (Some(a), Some(Method::BackwardEulerI)) = (el.attr("Pow"), method) {
+        cx.warn(
+            a.attr.span,
+            "<Integrator Pow> has no effect on Method=\"BackwardEuler_i\" (fixed step: no step-size controller calls pow)",
+        );
+    }
     let jacobian = jacobian(cx, child(el, "Jacobian"), el.span);
     let linear_solver = linear_solver(cx, child(el, "LinearSolver"), el.span);
     let step_control = step_control(cx, child(el, "StepControl"), el.span);

@@ -205,6 +205,21 @@ fn band_lower_defaults_to_band_upper() {
     assert_eq!(c.integrator.linear_solver.band_lower, Some(1));
 }
 
+/// `Pow` selects the step-size controllers' pow; BackwardEuler_i has none, so it warns there.
+#[test]
+fn pow_is_parsed_and_warned_about_where_it_has_no_effect() {
+    let c = ok(&with_integrator("BDF", "").replace(r#"Method="BDF""#, r#"Method="BDF" Pow="platform""#));
+    assert_eq!(c.integrator.pow, crate::math::Pow::Platform);
+    assert!(c.warnings.is_empty(), "{:?}", c.warnings);
+    assert_eq!(ok(&with_integrator("DIRK", "")).integrator.pow, crate::math::Pow::Portable);
+    let be = with_integrator("BackwardEuler_i", r#"<StepControl FixedStep="0.1"/>"#)
+        .replace(r#"Method="BackwardEuler_i""#, r#"Method="BackwardEuler_i" Pow="portable""#);
+    let c = ok(&be);
+    assert_eq!(c.warnings.len(), 1, "{:?}", c.warnings);
+    assert_eq!(c.warnings[0].span, sp(8, 42));
+    assert!(c.warnings[0].message.starts_with("<Integrator Pow> has no effect on Method=\"BackwardEuler_i\""));
+}
+
 #[test]
 fn engine_warnings_for_policy_and_spgmr() {
     let c = ok(&with_integrator(
