@@ -91,3 +91,36 @@ fn build_and_step(text: &str, steps: usize) {
         }
     }
 }
+
+/// A `fhsim compare` sweep file: parsed, then (when it is small) planned against a
+/// two-state model, which builds every point's configuration. Errors point inside the sweep
+/// file (or at it as a whole, line 0), or inside the model for a setting the model holds.
+pub fn sweep(data: &[u8]) {
+    use crate::compare::{CompareError, Model, Plan, Sweep};
+    let Some(text) = text(data) else { return };
+    let n = lines(&text);
+    let sweep = match Sweep::parse(&text) {
+        Ok(s) => s,
+        Err(e) => {
+            assert!(e.span.line <= n + 1, "sweep error outside the input ({}): {}", e.span, e.message);
+            assert!(e.span.line == 0 || e.span.col >= 1, "column 0 on line {}: {}", e.span.line, e.message);
+            return;
+        }
+    };
+    let points: usize = sweep.setups.iter().map(|s| sweep.points(s).len().max(1)).sum();
+    if points > 64 {
+        return;
+    }
+    const MODEL: &str = r#"<Contents><OBJECTS><Lib LibName="base" SimObject="Equations" Name="d"><State Name="y" Initial="1" Rate="-y"/></Lib></OBJECTS><SIMULATION><Timing TStart="0" TEnd="1"/><Integrator Method="BDF"><SundialsExtra CVodeSetMaxNumSteps="1000"/></Integrator></SIMULATION></Contents>"#;
+    let model = Model::parse(MODEL).expect("the fuzz model is valid");
+    match Plan::new(&model, &sweep) {
+        Ok(_) | Err(CompareError::Sweep(_)) => {}
+        Err(CompareError::Setup { errors, .. }) => {
+            assert!(!errors.is_empty(), "a rejected setup without an error");
+            for e in errors.iter() {
+                assert!(e.span.line <= lines(MODEL), "setup error outside the model ({}): {}", e.span, e.message);
+            }
+        }
+        Err(e) => panic!("planning cannot fail this way: {e}"),
+    }
+}

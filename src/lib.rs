@@ -31,13 +31,15 @@
 //! Layers, lowest first: [`linalg`] (linear solvers, no ODE concepts), [`config`] (XML →
 //! validated, typed configuration with positions), [`objects`] (SimObjects and the registry
 //! of object libraries), [`model`] (wiring, state layout, Jacobian assembly), [`integrate`]
-//! (methods, nonlinear solvers, the shared linear-system layer), [`observe`] (output) and
-//! [`simulation`] (building, the run loop). The library reads no clock and spawns no thread,
-//! and does no file I/O but [`Simulation::from_xml_file`] on native targets, so it builds for
+//! (methods, nonlinear solvers, the shared linear-system layer), [`observe`] (output),
+//! [`simulation`] (building, the run loop) and [`compare`] (work-precision comparisons).
+//! The library reads no clock and spawns no thread, and does no file I/O but
+//! [`Simulation::from_xml_file`] on native targets, so it builds for
 //! `wasm32-unknown-unknown`; the `fhsim` binary does the rest.
 
 #![warn(missing_docs)]
 
+pub mod compare;
 pub mod config;
 #[doc(hidden)]
 pub mod fuzz_entry;

@@ -22,7 +22,8 @@ fn the_regression_corpus_replays_cleanly() {
     let total = replay("xml", fhsim::fuzz_entry::xml)
         + replay("time_list", fhsim::fuzz_entry::time_list)
         + replay("expression", fhsim::fuzz_entry::expression)
-        + replay("run", fhsim::fuzz_entry::run);
+        + replay("run", fhsim::fuzz_entry::run)
+        + replay("sweep", fhsim::fuzz_entry::sweep);
     assert!(total >= 8, "only {total} regression inputs");
 }
 

@@ -1,6 +1,8 @@
 //! The command line: argument parsing, file I/O, timing, progress and exit codes
 //! (0 success, 1 solver failure, 2 bad input or configuration). No numerics here.
 
+mod compare;
+mod plot;
 mod stats;
 
 use anyhow::Context;
@@ -57,6 +59,9 @@ enum Command {
         #[arg(long)]
         time: Option<f64>,
     },
+    /// Compare methods, linear solvers and tolerances on one model: work-precision tables
+    /// and plots.
+    Compare(compare::CompareArgs),
 }
 
 /// A failure with its exit code.
@@ -86,6 +91,7 @@ pub fn main() -> ExitCode {
         }
         Command::Check { file, json } => check(&file, json),
         Command::Jacobian { file, mtx, time } => jacobian(&file, &mtx, time),
+        Command::Compare(args) => compare::compare(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -3,17 +3,19 @@
 //!
 //! Layers: `xml` (quick-xml events → a positioned element tree), `parse` (the FhSim
 //! elements), `validate` (backend rules and the Jacobian/linear-solver table), `extra`
-//! (`<SundialsExtra>` keys), `times` (the `TOutput` grammar), `diag` (message helpers).
+//! (`<SundialsExtra>` keys), `times` (the `TOutput` grammar), `overrides` (settings applied on top of a file), `diag` (message helpers).
 
 pub(crate) mod diag;
 mod extra;
+mod overrides;
 mod parse;
 mod times;
 mod types;
 mod validate;
 mod xml;
 
-pub use parse::parse_str;
+pub use overrides::IntegratorOverrides;
+pub use parse::{parse_str, parse_str_with};
 pub use times::{parse_time_list, parse_time_list_with_limit, MAX_TIMES};
 pub use types::*;
 
