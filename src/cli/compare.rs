@@ -6,7 +6,7 @@ use super::plot::{work_precision_svg, Axis};
 use super::Failure;
 use anyhow::Context;
 use fhsim::compare::{
-    report, Clock, CompareError, CompareOptions, Metric, Model, Plan, Reference, ReferenceValues, Sweep,
+    report, Clock, CompareError, CompareOptions, Comparison, Metric, Model, Plan, Reference, ReferenceValues, Sweep,
 };
 use fhsim::config::Span;
 use serde_json::{Map, Value};
@@ -144,6 +144,46 @@ fn write(path: &Path, text: &str) -> Result<(), Failure> {
     Ok(())
 }
 
+/// The reference values: the reference run's, or the file's (relative to the sweep file).
+fn load_reference(args: &CompareArgs, sweep: &Sweep, plan: &Plan<'_>) -> Result<ReferenceValues, Failure> {
+    Ok(match (&sweep.reference, plan.run_reference()) {
+        (_, Some(r)) => r.map_err(|e| report_error(args, &e))?,
+        (Reference::File(f), None) => {
+            let path = args.sweep.parent().unwrap_or(Path::new(".")).join(f);
+            let text = std::fs::read_to_string(&path).with_context(|| format!("cannot read {}", path.display()))?;
+            ReferenceValues::from_csv(&text).map_err(|m| {
+                eprintln!("error: {}: {m}", path.display());
+                Failure::Input
+            })?
+        }
+        (Reference::Run { .. }, None) => unreachable!("a run reference is always planned"),
+    })
+}
+
+/// The files asked for, after the run.
+fn write_outputs(args: &CompareArgs, comparison: &Comparison, table: &str) -> Result<(), Failure> {
+    if let Some(p) = &args.md {
+        write(p, table)?;
+    }
+    if let Some(p) = &args.json {
+        let mut meta = Map::new();
+        meta.insert("git_revision".into(), option_env!("FHSIM_GIT_REVISION").map_or(Value::Null, Value::from));
+        meta.insert("cpu".into(), cpu_model().map_or(Value::Null, Value::from));
+        meta.insert("date".into(), Value::from(utc_now()));
+        meta.insert("model".into(), Value::from(args.model.display().to_string()));
+        meta.insert("sweep".into(), Value::from(args.sweep.display().to_string()));
+        write(p, &report::json(comparison, meta))?;
+    }
+    if let Some(p) = &args.csv {
+        write(p, &report::csv(comparison))?;
+    }
+    if let Some(p) = &args.svg {
+        let svg = work_precision_svg(comparison, args.x, args.y).map_err(anyhow::Error::msg)?;
+        write(p, &svg)?;
+    }
+    Ok(())
+}
+
 pub fn compare(args: &CompareArgs) -> Result<(), Failure> {
     let read = |p: &Path| std::fs::read_to_string(p).with_context(|| format!("cannot read {}", p.display()));
     let model_text = read(&args.model)?;
@@ -173,17 +213,7 @@ pub fn compare(args: &CompareArgs) -> Result<(), Failure> {
             eprintln!("warning: {}: {w}", args.sweep.display());
         }
     }
-    let reference = match (&sweep.reference, plan.run_reference()) {
-        (_, Some(r)) => r.map_err(|e| report_error(args, &e))?,
-        (Reference::File(f), None) => {
-            let path = args.sweep.parent().unwrap_or(Path::new(".")).join(f);
-            ReferenceValues::from_csv(&read(&path)?).map_err(|m| {
-                eprintln!("error: {}: {m}", path.display());
-                Failure::Input
-            })?
-        }
-        (Reference::Run { .. }, None) => unreachable!("a run reference is always planned"),
-    };
+    let reference = load_reference(args, &sweep, &plan)?;
     let options = CompareOptions { repeats: args.repeats, max_seconds: args.max_seconds, metric: args.metric.metric() };
     let mut jsonl = match &args.jsonl {
         Some(p) => Some(std::io::BufWriter::new(
@@ -215,24 +245,5 @@ pub fn compare(args: &CompareArgs) -> Result<(), Failure> {
     }
     let table = report::markdown(&comparison, args.baseline.as_deref());
     print!("{table}");
-    if let Some(p) = &args.md {
-        write(p, &table)?;
-    }
-    if let Some(p) = &args.json {
-        let mut meta = Map::new();
-        meta.insert("git_revision".into(), option_env!("FHSIM_GIT_REVISION").map_or(Value::Null, Value::from));
-        meta.insert("cpu".into(), cpu_model().map_or(Value::Null, Value::from));
-        meta.insert("date".into(), Value::from(utc_now()));
-        meta.insert("model".into(), Value::from(args.model.display().to_string()));
-        meta.insert("sweep".into(), Value::from(args.sweep.display().to_string()));
-        write(p, &report::json(&comparison, meta))?;
-    }
-    if let Some(p) = &args.csv {
-        write(p, &report::csv(&comparison))?;
-    }
-    if let Some(p) = &args.svg {
-        let svg = work_precision_svg(&comparison, args.x, args.y).map_err(anyhow::Error::msg)?;
-        write(p, &svg)?;
-    }
-    Ok(())
+    write_outputs(args, &comparison, &table)
 }

@@ -198,47 +198,46 @@ fn method_of(keyword: &str) -> Option<Method> {
         .find(|m| m.keyword().eq_ignore_ascii_case(keyword.trim()))
 }
 
+/// The points of `setup`: its steps or tolerance pairs, checked against its method.
+fn setup_points(model: &Model, sweep: &Sweep, setup: &Setup) -> Result<Vec<Point>, SweepError> {
+    let base = model.config.integrator.method;
+    let method = setup.method.as_deref().map_or(Some(base), method_of);
+    let setup_error =
+        |message: &str| SweepError { span: setup.span, message: format!("setup \"{}\": {message}", setup.name) };
+    let list = match method {
+        Some(Method::BackwardEulerI) if setup.dts.is_none() => {
+            if setup.rtol.is_some() {
+                return Err(setup_error(
+                    "Method \"BackwardEuler_i\" takes fixed steps: give \"dts\", not \"rtol\"/\"atol\"",
+                ));
+            }
+            // The model's own step, when the model is written for BackwardEuler_i.
+            match model.config.integrator.step_control.fixed_step.filter(|_| base == Method::BackwardEulerI) {
+                Some(dt) => vec![Point::Step(dt)],
+                None => return Err(setup_error("Method \"BackwardEuler_i\" takes fixed steps: give \"dts\"")),
+            }
+        }
+        Some(m) if m != Method::BackwardEulerI && setup.dts.is_some() => {
+            return Err(setup_error(&format!(
+                "\"dts\" applies to the fixed-step method BackwardEuler_i; Method \"{}\" adapts its step: give \"rtol\"/\"atol\"",
+                m.keyword()
+            )));
+        }
+        _ => sweep.points(setup),
+    };
+    if list.is_empty() {
+        return Err(setup_error("no points: give \"rtol\"/\"atol\" in the sweep or the setup"));
+    }
+    Ok(list)
+}
+
 impl<'m> Plan<'m> {
     /// Checks every point of every setup, and the reference run, by building it.
     pub fn new(model: &'m Model, sweep: &Sweep) -> Result<Plan<'m>, CompareError> {
         let base = model.config.integrator.method;
         let mut points = Vec::new();
         for (k, setup) in sweep.setups.iter().enumerate() {
-            let method = setup.method.as_deref().map_or(Some(base), method_of);
-            let setup_error = |message: String| SweepError {
-                span: setup.span,
-                message: format!("setup \"{}\": {message}", setup.name),
-            };
-            let list = match method {
-                Some(Method::BackwardEulerI) if setup.dts.is_none() => {
-                    if setup.rtol.is_some() {
-                        return Err(setup_error(
-                            "Method \"BackwardEuler_i\" takes fixed steps: give \"dts\", not \"rtol\"/\"atol\"".into(),
-                        )
-                        .into());
-                    }
-                    match model.config.integrator.step_control.fixed_step.filter(|_| base == Method::BackwardEulerI) {
-                        Some(dt) => vec![Point::Step(dt)],
-                        None => {
-                            return Err(setup_error(
-                                "Method \"BackwardEuler_i\" takes fixed steps: give \"dts\"".into(),
-                            )
-                            .into())
-                        }
-                    }
-                }
-                Some(m) if m != Method::BackwardEulerI && setup.dts.is_some() => {
-                    return Err(setup_error(format!(
-                        "\"dts\" applies to the fixed-step method BackwardEuler_i; Method \"{}\" adapts its step: give \"rtol\"/\"atol\"",
-                        m.keyword()
-                    ))
-                    .into());
-                }
-                _ => sweep.points(setup),
-            };
-            if list.is_empty() {
-                return Err(setup_error("no points: give \"rtol\"/\"atol\" in the sweep or the setup".into()).into());
-            }
+            let list = setup_points(model, sweep, setup)?;
             for point in list {
                 let config = build(model, base, setup, point)?;
                 points.push(PlannedPoint { setup: k, point, config });
