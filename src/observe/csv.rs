@@ -20,7 +20,13 @@ pub fn format_f64(v: f64) -> String {
 /// round apart (both read back to the same double).
 pub fn write_f64(out: &mut String, v: f64) {
     if !v.is_finite() {
-        out.push_str(if v.is_nan() { "NaN" } else if v > 0.0 { "inf" } else { "-inf" });
+        out.push_str(if v.is_nan() {
+            "NaN"
+        } else if v > 0.0 {
+            "inf"
+        } else {
+            "-inf"
+        });
         return;
     }
     if v == 0.0 {
@@ -125,8 +131,22 @@ mod tests {
 
     #[test]
     fn agrees_with_core_fmt() {
-        let mut edge = vec![f64::MIN_POSITIVE, f64::MAX, f64::MIN, 5e-324, 1e-5, 9.999999999999999e-6, 1e16, 9999999999999998.0];
-        edge.extend([0.0, -0.0, f64::NAN, f64::INFINITY, f64::NEG_INFINITY, 1.0, 100.0, 0.5, 123.456, 1e15, 1e-4, 2e-300]);
+        let mut edge =
+            vec![f64::MIN_POSITIVE, f64::MAX, f64::MIN, 5e-324, 1e-5, 9.999999999999999e-6, 1e16, 9999999999999998.0];
+        edge.extend([
+            0.0,
+            -0.0,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            1.0,
+            100.0,
+            0.5,
+            123.456,
+            1e15,
+            1e-4,
+            2e-300,
+        ]);
         // A xorshift stream of bit patterns (every exponent), and of values in the plain range.
         let mut state = 0x9e37_79b9_7f4a_7c15u64;
         let mut next = || {
@@ -137,7 +157,11 @@ mod tests {
         };
         for k in 0..1_000_000 {
             let bits = next();
-            let v = if k % 2 == 0 { f64::from_bits(bits) } else { (bits >> 11) as f64 / (1u64 << 53) as f64 * 10f64.powi((k % 40) - 20) };
+            let v = if k % 2 == 0 {
+                f64::from_bits(bits)
+            } else {
+                (bits >> 11) as f64 / (1u64 << 53) as f64 * 10f64.powi((k % 40) - 20)
+            };
             edge.push(v);
         }
         let mut s = String::new();
