@@ -43,6 +43,9 @@ pub struct Model {
     objects: Vec<Box<dyn SimObject>>,
     n: usize,
     state_offset: Vec<Option<usize>>,
+    /// Per object: its states' range in the state vector (empty for a stateless object), so
+    /// the evaluation loops need no call to ask an object its size.
+    state_range: Vec<std::ops::Range<usize>>,
     /// Object indices of the stateful objects, in state order.
     stateful: Vec<usize>,
     /// Per object: input port offsets relative to the object's input slice.
@@ -286,10 +289,13 @@ impl Model {
         }
         let fd_rhs_per_jac = per_object.into_iter().max().unwrap_or(0);
         let arena = vec![0.0; plan.arena_len];
+        let state_range =
+            state_offset.iter().zip(&objects).map(|(off, o)| off.map_or(0..0, |off| off..off + o.n_states())).collect();
 
         Ok(Model {
             objects,
             n,
+            state_range,
             state_offset,
             stateful,
             input_offsets,
@@ -463,10 +469,7 @@ impl Model {
     }
 
     fn object_x<'a>(&self, x: &'a [f64], obj: usize) -> &'a [f64] {
-        match self.state_offset[obj] {
-            Some(off) => &x[off..off + self.objects[obj].n_states()],
-            None => &[],
-        }
+        &x[self.state_range[obj].clone()]
     }
 
     /// Evaluate every output port that some input reads, then gather every object's inputs.
@@ -672,10 +675,10 @@ impl Model {
         self.evaluate_ports(t, x);
         for k in 0..self.stateful.len() {
             let o = self.stateful[k];
-            let off = self.state_offset[o].unwrap();
-            let ns = self.objects[o].n_states();
+            let range = self.state_range[o].clone();
+            let off = range.start;
             let e = self.eval_of(t, x, o);
-            let out = &mut dxdt[off..off + ns];
+            let out = &mut dxdt[range];
             let obj = self.objects[o].as_ref();
             match (part, self.explicit[o]) {
                 (Part::Full, _) | (Part::Explicit, true) => obj.ode(&e, out),

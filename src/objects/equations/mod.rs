@@ -37,6 +37,8 @@
 
 mod builder;
 mod expr;
+#[cfg(not(target_arch = "wasm32"))]
+mod jit;
 mod parse;
 mod program;
 

@@ -40,7 +40,7 @@ const MAX_BATCH: usize = 256;
 
 /// One instruction of the scalar code; instruction `k` writes slot `k`.
 #[derive(Clone, Copy, Debug, PartialEq)]
-enum Scalar {
+pub(super) enum Scalar {
     State(u32),
     Input(u32),
     Time,
@@ -134,6 +134,10 @@ struct Batch {
 /// A compiled list of expressions: `run` writes expression `k` into `out[k]`.
 #[derive(Clone, Debug, Default)]
 pub struct Program {
+    /// Native code for every root, where the host has it; the interpreter's parts below are
+    /// empty then.
+    #[cfg(not(target_arch = "wasm32"))]
+    native: Option<std::sync::Arc<super::jit::Compiled>>,
     batches: Vec<Batch>,
     code: Vec<Scalar>,
     /// `(out index, slot)` of the roots the scalar code computes.
@@ -173,8 +177,21 @@ fn shape(graph: &mut Graph, root: NodeId) -> (Vec<ShapeItem>, Vec<NodeId>) {
 }
 
 impl Program {
-    /// Compile `roots` (in this order) from the graph.
+    /// Compile `roots` (in this order) from the graph: to native code on native targets,
+    /// for the interpreter elsewhere (or when the host has no code generator).
     pub fn compile(graph: &mut Graph, roots: &[NodeId]) -> Program {
+        #[cfg(not(target_arch = "wasm32"))]
+        if !roots.is_empty() && !INTERPRET.with(std::cell::Cell::get) {
+            let (code, results) = scalar_code(graph, roots, &(0..roots.len()).collect::<Vec<_>>());
+            if let Some(native) = super::jit::compile(&code, &results) {
+                return Program { native: Some(std::sync::Arc::new(native)), ..Program::default() };
+            }
+        }
+        Program::interpreted(graph, roots)
+    }
+
+    /// Compile `roots` for the interpreter.
+    fn interpreted(graph: &mut Graph, roots: &[NodeId]) -> Program {
         // Group the roots by shape, in order of first appearance.
         let mut groups: Vec<(Vec<ShapeItem>, Vec<Member>)> = Vec::new();
         let mut index: HashMap<Vec<ShapeItem>, usize> = HashMap::new();
@@ -204,7 +221,14 @@ impl Program {
         }
         let (code, results) = scalar_code(graph, roots, &scalar_roots);
         let batch_scratch = batches.iter().map(|b| b.members * b.registers.len()).max().unwrap_or(0);
-        Program { scratch_len: code.len().max(batch_scratch), batches, code, results }
+        Program {
+            #[cfg(not(target_arch = "wasm32"))]
+            native: None,
+            scratch_len: code.len().max(batch_scratch),
+            batches,
+            code,
+            results,
+        }
     }
 
     /// The length of scratch that [`Program::run`] needs.
@@ -215,6 +239,11 @@ impl Program {
     /// Evaluate every expression at `(t, x, u)` into `out`. `u` is all input components
     /// concatenated in port order; `scratch` has at least [`Program::scratch_len`] entries.
     pub fn run(&self, t: f64, x: &[f64], u: &[f64], scratch: &mut [f64], out: &mut [f64]) {
+        #[cfg(not(target_arch = "wasm32"))]
+        if let Some(native) = &self.native {
+            native.run(t, x, u, out);
+            return;
+        }
         for b in &self.batches {
             b.run(t, x, u, scratch, out);
         }
@@ -238,6 +267,21 @@ impl Program {
             out[k as usize] = slots[s as usize];
         }
     }
+}
+
+#[cfg(not(target_arch = "wasm32"))]
+thread_local! {
+    /// Tests set this to compile for the interpreter on a native target.
+    static INTERPRET: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Runs `f` with every [`Program::compile`] on this thread compiling for the interpreter.
+#[cfg(all(test, not(target_arch = "wasm32")))]
+pub(super) fn interpreted<T>(f: impl FnOnce() -> T) -> T {
+    INTERPRET.with(|c| c.set(true));
+    let r = f();
+    INTERPRET.with(|c| c.set(false));
+    r
 }
 
 fn slot(k: usize) -> u32 {
@@ -411,7 +455,7 @@ mod tests {
         let e = g.unary(Fn1::Exp, s);
         let r0 = g.binary(Fn2::Mul, e, t); // exp(x+u)·t
         let r1 = g.binary(Fn2::Sub, e, s); // exp(x+u) − (x+u)
-        let p = Program::compile(&mut g, &[r0, r1, x]);
+        let p = Program::interpreted(&mut g, &[r0, r1, x]);
         assert!(p.batches.is_empty());
         // Loads of x, u and t, then add, exp, mul, sub.
         assert_eq!(p.scratch_len(), 7);
@@ -450,7 +494,7 @@ mod tests {
         let c = g.constant(3.0);
         let odd = g.binary(Fn2::Pow, x0, c);
         roots.push(odd);
-        let p = Program::compile(&mut g, &roots);
+        let p = Program::interpreted(&mut g, &roots);
         assert_eq!(p.batches.iter().map(|b| b.members).sum::<usize>(), n);
         assert_eq!(p.results.len(), 2);
         let x: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).cos()).collect();
@@ -460,7 +504,7 @@ mod tests {
         p.run(0.25, &x, &u, &mut scratch, &mut out);
         // Every root through the scalar code alone.
         let (code, results) = scalar_code(&mut g, &roots, &(0..n + 2).collect::<Vec<_>>());
-        let scalar = Program { batches: Vec::new(), scratch_len: code.len(), code, results };
+        let scalar = Program { scratch_len: code.len(), code, results, ..Program::default() };
         let mut scratch = vec![0.0; scalar.scratch_len()];
         let mut expected = vec![0.0; n + 2];
         scalar.run(0.25, &x, &u, &mut scratch, &mut expected);
@@ -474,5 +518,76 @@ mod tests {
             assert_eq!(out[i].to_bits(), v.to_bits(), "root {i}");
         }
         assert_eq!(out[n + 1], crate::math::pow(x[0], 3.0));
+        // The native code, where there is one, gives the same bits.
+        #[cfg(not(target_arch = "wasm32"))]
+        {
+            let native = Program::compile(&mut g, &roots);
+            assert!(native.native.is_some(), "no native code on this host");
+            let mut out = vec![0.0; n + 2];
+            native.run(0.25, &x, &u, &mut [], &mut out);
+            for (a, b) in out.iter().zip(&expected) {
+                assert_eq!(a.to_bits(), b.to_bits());
+            }
+        }
+    }
+
+    /// Every function of the expression language, through the native code and the
+    /// interpreter, on values that reach their special cases (0, negative, NaN, ±∞).
+    #[cfg(not(target_arch = "wasm32"))]
+    #[test]
+    fn compiled_code_matches_the_interpreter() {
+        let fns1 = [
+            Fn1::Neg,
+            Fn1::Sin,
+            Fn1::Cos,
+            Fn1::Tan,
+            Fn1::Asin,
+            Fn1::Acos,
+            Fn1::Atan,
+            Fn1::Sinh,
+            Fn1::Cosh,
+            Fn1::Tanh,
+            Fn1::Exp,
+            Fn1::Ln,
+            Fn1::Log10,
+            Fn1::Sqrt,
+            Fn1::Abs,
+            Fn1::Sign,
+            Fn1::Step,
+            Fn1::Powi(3),
+            Fn1::Powi(-2),
+        ];
+        let fns2 = [Fn2::Add, Fn2::Sub, Fn2::Mul, Fn2::Div, Fn2::Pow, Fn2::Atan2, Fn2::Min, Fn2::Max];
+        let mut g = Graph::new();
+        let (a, b, t) = (g.var(Var::State(0)), g.var(Var::Input(1)), g.var(Var::Time));
+        let mut roots = Vec::new();
+        for f in fns1 {
+            roots.push(g.unary(f, a));
+            let s = g.binary(Fn2::Mul, a, t);
+            roots.push(g.unary(f, s));
+        }
+        for f in fns2 {
+            roots.push(g.binary(f, a, b));
+            roots.push(g.binary(f, b, t));
+        }
+        let native = Program::compile(&mut g, &roots);
+        assert!(native.native.is_some(), "no native code on this host");
+        let interp = Program::interpreted(&mut g, &roots);
+        let values = [0.0, -0.0, 0.7, -1.3, 2.5, 1e300, -1e-300, f64::NAN, f64::INFINITY, f64::NEG_INFINITY];
+        let mut scratch = vec![0.0; interp.scratch_len()];
+        for &x0 in &values {
+            for &u1 in &values {
+                let (x, u) = ([x0], [0.0, u1]);
+                let (mut p, mut q) = (vec![0.0; roots.len()], vec![0.0; roots.len()]);
+                native.run(0.3, &x, &u, &mut [], &mut p);
+                interp.run(0.3, &x, &u, &mut scratch, &mut q);
+                for (k, (p, q)) in p.iter().zip(&q).enumerate() {
+                    assert!(
+                        p.to_bits() == q.to_bits() || (p.is_nan() && q.is_nan()),
+                        "root {k} at ({x0}, {u1}): {p} against {q}"
+                    );
+                }
+            }
+        }
     }
 }

@@ -672,3 +672,31 @@ fn a_near_miss_is_suggested() {
     assert!(m[0].contains("unknown identifier 'stifness' at character 2; did you mean 'stiffness'?; known states: mass2; parameters: stiffness"), "{}", m[0]);
     assert!(m[1].contains("unknown identifier 'mass1' at character 19; known states"), "{}", m[1]);
 }
+
+/// The reference problems' `Equations` give the same right-hand side and Jacobian, bit for
+/// bit, from native code and from the interpreter (batched and scalar).
+#[cfg(not(target_arch = "wasm32"))]
+#[test]
+fn native_code_and_interpreter_agree_on_the_fixtures() {
+    use crate::integrate::{JacobianStorage, OdeSystem};
+    use crate::simulation::Simulation;
+    for name in ["bdf/brusselator1d.xml", "bdf/robertson.xml", "bdf/vdp1000.xml", "rk/brusselator1d_ark.xml"] {
+        let text = std::fs::read_to_string(format!("{}/fixtures/{name}", env!("CARGO_MANIFEST_DIR"))).unwrap();
+        let mut native = Simulation::from_xml_str(&text).unwrap();
+        let mut interp = super::program::interpreted(|| Simulation::from_xml_str(&text).unwrap());
+        let (a, b) = (native.model_mut(), interp.model_mut());
+        let n = a.n_states();
+        let x: Vec<f64> = (0..n).map(|i| 0.5 + (i as f64 * 0.7).sin()).collect();
+        let (mut fa, mut fb) = (vec![0.0; n], vec![0.0; n]);
+        a.rhs(0.3, &x, &mut fa).unwrap();
+        b.rhs(0.3, &x, &mut fb).unwrap();
+        assert!(fa.iter().zip(&fb).all(|(p, q)| p.to_bits() == q.to_bits()), "{name}: rhs");
+        a.rhs_explicit(0.3, &x, &mut fa).unwrap();
+        b.rhs_explicit(0.3, &x, &mut fb).unwrap();
+        assert!(fa.iter().zip(&fb).all(|(p, q)| p.to_bits() == q.to_bits()), "{name}: explicit part");
+        let (mut ja, mut jb) = (JacobianStorage::new(a.structure(), false), JacobianStorage::new(b.structure(), false));
+        a.jacobian(0.3, &x, &mut ja).unwrap();
+        b.jacobian(0.3, &x, &mut jb).unwrap();
+        assert!(ja.values.iter().zip(&jb.values).all(|(p, q)| p.to_bits() == q.to_bits()), "{name}: Jacobian");
+    }
+}
