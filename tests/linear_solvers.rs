@@ -99,3 +99,28 @@ fn component_solver_counts_components() {
     let sim = Simulation::new(&cfg).unwrap();
     assert_eq!(sim.info().n_components, 2);
 }
+
+/// `<LinearSolver MaxIter>` on SPGMR (BDF): restarts up to that many iterations per solve,
+/// so unpreconditioned GMRES on the stiff Brusselator converges where five iterations (no
+/// restart, SUNDIALS' default) do not, and the run needs far fewer steps.
+#[test]
+fn spgmr_max_iter_restarts_the_krylov_solver() {
+    let run = |attrs: &str| {
+        let xml = common::fixture("bdf/brusselator1d.xml")
+            .replace(r#"<Jacobian Type="band"/>"#, r#"<Jacobian Type="none"/>"#)
+            .replace(
+                r#"<LinearSolver Type="BAND"/>"#,
+                &format!(r#"<LinearSolver Type="SPGMR" Preconditioner="none" {attrs}/>"#),
+            );
+        let mut sim = fhsim::Simulation::from_xml_str(&xml).unwrap();
+        sim.run(&mut fhsim::observe::Recorder::new()).unwrap().stats
+    };
+    let (plain, restarted) = (run(""), run(r#"MaxIter="50""#));
+    // Without restarts a solve stops at maxl = 5 iterations.
+    assert!(plain.lin_iters <= 5 * plain.newton_iters);
+    assert!(plain.lin_conv_fails > 1000, "{plain:?}");
+    // With MaxIter 50 (maxl 5, 9 restarts) solves run past 5 iterations and fail far less.
+    assert!(restarted.lin_iters > 5 * restarted.newton_iters, "{restarted:?}");
+    assert!(restarted.lin_conv_fails * 10 < plain.lin_conv_fails, "{restarted:?}");
+    assert!(restarted.steps * 3 < plain.steps);
+}

@@ -138,6 +138,22 @@ pub(super) fn build_bdf(
     Ok((bdf, out))
 }
 
+/// SPGMR's Krylov dimension and restarts from `<LinearSolver Restart>` (the dimension,
+/// default 5 as SUNLinSol_SPGMR's `maxl`) and `<LinearSolver MaxIter>` (the iteration limit
+/// of one solve): `maxl` = min(Restart, MaxIter) and as many restarts
+/// (SUNLinSol_SPGMRSetMaxRestarts) as reach MaxIter, i.e. ⌈MaxIter / maxl⌉ − 1; without
+/// MaxIter, SUNDIALS' default of no restarts.
+fn spgmr_limits(restart: Option<usize>, max_iter: Option<usize>) -> (usize, usize) {
+    let dim = restart.unwrap_or(5).max(1);
+    match max_iter {
+        None => (dim, 0),
+        Some(m) => {
+            let maxl = dim.min(m.max(1));
+            (maxl, m.max(1).div_ceil(maxl) - 1)
+        }
+    }
+}
+
 /// The SUNDIALS-side Jacobian and linear solver of `<Jacobian>` and `<LinearSolver>`, the
 /// same for BDF, DIRK and ARK: analytical when every block is, else SUNDIALS' difference
 /// quotients in the storage `<Jacobian Type>` names (or none at all: matrix-free).
@@ -148,12 +164,6 @@ fn sundials_linear(
 ) -> Result<(JacobianSource, LinearMethod, SundialsLinearInfo), Vec<InputError>> {
     let ic = &cfg.integrator;
     let ls = &ic.linear_solver;
-    if ls.max_iter.is_some() {
-        return Err(not_supported(
-            ls.span,
-            "<LinearSolver MaxIter> on SPGMR (SPGMR restarts are not configurable yet)",
-        ));
-    }
     let structure = model.structure().clone();
     let exact_bw = model.exact_pattern().bandwidths();
     let (ml, mu) = match (ls.band_lower, ls.band_upper) {
@@ -206,7 +216,7 @@ fn sundials_linear(
             }
             LinearSolverType::Spgmr => {
                 out.linear_solver = "SPGMR".into();
-                let maxl = ls.restart.unwrap_or(5);
+                let (maxl, max_restarts) = spgmr_limits(ls.restart, ls.max_iter);
                 let requested = ls.preconditioner.unwrap_or(Preconditioner::Auto);
                 let precond = match requested {
                     Preconditioner::None => LinearPreconditioner::None,
@@ -267,7 +277,7 @@ fn sundials_linear(
                         });
                     }
                 }
-                LinearMethod::Spgmr { maxl, side: PrecSide::Left, precond }
+                LinearMethod::Spgmr { maxl, max_restarts, side: PrecSide::Left, precond }
             }
             other => unreachable!("validated: {other:?} is not a SUNDIALS linear solver"),
         }
@@ -495,4 +505,17 @@ fn rk_method(cfg: &SimConfig, of: DefaultsOf) -> Result<RkMethod, Vec<InputError
             RkMethod::Ark { implicit, explicit }
         }
     })
+}
+
+#[cfg(test)]
+mod spgmr_limit_tests {
+    #[test]
+    fn max_iter_becomes_restarts() {
+        use super::spgmr_limits;
+        assert_eq!(spgmr_limits(None, None), (5, 0));
+        assert_eq!(spgmr_limits(Some(10), None), (10, 0));
+        assert_eq!(spgmr_limits(None, Some(20)), (5, 3));
+        assert_eq!(spgmr_limits(None, Some(3)), (3, 0));
+        assert_eq!(spgmr_limits(Some(30), Some(100)), (30, 3));
+    }
 }

@@ -696,7 +696,7 @@ fn run_spgmr(
     let n = y0.len();
     let mut o = opts(1e-6, AbsTol::Scalar(1e-10));
     o.jacobian = JacobianSource::None;
-    let linear = BdfLinear::Spgmr { maxl: 5, side: PrecSide::Left, precond };
+    let linear = BdfLinear::Spgmr { maxl: 5, max_restarts: 0, side: PrecSide::Left, precond };
     let mut bdf = Bdf::new(sys, 0.0, y0, t_final, o, linear).unwrap();
     let mut y = vec![0.0; n];
     bdf.advance(sys, t_final, &mut y).unwrap_or_else(|e| panic!("{label}: {e}"));
@@ -838,7 +838,7 @@ impl OdeSystem for BadDiagonal {
 fn jacobi_leaves_non_positive_diagonal_at_one_with_one_warning() {
     let mut sys = BadDiagonal { structure: SystemStructure::single(CsrPattern::identity(2)) };
     let o = BdfOptions { jacobian: JacobianSource::None, max_steps: 10_000, ..BdfOptions::default() };
-    let linear = BdfLinear::Spgmr { maxl: 5, side: PrecSide::Left, precond: BdfPrecond::Jacobi };
+    let linear = BdfLinear::Spgmr { maxl: 5, max_restarts: 0, side: PrecSide::Left, precond: BdfPrecond::Jacobi };
     let mut bdf = Bdf::new(&mut sys, 0.0, &[1.0, 1.0], 2.0, o, linear).unwrap();
     let mut y = [0.0; 2];
     bdf.advance(&mut sys, 2.0, &mut y).unwrap();

@@ -56,12 +56,14 @@ pub enum Preconditioner {
 pub enum LinearMethod {
     /// A direct solver (DENSE, BAND or an Engine solver) that factorizes `M` at each setup.
     Direct(Box<dyn LinearSolver>),
-    /// SUNDIALS' SPGMR (modified Gram–Schmidt, no restarts) with Krylov dimension `maxl`
-    /// (CVODE's and ARKODE's default 5) and the preconditioner on `side` (the CVODE 6.4.1
-    /// reference runs use `Left`).
+    /// SUNDIALS' SPGMR (modified Gram–Schmidt) with Krylov dimension `maxl` (CVODE's and
+    /// ARKODE's default 5), `max_restarts` restarts (SUNDIALS' default 0) and the
+    /// preconditioner on `side` (the CVODE 6.4.1 reference runs use `Left`).
     Spgmr {
         /// The Krylov dimension (SUNLinSol_SPGMR's `maxl`).
         maxl: usize,
+        /// SUNLinSol_SPGMRSetMaxRestarts: at most `(max_restarts + 1)·maxl` iterations.
+        max_restarts: usize,
         /// The side the preconditioner is applied on (ignored without one).
         side: PrecSide,
         /// The preconditioner.
@@ -230,8 +232,8 @@ impl LinearSystem {
                 let dense = s.needs_dense_jacobian();
                 (Linear::Direct(s), Some(dense))
             }
-            LinearMethod::Spgmr { maxl, side, precond } => {
-                let solver = Spgmr::new(n, SpgmrParams { maxl, max_restarts: 0, side, classical_gs: false });
+            LinearMethod::Spgmr { maxl, max_restarts, side, precond } => {
+                let solver = Spgmr::new(n, SpgmrParams { maxl, max_restarts, side, classical_gs: false });
                 // A matrix is kept when J·v comes from it or a preconditioner reads it.
                 let (precond, needs) = match precond {
                     Preconditioner::None => (Precon::None, None),
