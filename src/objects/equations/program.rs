@@ -184,7 +184,8 @@ impl Program {
         if !roots.is_empty() && !INTERPRET.with(std::cell::Cell::get) {
             let (code, results) = scalar_code(graph, roots, &(0..roots.len()).collect::<Vec<_>>());
             if let Some(native) = super::jit::compile(&code, &results) {
-                return Program { native: Some(std::sync::Arc::new(native)), ..Program::default() };
+                let scratch_len = native.scratch_len();
+                return Program { native: Some(std::sync::Arc::new(native)), scratch_len, ..Program::default() };
             }
         }
         Program::interpreted(graph, roots)
@@ -241,7 +242,7 @@ impl Program {
     pub fn run(&self, t: f64, x: &[f64], u: &[f64], scratch: &mut [f64], out: &mut [f64]) {
         #[cfg(not(target_arch = "wasm32"))]
         if let Some(native) = &self.native {
-            native.run(t, x, u, out);
+            native.run(t, x, u, scratch, out);
             return;
         }
         for b in &self.batches {
@@ -524,7 +525,7 @@ mod tests {
             let native = Program::compile(&mut g, &roots);
             assert!(native.native.is_some(), "no native code on this host");
             let mut out = vec![0.0; n + 2];
-            native.run(0.25, &x, &u, &mut [], &mut out);
+            native.run(0.25, &x, &u, &mut vec![0.0; native.scratch_len()], &mut out);
             for (a, b) in out.iter().zip(&expected) {
                 assert_eq!(a.to_bits(), b.to_bits());
             }
@@ -579,7 +580,7 @@ mod tests {
             for &u1 in &values {
                 let (x, u) = ([x0], [0.0, u1]);
                 let (mut p, mut q) = (vec![0.0; roots.len()], vec![0.0; roots.len()]);
-                native.run(0.3, &x, &u, &mut [], &mut p);
+                native.run(0.3, &x, &u, &mut vec![0.0; native.scratch_len()], &mut p);
                 interp.run(0.3, &x, &u, &mut scratch, &mut q);
                 for (k, (p, q)) in p.iter().zip(&q).enumerate() {
                     assert!(
