@@ -9,7 +9,7 @@
 mod csv;
 mod recorder;
 
-pub use csv::{format_f64, CsvObserver};
+pub use csv::{format_f64, write_f64, CsvObserver};
 pub use recorder::Recorder;
 
 use std::io;

@@ -28,7 +28,8 @@
 //!
 //! At build time every expression is parsed into one hash-consed graph (`expr`), folded,
 //! differentiated symbolically with respect to every state and input component it depends
-//! on, and compiled into flat programs (`program`): one for the rates, one per output,
+//! on, and compiled (`program`: native code by Cranelift on native targets, an interpreter on
+//! wasm32, bit-identical results): one program for the rates, one per output,
 //! and one per Jacobian block, each writing its block's values in CSR order. The sparsity
 //! of a block is the dependency sets of its expressions after folding: a variable that
 //! occurs in a folded expression is a structural entry even where its derivative is

@@ -2,31 +2,37 @@
 //! no strings and no tree walk at run time. The scratch array is sized at compile time
 //! ([`Program::scratch_len`]) and provided by the caller.
 //!
-//! Two evaluators, chosen per root at compile time:
+//! Three evaluators, one chosen per program at compile time:
 //!
-//! - **Batches.** Roots of one *shape* — the same operations on the same pattern of
-//!   operands, whatever the states, inputs and constants at the leaves (the 1,000 rates of
-//!   the Brusselator are two shapes, `1 + u·u·v − 4u + c(l − 2u + r)` and its `v` twin; a
-//!   cable's segments are one) — are evaluated together: each operation runs as one loop
-//!   over the batch, on contiguous registers, so the dispatch is paid once per operation
-//!   instead of once per root and the arithmetic loops vectorize. The leaves are gathered
-//!   into registers first (states and inputs by index lists, constants from a table built
-//!   at compile time).
-//! - **Scalar code** for the roots left over: a register machine whose operands are all
-//!   slots (states, inputs, `t` and constants are loaded by instructions of their own), so
-//!   an instruction is one dispatch and two indexed loads, and subexpressions shared between
-//!   roots are computed once.
+//! - **Native code** (native targets): the scalar code below translated by Cranelift
+//!   (`jit`), in chunks of 2,048 instructions. This is what runs on x86-64 and aarch64.
+//! - **Batches** (the interpreter, wasm32): roots of one *shape* — the same operations on
+//!   the same pattern of operands, whatever the states, inputs and constants at the leaves
+//!   (the 1,000 rates of the Brusselator are two shapes, `1 + u·u·v − 4u + c(l − 2u + r)` and
+//!   its `v` twin) — are evaluated together: each operation runs as one loop over the batch,
+//!   on contiguous registers, so the dispatch is paid once per operation instead of once per
+//!   root and the arithmetic loops vectorize. The leaves are gathered into registers first
+//!   (states and inputs by strided or listed indices, constants from a compile-time table).
+//! - **Scalar code** (the interpreter, for the roots in no batch): a register machine whose
+//!   operands are all slots (states, inputs, `t` and constants are loaded by instructions of
+//!   their own), so an instruction is one dispatch and two indexed loads, and subexpressions
+//!   shared between roots are computed once.
 //!
-//! Both apply the same operations in the same order to each root ([`Fn1::apply`],
-//! [`Fn2::apply`], or for `+ − × ÷` the same IEEE operation in the loop), so a root's value
-//! is the same bit for bit whichever evaluator runs it (`tests::batched_and_scalar_agree`).
+//! All three apply the same operations in the same order to each root ([`Fn1::apply`],
+//! [`Fn2::apply`], or for `+ − × ÷` the same IEEE operation), so a root's value is the same
+//! bit for bit whichever evaluator runs it (`tests::batched_and_scalar_agree`,
+//! `tests::compiled_code_matches_the_interpreter`, and on the reference fixtures
+//! `equations::tests::native_code_and_interpreter_agree_on_the_fixtures`).
 //!
-//! Measured on the 1,000-state Brusselator through the model (`cargo bench --bench
-//! equations`, this machine): the right-hand side takes 5.0 µs batched against 45 µs with
-//! the earlier operand-matching interpreter alone, the Jacobian 12.6 µs against 37 µs;
-//! hand-written Rust of the same formulas takes 1.26 µs and 10.2 µs. The rest of the
-//! right-hand side's gap is memory traffic: every operation of a batch loads and stores a
-//! register where compiled code keeps the values in the CPU's registers.
+//! Why three (`cargo bench --bench equations`, through the model, on this machine): the
+//! Brusselator's right-hand side (1,000 states) took 45 µs with the first interpreter (one
+//! match per operand), 5.0 µs batched, 1.6 µs as native code, against 1.26 µs for hand-written
+//! Rust of the same formulas; its Jacobian 37 µs, 12.6 µs and 7.2 µs against 9.9 µs. An
+//! interpreter, batched or not, loads and stores a register per operation where compiled
+//! code keeps values in the CPU's registers: that gap is what the native code closes, and
+//! the batches keep wasm32 within 4× of it. Building the native code costs setup time
+//! (about 14 ms for the Brusselator, 1.7 s of setup for a 12,000-state chain written as one
+//! `Equations` object).
 
 use std::collections::HashMap;
 

@@ -1,0 +1,173 @@
+#!/usr/bin/env python3
+"""The speed report of the README ("Speed: the measured ratios"): every ratio, measured back to
+back in one run on this machine, printed as a Markdown table.
+
+    python3 tools/speed_report.py              # print the table
+    python3 tools/speed_report.py --readme     # and write it into README.md between its markers
+
+What it runs (all from the repository; CVODE only when the system has SUNDIALS 6.4.1 and gcc):
+- `cargo bench --bench equations`: `Equations` against hand-written Rust of the same formulas
+  (criterion's mean estimates, from target/criterion/);
+- `fhsim run` (best of 5 of the statistics' `wall_s`, the integration alone) on the
+  Brusselator with 101 output times, writing every state to CSV against writing only TEnd;
+- `fhsim run` and the reference runs' C harness (fixtures/reference_runs/harness/, CVODE 6.4.1,
+  `--reps 5`) on the same problems, alternately, best of each;
+- a 2,000-body chain (12,000 states, written by tools/gen_bdf_fixtures.py's generator) under
+  BDF + BAND and BDF + SPGMR + block_tridiagonal with `<Jacobian Type="none">`.
+"""
+
+import importlib.util
+import json
+import os
+import platform
+import re
+import shutil
+import subprocess
+import sys
+import tempfile
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+FHSIM = os.path.join(ROOT, "target", "release", "fhsim")
+BEGIN, END = "<!-- speed-report:begin -->", "<!-- speed-report:end -->"
+
+
+def run(cmd, **kw):
+    return subprocess.run(cmd, check=True, capture_output=True, text=True, cwd=ROOT, **kw)
+
+
+def criterion_mean(group, ident):
+    # criterion names the folder after the group with "/" as "_".
+    path = os.path.join(ROOT, "target", "criterion", group.replace("/", "_"), ident, "new", "estimates.json")
+    with open(path) as f:
+        return json.load(f)["mean"]["point_estimate"] * 1e-9
+
+
+def fixture(name):
+    with open(os.path.join(ROOT, "fixtures", name)) as f:
+        return f.read()
+
+
+def fhsim_best(xml, tmp, reps=5):
+    """Best `wall_s` of `reps` runs of `fhsim run`, with the last run's statistics."""
+    path = os.path.join(tmp, "input.xml")
+    with open(path, "w") as f:
+        f.write(xml)
+    best, stats = None, None
+    for _ in range(reps):
+        out = os.path.join(tmp, "stats.json")
+        run([FHSIM, "run", path, "-o", os.path.join(tmp, "out"), "--stats", out, "--quiet"])
+        with open(out) as f:
+            stats = json.load(f)
+        best = stats["wall_s"] if best is None else min(best, stats["wall_s"])
+    return best, stats
+
+
+def spgmr(xml, prec):
+    return xml.replace('<Jacobian Type="band"/>', '<Jacobian Type="none"/>').replace(
+        'Type="BAND"', f'Type="SPGMR" Preconditioner="{prec}"'
+    )
+
+
+def build_cvode(tmp):
+    if not (os.path.exists("/usr/include/cvode/cvode.h") and shutil.which("gcc")):
+        return None
+    src = os.path.join(ROOT, "fixtures", "reference_runs", "harness")
+    exe = os.path.join(tmp, "cvode_anchor")
+    libs = ["-lsundials_cvode", "-lsundials_nvecserial", "-lsundials_sunmatrixdense", "-lsundials_sunmatrixband",
+            "-lsundials_sunlinsoldense", "-lsundials_sunlinsolband", "-lsundials_sunlinsolspgmr",
+            "-lsundials_generic", "-lm"]
+    run(["gcc", "-O2", "-std=c11", "-D_DEFAULT_SOURCE", "-o", exe, os.path.join(src, "cvode_anchor.c"),
+         os.path.join(src, "problems.c")] + libs)
+    return exe
+
+
+def cvode(exe, args):
+    out = run([exe, "--rtol", "1e-6", "--atol", "1e-10", "--reps", "5"] + args).stdout
+    return json.loads(out.strip().splitlines()[-1])
+
+
+def chain_xml(nodes, jac, ls):
+    spec = importlib.util.spec_from_file_location("gen", os.path.join(ROOT, "tools", "gen_bdf_fixtures.py"))
+    gen = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(gen)
+    return gen.doc(gen.chain(nodes), "10", jac, ls, "1e-6", "1e-10", output="chain.csv")
+
+
+def main():
+    rows = []  # (what, measured, target, met)
+    run(["cargo", "build", "--release"])
+    run(["cargo", "bench", "--bench", "equations"])
+    for problem in ["brusselator500", "robertson"]:
+        for what in ["rhs", "jacobian"]:
+            g = f"equations/{what}/{problem}"
+            hand, eq = criterion_mean(g, "hand"), criterion_mean(g, "equations")
+            label = "right-hand side" if what == "rhs" else "Jacobian"
+            rows.append((f"`Equations` {label}, {problem}: fhsim / hand-written Rust",
+                         f"{eq / hand:.2f} ({eq * 1e6:.3g} µs / {hand * 1e6:.3g} µs)", "≤ 2", eq / hand <= 2))
+
+    with tempfile.TemporaryDirectory() as tmp:
+        bruss = fixture("bdf/brusselator1d.xml")
+        every = bruss.replace('TOutput="10" States="all"', 'TOutput="0:0.1:10" States="all"')
+        none, _ = fhsim_best(bruss, tmp)
+        csv, _ = fhsim_best(every, tmp)
+        share = (csv - none) / csv
+        rows.append(("CSV output of all 1,000 states at 101 times, share of the Brusselator run",
+                     f"{share:.0%} ({(csv - none) * 1e3:.2f} ms of {csv * 1e3:.2f} ms)", "≤ 10 %", share <= 0.10))
+
+        exe = build_cvode(tmp)
+        if exe:
+            cases = [
+                ("BDF + BAND, Brusselator N = 500", bruss, ["--problem", "brusselator1d", "--ls", "band", "--jac", "analytic"], 0.6, False),
+                ("BDF + SPGMR + Jacobi, Brusselator N = 500", spgmr(bruss, "jacobi"),
+                 ["--problem", "brusselator1d", "--ls", "spgmr", "--prec", "jacobi"], 1.0, True),
+                ("BDF + SPGMR + Jacobi, chain of 200 bodies", spgmr(fixture("bdf/chain200.xml"), "jacobi"),
+                 ["--problem", "chain", "--ls", "spgmr", "--prec", "jacobi"], 1.0, True),
+            ]
+            for what, xml, args, bound, iters in cases:
+                ours, stats = fhsim_best(xml, tmp)
+                theirs = cvode(exe, args)
+                ratio = ours / theirs["wall_s_best"]
+                text = f"{ratio:.2f} ({ours * 1e3:.1f} ms / {theirs['wall_s_best'] * 1e3:.1f} ms)"
+                met = ratio <= bound
+                if iters:
+                    text += f"; linear iterations {stats['lin_iters']} / {theirs['lin_iters']}"
+                    met = met and stats["lin_iters"] <= theirs["lin_iters"]
+                target = f"≤ {bound:g}" + (", no more linear iterations" if iters else "")
+                rows.append((f"{what}: fhsim / CVODE 6.4.1", text, target, met))
+        else:
+            rows.append(("fhsim / CVODE 6.4.1", "not measured: no SUNDIALS 6.4.1 headers or gcc here", "", False))
+
+        band, _ = fhsim_best(chain_xml(2000, "band", "BAND"), tmp, reps=2)
+        pre, st = fhsim_best(chain_xml(2000, "none", 'SPGMR" Preconditioner="block_tridiagonal'), tmp, reps=2)
+        per = st["lin_iters"] / max(st["newton_iters"], 1)
+        rows.append(("chain of 2,000 bodies: BDF + SPGMR + block_tridiagonal (Jacobian none) / BDF + BAND",
+                     f"{pre / band:.2f} ({pre:.2f} s / {band:.2f} s); {per:.2f} linear iterations per Newton iteration",
+                     "< 1, ≤ 2 per Newton iteration", pre < band and per <= 2))
+
+    cpu = platform.processor() or platform.machine()
+    try:
+        with open("/proc/cpuinfo") as f:
+            cpu = next(l.split(":", 1)[1].strip() for l in f if l.startswith("model name"))
+    except (OSError, StopIteration):
+        pass
+    lines = [BEGIN, "",
+             f"Measured by `python3 tools/speed_report.py --readme` on {cpu} ({os.cpu_count()} cores), "
+             f"rustc {run(['rustc', '--version']).stdout.split()[1]}.", "",
+             "| ratio | measured | target | met |", "|---|---|---|---|"]
+    lines += [f"| {w} | {m} | {t} | {'yes' if ok else 'no'} |" for w, m, t, ok in rows]
+    lines += ["", END]
+    table = "\n".join(lines)
+    print(table)
+    if "--readme" in sys.argv:
+        path = os.path.join(ROOT, "README.md")
+        with open(path) as f:
+            text = f.read()
+        if BEGIN not in text:
+            sys.exit("README.md has no speed-report markers")
+        text = re.sub(re.escape(BEGIN) + ".*?" + re.escape(END), lambda _: table, text, flags=re.S)
+        with open(path, "w") as f:
+            f.write(text)
+
+
+if __name__ == "__main__":
+    main()
