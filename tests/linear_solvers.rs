@@ -124,3 +124,37 @@ fn spgmr_max_iter_restarts_the_krylov_solver() {
     assert!(restarted.lin_conv_fails * 10 < plain.lin_conv_fails, "{restarted:?}");
     assert!(restarted.steps * 3 < plain.steps);
 }
+
+/// With `<Jacobian Type="sparse">`, SPGMR's `Preconditioner="iterative"` is ILUT of I − γJ
+/// (the FhSim 3.1 manual's sparse + SPGMR row): on the Brusselator it needs about one Krylov
+/// iteration per Newton iteration where Jacobi needs several, and the run ends where the
+/// band solver's does. With another storage it stays the Jacobi diagonal.
+#[test]
+fn spgmr_ilut_from_the_sparse_jacobian() {
+    let run = |jac: &str, prec: &str| {
+        let xml = common::fixture("bdf/brusselator1d.xml")
+            .replace(r#"<Jacobian Type="band"/>"#, &format!(r#"<Jacobian Type="{jac}"/>"#))
+            .replace(
+                r#"<LinearSolver Type="BAND"/>"#,
+                &format!(r#"<LinearSolver Type="SPGMR" Preconditioner="{prec}"/>"#),
+            );
+        let mut sim = fhsim::Simulation::from_xml_str(&xml).unwrap();
+        let out = sim.run(&mut fhsim::observe::Recorder::new()).unwrap();
+        (sim.info().preconditioner.clone(), out)
+    };
+    let (ilut_name, ilut) = run("sparse", "iterative");
+    let (jacobi_name, jacobi) = run("none", "iterative");
+    let (_, band) = {
+        let mut sim = fhsim::Simulation::from_xml_str(&common::fixture("bdf/brusselator1d.xml")).unwrap();
+        let out = sim.run(&mut fhsim::observe::Recorder::new()).unwrap();
+        ((), out)
+    };
+    assert_eq!(ilut_name.as_deref(), Some("ilut"));
+    assert_eq!(jacobi_name.as_deref(), Some("jacobi"));
+    assert!(ilut.stats.lin_iters <= 2 * ilut.stats.newton_iters, "{:?}", ilut.stats);
+    assert!(ilut.stats.lin_iters * 10 < jacobi.stats.lin_iters, "{:?} against {:?}", ilut.stats, jacobi.stats);
+    // Both runs meet rtol 1e-6 on the same solution: the final states agree to 1e-4.
+    for (a, b) in ilut.final_state.iter().zip(&band.final_state) {
+        assert!((a - b).abs() <= 1e-4 * b.abs().max(1.0), "{a} against {b}");
+    }
+}

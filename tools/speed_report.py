@@ -93,6 +93,25 @@ def chain_xml(nodes, jac, ls):
     return gen.doc(gen.chain(nodes), "10", jac, ls, "1e-6", "1e-10", output="chain.csv")
 
 
+def gather_share(tmp):
+    """The share of the Engine's input gathering (`fhsim::model::gather`) in a 200-body chain
+    run with BackwardEuler_i and block_tridiagonal, from `perf` samples."""
+    spec = importlib.util.spec_from_file_location("gen", os.path.join(ROOT, "tools", "gen_fixtures.py"))
+    gen = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(gen)
+    what = "Engine chain of 200 bodies (BackwardEuler_i, block_tridiagonal): input gathering's share of the run"
+    if not shutil.which("perf"):
+        return (what, "not measured: no perf here", "< 5 %", False)
+    path = os.path.join(tmp, "engine_chain.xml")
+    with open(path, "w") as f:
+        f.write(gen.chain(200, solver="block_tridiagonal", t_end=10.0, observers=False))
+    data = os.path.join(tmp, "perf.data")
+    run(["perf", "record", "-F", "20000", "-o", data, FHSIM, "run", path, "-o", os.path.join(tmp, "out"), "--quiet"])
+    report = run(["perf", "report", "-i", data, "--no-children", "--stdio", "--sort", "symbol"]).stdout
+    share = sum(float(l.split("%")[0]) for l in report.splitlines() if "[.] fhsim::model::gather " in l + " ")
+    return (what, f"{share:.1f} % of the samples (the run is its Newton iterations)", "< 5 %", share < 5.0)
+
+
 def main():
     rows = []  # (what, measured, target, met)
     run(["cargo", "build", "--release"])
@@ -143,6 +162,8 @@ def main():
         rows.append(("chain of 2,000 bodies: BDF + SPGMR + block_tridiagonal (Jacobian none) / BDF + BAND",
                      f"{pre / band:.2f} ({pre:.2f} s / {band:.2f} s); {per:.2f} linear iterations per Newton iteration",
                      "< 1, ≤ 2 per Newton iteration", pre < band and per <= 2))
+
+        rows.append(gather_share(tmp))
 
     cpu = platform.processor() or platform.machine()
     try:

@@ -297,11 +297,11 @@ pub enum Preconditioner {
     NearTridiagonal,
     /// `component`: the Engine's `component` solver as preconditioner.
     Component,
-    /// `iterative`: ILUT, tuned by `FillFactor`/`DropTol` (the SUNDIALS build currently applies
-    /// Jacobi instead).
+    /// `iterative`: with `<Jacobian Type="sparse">`, ILUT of `I − γJ` built from the sparse
+    /// Jacobian (tuned by `FillFactor`/`DropTol`); with another storage the Jacobi diagonal, as
+    /// the FhSim 3.1 manual says.
     Iterative,
-    /// `iterative_gmres`: as `iterative` (ILUT; the SUNDIALS build currently applies Jacobi
-    /// instead).
+    /// `iterative_gmres`: as `iterative`.
     IterativeGmres,
 }
 

@@ -52,10 +52,16 @@ pub struct Model {
     input_offsets: Vec<Vec<usize>>,
     input_base: Vec<usize>,
     input_buf: Vec<f64>,
-    /// Per object, per input: where its value comes from (output buffer offsets).
-    input_plan: Vec<Vec<PlannedSource>>,
-    /// Output ports to evaluate, in dependency order: (object, port, buffer offset).
-    port_steps: Vec<(usize, usize, usize)>,
+    /// Every object's inputs as copies from the output buffer, object by object; constant
+    /// inputs are written into `input_buf` once, at assembly.
+    gather_ops: Vec<GatherOp>,
+    /// Per object: its range of `gather_ops`.
+    gather_range: Vec<std::ops::Range<usize>>,
+    /// The gathers still due after the output ports are evaluated: those of every object
+    /// not already gathered (before one of its feedthrough outputs) after all its sources.
+    final_gather_ops: Vec<GatherOp>,
+    /// Output ports to evaluate, in dependency order.
+    port_steps: Vec<PortStep>,
     output_buf: Vec<f64>,
     plan: JacobianPlan,
     arena: Vec<f64>,
@@ -80,10 +86,70 @@ enum Part {
     Explicit,
 }
 
-#[derive(Clone, Debug)]
-enum PlannedSource {
-    Sum { dst: std::ops::Range<usize>, srcs: Vec<usize> },
-    Constant { dst: std::ops::Range<usize>, values: Vec<f64> },
+/// One step of gathering inputs, planned at assembly so that an evaluation is a loop over
+/// a flat list: `input_buf[dst..dst + width]` = (or +=) `output_buf[src..src + width]`.
+#[derive(Clone, Copy, Debug)]
+struct GatherOp {
+    dst: usize,
+    src: usize,
+    width: usize,
+    kind: GatherKind,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum GatherKind {
+    /// The first (usually only) source of an input.
+    Copy,
+    /// A further source of a summed input.
+    Add,
+    /// An input summed from no source.
+    Zero,
+}
+
+/// An output port to evaluate: its object, port, place in the output buffer, width,
+/// whether it reads the object's inputs, and whether they are gathered first (a
+/// feedthrough port whose object's inputs were not gathered yet in this evaluation, or
+/// some of whose sources changed since).
+#[derive(Clone, Copy, Debug)]
+struct PortStep {
+    object: usize,
+    port: usize,
+    offset: usize,
+    width: usize,
+    feedthrough: bool,
+    gather: bool,
+}
+
+/// Merges each copy that continues the previous one in both buffers into it (a spring's
+/// `PosA` and `VelA` read a mass's adjacent `Pos` and `Vel`: one copy of 6).
+fn coalesce(ops: &mut Vec<GatherOp>) {
+    let mut out: Vec<GatherOp> = Vec::with_capacity(ops.len());
+    for &op in ops.iter() {
+        match out.last_mut() {
+            Some(last)
+                if last.kind == op.kind
+                    && op.kind != GatherKind::Zero
+                    && last.dst + last.width == op.dst
+                    && last.src + last.width == op.src =>
+            {
+                last.width += op.width
+            }
+            _ => out.push(op),
+        }
+    }
+    *ops = out;
+}
+
+fn gather(ops: &[GatherOp], output_buf: &[f64], input_buf: &mut [f64]) {
+    for op in ops {
+        let d = &mut input_buf[op.dst..op.dst + op.width];
+        match op.kind {
+            GatherKind::Zero => d.fill(0.0),
+            // Element loops: the widths are 1 to 6, where a memcpy call costs more.
+            GatherKind::Copy => d.iter_mut().zip(&output_buf[op.src..op.src + op.width]).for_each(|(a, &b)| *a = b),
+            GatherKind::Add => d.iter_mut().zip(&output_buf[op.src..op.src + op.width]).for_each(|(a, &b)| *a += b),
+        }
+    }
 }
 
 pub(crate) struct FdScratch {
@@ -145,24 +211,88 @@ impl Model {
         let mut out_len = 0;
         for &(s, p) in &wiring.port_order {
             out_offset.insert((s, p), out_len);
-            port_steps.push((s, p, out_len));
-            out_len += objects[s].outputs()[p].width;
+            let width = objects[s].outputs()[p].width;
+            let feedthrough = objects[s].output_feedthrough(p);
+            port_steps.push(PortStep { object: s, port: p, offset: out_len, width, feedthrough, gather: feedthrough });
+            out_len += width;
         }
-        let mut input_plan = Vec::with_capacity(nobj);
+        let mut gather_ops: Vec<GatherOp> = Vec::new();
+        let mut gather_range = Vec::with_capacity(nobj);
+        let mut input_buf = vec![0.0; in_len];
         for (i, o) in objects.iter().enumerate() {
-            let mut ports = Vec::new();
+            let first = gather_ops.len();
             for (p, src) in wiring.sources[i].iter().enumerate() {
-                let dst = input_base[i] + input_offsets[i][p]..input_base[i] + input_offsets[i][p + 1];
-                debug_assert_eq!(dst.len(), o.inputs()[p].width);
-                ports.push(match src {
-                    InputSource::Sum(terms) => {
-                        PlannedSource::Sum { dst, srcs: terms.iter().map(|t| out_offset[t]).collect() }
+                let dst = input_base[i] + input_offsets[i][p];
+                let width = o.inputs()[p].width;
+                match src {
+                    InputSource::Sum(terms) if terms.is_empty() => {
+                        gather_ops.push(GatherOp { dst, src: 0, width, kind: GatherKind::Zero })
                     }
-                    InputSource::Constant(v) => PlannedSource::Constant { dst, values: v.clone() },
-                });
+                    InputSource::Sum(terms) => gather_ops.extend(terms.iter().enumerate().map(|(k, t)| GatherOp {
+                        dst,
+                        src: out_offset[t],
+                        width,
+                        kind: if k == 0 { GatherKind::Copy } else { GatherKind::Add },
+                    })),
+                    InputSource::Constant(v) => input_buf[dst..dst + width].copy_from_slice(v),
+                }
             }
-            input_plan.push(ports);
+            let mut own = gather_ops.split_off(first);
+            // Copies before adds, so that an input's first source is copied before the
+            // others are added (the order within each kind is kept).
+            own.sort_by_key(|op| op.kind != GatherKind::Copy);
+            coalesce(&mut own);
+            gather_ops.extend(own);
+            gather_range.push(first..gather_ops.len());
         }
+        // An object gathered before its last feedthrough output, when every source it reads
+        // was evaluated before that, holds its final inputs already.
+        // The port step that writes each element of the output buffer (a coalesced copy can
+        // span several ports).
+        let mut step_at = vec![0usize; out_len];
+        for (k, st) in port_steps.iter().enumerate() {
+            step_at[st.offset..st.offset + st.width].fill(k);
+        }
+        let source_steps = |op: &GatherOp| -> std::ops::Range<usize> {
+            if op.kind == GatherKind::Zero {
+                return 0..0;
+            }
+            let steps = &step_at[op.src..op.src + op.width];
+            let (lo, hi) = steps.iter().fold((usize::MAX, 0), |(lo, hi), &k| (lo.min(k), hi.max(k)));
+            lo..hi + 1
+        };
+        // A feedthrough port need not gather again when no source of its object was
+        // evaluated since the object's previous gather.
+        let mut last_gathered: Vec<Option<usize>> = vec![None; nobj];
+        for (k, st) in port_steps.iter_mut().enumerate() {
+            if !st.feedthrough {
+                continue;
+            }
+            if let Some(prev) = last_gathered[st.object] {
+                let ops = &gather_ops[gather_range[st.object].clone()];
+                // Some source written at a step in prev..k.
+                st.gather = ops.iter().map(source_steps).any(|r| r.start < k && r.end > prev);
+            }
+            if st.gather {
+                last_gathered[st.object] = Some(k);
+            }
+        }
+        let mut final_gather_ops = Vec::new();
+        for (i, range) in gather_range.iter().enumerate() {
+            let ops = &gather_ops[range.clone()];
+            let last_gather = port_steps.iter().rposition(|st| st.object == i && st.gather);
+            let last_source =
+                ops.iter().filter(|op| op.kind != GatherKind::Zero).map(|op| source_steps(op).end - 1).max();
+            let current = match (last_gather, last_source) {
+                (Some(g), Some(src)) => src < g,
+                (Some(_), None) => true,
+                (None, _) => false,
+            };
+            if !current {
+                final_gather_ops.extend_from_slice(ops);
+            }
+        }
+        coalesce(&mut final_gather_ops);
 
         // Jacobian plan.
         let policy = spec.policy;
@@ -300,8 +430,10 @@ impl Model {
             stateful,
             input_offsets,
             input_base,
-            input_buf: vec![0.0; in_len],
-            input_plan,
+            input_buf,
+            gather_ops,
+            gather_range,
+            final_gather_ops,
             port_steps,
             output_buf: vec![0.0; out_len],
             plan,
@@ -451,21 +583,8 @@ impl Model {
     }
 
     fn gather_inputs(&mut self, obj: usize) {
-        for src in &self.input_plan[obj] {
-            match src {
-                PlannedSource::Sum { dst, srcs } => {
-                    let w = dst.len();
-                    let d = &mut self.input_buf[dst.clone()];
-                    d.fill(0.0);
-                    for &s in srcs {
-                        for (a, b) in d.iter_mut().zip(&self.output_buf[s..s + w]) {
-                            *a += b;
-                        }
-                    }
-                }
-                PlannedSource::Constant { dst, values } => self.input_buf[dst.clone()].copy_from_slice(values),
-            }
-        }
+        let ops = &self.gather_ops[self.gather_range[obj].clone()];
+        gather(ops, &self.output_buf, &mut self.input_buf);
     }
 
     fn object_x<'a>(&self, x: &'a [f64], obj: usize) -> &'a [f64] {
@@ -475,23 +594,20 @@ impl Model {
     /// Evaluate every output port that some input reads, then gather every object's inputs.
     fn evaluate_ports(&mut self, t: f64, x: &[f64]) {
         for k in 0..self.port_steps.len() {
-            let (s, p, off) = self.port_steps[k];
-            if self.objects[s].output_feedthrough(p) {
+            let PortStep { object: s, port: p, offset: off, width: w, gather: gather_first, .. } = self.port_steps[k];
+            if gather_first {
                 self.gather_inputs(s);
             }
-            let w = self.objects[s].outputs()[p].width;
             let base = self.input_base[s];
             let len = *self.input_offsets[s].last().unwrap();
             let e = Eval {
                 t,
-                x: self.object_x(x, s),
+                x: &x[self.state_range[s].clone()],
                 u: Inputs::new(&self.input_buf[base..base + len], &self.input_offsets[s]),
             };
             self.objects[s].output(p, &e, &mut self.output_buf[off..off + w]);
         }
-        for o in 0..self.objects.len() {
-            self.gather_inputs(o);
-        }
+        gather(&self.final_gather_ops, &self.output_buf, &mut self.input_buf);
     }
 
     fn eval_of<'a>(&'a self, t: f64, x: &'a [f64], obj: usize) -> Eval<'a> {

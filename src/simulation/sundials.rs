@@ -138,6 +138,20 @@ pub(super) fn build_bdf(
     Ok((bdf, out))
 }
 
+/// ILUT of I − γJ in J's sparse pattern, tuned by `<LinearSolver FillFactor DropTol>`.
+fn ilut_preconditioner(
+    ls: &crate::config::LinearSolverConfig,
+    structure: &crate::linalg::SystemStructure,
+) -> Result<LinearPreconditioner, BuildError> {
+    let defaults = crate::linalg::ilut::IlutParams::default();
+    let params = crate::linalg::ilut::IlutParams {
+        fill_factor: ls.fill_factor.unwrap_or(defaults.fill_factor),
+        drop_tol: ls.drop_tol.unwrap_or(defaults.drop_tol),
+    };
+    let ilut = crate::linalg::iterative::IlutPreconditioner::analyse(structure, params)?;
+    Ok(LinearPreconditioner::Solver(Box::new(ilut)))
+}
+
 /// SPGMR's Krylov dimension and restarts from `<LinearSolver Restart>` (the dimension,
 /// default 5 as SUNLinSol_SPGMR's `maxl`) and `<LinearSolver MaxIter>` (the iteration limit
 /// of one solve): `maxl` = min(Restart, MaxIter) and as many restarts
@@ -220,9 +234,14 @@ fn sundials_linear(
                 let requested = ls.preconditioner.unwrap_or(Preconditioner::Auto);
                 let precond = match requested {
                     Preconditioner::None => LinearPreconditioner::None,
-                    Preconditioner::Jacobi | Preconditioner::Iterative | Preconditioner::IterativeGmres => {
-                        LinearPreconditioner::Jacobi
+                    Preconditioner::Jacobi => LinearPreconditioner::Jacobi,
+                    // The FhSim 3.1 manual: with <Jacobian Type="sparse"> the sparse Jacobian
+                    // builds an ILUT preconditioner; with another storage these fall back to
+                    // the Jacobi diagonal.
+                    Preconditioner::Iterative | Preconditioner::IterativeGmres if jty == JacobianType::Sparse => {
+                        ilut_preconditioner(ls, &structure).map_err(ty_err)?
                     }
+                    Preconditioner::Iterative | Preconditioner::IterativeGmres => LinearPreconditioner::Jacobi,
                     Preconditioner::BlockTridiagonal => LinearPreconditioner::Solver(
                         build_engine_solver(&SolverChoice::BlockTridiagonal, &structure).map_err(ty_err)?.solver,
                     ),
@@ -248,6 +267,9 @@ fn sundials_linear(
                             Some(choice) => LinearPreconditioner::Solver(
                                 build_engine_solver(&choice, &structure).map_err(ty_err)?.solver,
                             ),
+                            None if jty == JacobianType::Sparse => {
+                                ilut_preconditioner(ls, &structure).map_err(ty_err)?
+                            }
                             None => LinearPreconditioner::Jacobi,
                         }
                     }

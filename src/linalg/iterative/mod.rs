@@ -89,14 +89,7 @@ enum Krylov {
 /// `iterative` / `iterative_gmres`.
 pub struct IterativeSolver {
     params: IterativeParams,
-    /// Pattern of M = I − γJ.
-    m_pattern: CsrPattern,
-    m_values: Vec<f64>,
-    /// Position in `m_values` of each entry of J (CSR order of J's pattern).
-    jac_to_m: Vec<usize>,
-    /// Position in `m_values` of each diagonal entry.
-    diag: Vec<usize>,
-    jac_nnz: usize,
+    m: NewtonCsr,
     ilut: Ilut,
     krylov: Krylov,
     rhs: Vec<f64>,
@@ -122,11 +115,8 @@ impl IterativeSolver {
         if jac.ncols() != n {
             return Err(invalid(format!("Jacobian is {}×{}, not square", n, jac.ncols())));
         }
-        let m_pattern = jac.with_diagonal();
-        let locate = |i: usize, j: usize| m_pattern.find(i, j).expect("M's pattern contains J's");
-        let jac_to_m = jac.entries().map(|(i, j)| locate(i, j)).collect();
-        let diag = (0..n).map(|i| locate(i, i)).collect();
-        let ilut = Ilut::analyse(&m_pattern, params.ilut()).map_err(|e| match e {
+        let m = NewtonCsr::new(jac);
+        let ilut = Ilut::analyse(&m.pattern, params.ilut()).map_err(|e| match e {
             StructureError::Invalid { reason, .. } => invalid(reason),
             other => other,
         })?;
@@ -143,18 +133,7 @@ impl IterativeSolver {
                 ))
             }
         };
-        Ok(IterativeSolver {
-            params,
-            m_values: vec![0.0; m_pattern.nnz()],
-            m_pattern,
-            jac_to_m,
-            diag,
-            jac_nnz: jac.nnz(),
-            ilut,
-            krylov,
-            rhs: vec![0.0; n],
-            stats: LinearSolverStats::default(),
-        })
+        Ok(IterativeSolver { params, m, ilut, krylov, rhs: vec![0.0; n], stats: LinearSolverStats::default() })
     }
 
     /// The parameters the solver was analysed with.
@@ -198,6 +177,94 @@ impl Precond for CountingPrecond<'_> {
     }
 }
 
+/// M = I − γJ in J's pattern with the diagonal added: what the iterative solvers and the
+/// ILUT preconditioner factorize.
+#[derive(Clone, Debug)]
+struct NewtonCsr {
+    pattern: CsrPattern,
+    values: Vec<f64>,
+    /// Position in `values` of each entry of J (CSR order of J's pattern).
+    jac_to_m: Vec<usize>,
+    /// Position in `values` of each diagonal entry.
+    diag: Vec<usize>,
+    jac_nnz: usize,
+}
+
+impl NewtonCsr {
+    fn new(jac: &CsrPattern) -> NewtonCsr {
+        let pattern = jac.with_diagonal();
+        let locate = |i: usize, j: usize| pattern.find(i, j).expect("M's pattern contains J's");
+        let jac_to_m = jac.entries().map(|(i, j)| locate(i, j)).collect();
+        let diag = (0..jac.nrows()).map(|i| locate(i, i)).collect();
+        NewtonCsr { values: vec![0.0; pattern.nnz()], pattern, jac_to_m, diag, jac_nnz: jac.nnz() }
+    }
+
+    fn assemble(&mut self, gamma: f64, jac: &Jacobian<'_>, solver: &'static str) -> Result<(), LinearSolverError> {
+        assert_eq!(jac.values.len(), self.jac_nnz, "Jacobian values do not match the pattern");
+        self.values.fill(0.0);
+        for &d in &self.diag {
+            self.values[d] = 1.0;
+        }
+        for (&k, &v) in self.jac_to_m.iter().zip(jac.values) {
+            self.values[k] -= gamma * v;
+        }
+        if self.values.iter().any(|v| !v.is_finite()) {
+            return Err(LinearSolverError::NotFinite { solver });
+        }
+        Ok(())
+    }
+}
+
+/// ILUT of M = I − γJ as a solver that applies `(LU)⁻¹` once: SPGMR's preconditioner for
+/// `Preconditioner="iterative"` / `"iterative_gmres"` (built from J's sparse pattern, tuned by
+/// `FillFactor` and `DropTol`).
+#[derive(Clone, Debug)]
+pub struct IlutPreconditioner {
+    m: NewtonCsr,
+    ilut: Ilut,
+    r: Vec<f64>,
+    stats: LinearSolverStats,
+}
+
+impl IlutPreconditioner {
+    /// Analysis: M's pattern and the ILUT buffers.
+    pub fn analyse(structure: &SystemStructure, params: IlutParams) -> Result<Self, StructureError> {
+        let m = NewtonCsr::new(&structure.pattern);
+        let ilut = Ilut::analyse(&m.pattern, params)?;
+        Ok(IlutPreconditioner { r: vec![0.0; structure.n()], m, ilut, stats: LinearSolverStats::default() })
+    }
+}
+
+impl LinearSolver for IlutPreconditioner {
+    fn describe(&self) -> SolverDescription {
+        SolverDescription {
+            name: "ilut".into(),
+            detail: format!("ilut(p = {}, τ = {:e})", self.ilut.lfil(), self.ilut.params().drop_tol),
+            ..Default::default()
+        }
+    }
+
+    fn kind(&self) -> SolverKind {
+        SolverKind::Iterative
+    }
+
+    fn factorize(&mut self, gamma: f64, jac: &Jacobian<'_>) -> Result<(), LinearSolverError> {
+        self.stats.factorizations += 1;
+        self.m.assemble(gamma, jac, "ilut")?;
+        self.ilut.factorize(&self.m.values)
+    }
+
+    fn solve_in_place(&mut self, b: &mut [f64]) -> Result<(), LinearSolverError> {
+        self.stats.solves += 1;
+        self.r.copy_from_slice(b);
+        self.ilut.apply(&self.r, b)
+    }
+
+    fn stats(&self) -> LinearSolverStats {
+        self.stats
+    }
+}
+
 impl LinearSolver for IterativeSolver {
     fn describe(&self) -> SolverDescription {
         let method = match self.params.method {
@@ -222,19 +289,9 @@ impl LinearSolver for IterativeSolver {
     }
 
     fn factorize(&mut self, gamma: f64, jac: &Jacobian<'_>) -> Result<(), LinearSolverError> {
-        assert_eq!(jac.values.len(), self.jac_nnz, "Jacobian values do not match the pattern");
         self.stats.factorizations += 1;
-        self.m_values.fill(0.0);
-        for &d in &self.diag {
-            self.m_values[d] = 1.0;
-        }
-        for (&k, &v) in self.jac_to_m.iter().zip(jac.values) {
-            self.m_values[k] -= gamma * v;
-        }
-        if self.m_values.iter().any(|v| !v.is_finite()) {
-            return Err(LinearSolverError::NotFinite { solver: self.params.method.keyword() });
-        }
-        self.ilut.factorize(&self.m_values)
+        self.m.assemble(gamma, jac, self.params.method.keyword())?;
+        self.ilut.factorize(&self.m.values)
     }
 
     fn solve_in_place(&mut self, b: &mut [f64]) -> Result<(), LinearSolverError> {
@@ -249,7 +306,7 @@ impl LinearSolver for IterativeSolver {
         if b_norm == 0.0 {
             return Ok(());
         }
-        let mut op = CsrOp { pattern: &self.m_pattern, values: &self.m_values };
+        let mut op = CsrOp { pattern: &self.m.pattern, values: &self.m.values };
         let mut prec = CountingPrecond { inner: &mut self.ilut, count: 0 };
         let result = match &mut self.krylov {
             Krylov::Bicgstab(s) => s
