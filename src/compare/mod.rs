@@ -36,8 +36,8 @@ pub trait Clock {
 pub struct CompareOptions {
     /// Timed runs after the warm-up run (default 10).
     pub repeats: usize,
-    /// A point whose warm-up run takes longer than this many seconds is not repeated: its
-    /// warm-up time is its time (default 2).
+    /// A point whose warm-up run's integration takes longer than this many seconds is not
+    /// repeated: its warm-up time is its time (default 2).
     pub max_seconds: f64,
     /// The headline accuracy measure, the `error` column (default `final`).
     pub metric: Metric,
@@ -285,7 +285,7 @@ impl<'m> Plan<'m> {
     /// Runs the reference (a sweep whose reference is a run), recording the observed states.
     pub fn run_reference(&self) -> Option<Result<ReferenceValues, CompareError>> {
         let cfg = self.reference.as_ref()?;
-        let run = run_once(cfg, self.model);
+        let run = run_once(cfg, self.model, &NoClock);
         Some(match run.failure {
             Some(Failure::Integration(e)) => Err(CompareError::ReferenceRun(e)),
             Some(Failure::Other(m)) => Err(CompareError::Reference(m)),
@@ -329,16 +329,14 @@ impl<'m> Plan<'m> {
         options: &CompareOptions,
         clock: &dyn Clock,
     ) -> PointResult {
-        let t0 = clock.seconds();
-        let warm = run_once(&p.config, self.model);
-        let warm_time = clock.seconds() - t0;
+        let warm = run_once(&p.config, self.model, clock);
+        let warm_time = warm.seconds;
         let mut times = Vec::new();
         let mut deterministic = true;
         if warm_time <= options.max_seconds {
             for _ in 0..options.repeats {
-                let t0 = clock.seconds();
-                let again = run_once(&p.config, self.model);
-                times.push(clock.seconds() - t0);
+                let again = run_once(&p.config, self.model, clock);
+                times.push(again.seconds);
                 deterministic &= again.same_counters(&warm);
             }
         }
@@ -416,6 +414,8 @@ impl std::fmt::Display for Failure {
 
 struct OneRun {
     recorder: Recorder,
+    /// The integration's time by the clock (the simulation is built before it starts).
+    seconds: f64,
     t_reached: f64,
     stats: IntegratorStats,
     failure: Option<Failure>,
@@ -429,25 +429,39 @@ impl OneRun {
     }
 }
 
-/// Builds and runs one configuration, recording the observed states.
-fn run_once(cfg: &SimConfig, model: &Model) -> OneRun {
+/// The reference run is not timed.
+struct NoClock;
+
+impl Clock for NoClock {
+    fn seconds(&self) -> f64 {
+        0.0
+    }
+}
+
+/// Builds and runs one configuration, recording the observed states and timing the run
+/// alone: building (parsing is done already; assembly, symbolic analysis, code generation)
+/// stays outside the clock, as `fhsim run --stats` keeps it out of `wall_s`.
+fn run_once(cfg: &SimConfig, model: &Model, clock: &dyn Clock) -> OneRun {
     let mut recorder = Recorder::with_columns(model.columns.clone());
     let mut sim = match Simulation::new(cfg) {
         Ok(sim) => sim,
         // Planning built this very configuration; kept as a failed row rather than a panic.
         Err(e) => {
             let failure = Some(Failure::Other(e.to_string()));
-            return OneRun { recorder, t_reached: cfg.timing.t_start, stats: IntegratorStats::default(), failure };
+            let stats = IntegratorStats::default();
+            return OneRun { recorder, seconds: 0.0, t_reached: cfg.timing.t_start, stats, failure };
         }
     };
     sim.set_output_times(model.times.clone());
+    let t0 = clock.seconds();
     let result = sim.run(&mut recorder);
+    let seconds = clock.seconds() - t0;
     let (t_reached, stats, failure) = match result {
         Ok(out) => (out.t_final, out.stats, None),
         Err(RunError::Integration(e)) => (e.t, *e.stats, Some(Failure::Integration(e))),
         Err(e) => (sim.t(), sim.stats(), Some(Failure::Other(e.to_string()))),
     };
-    OneRun { recorder, t_reached, stats, failure }
+    OneRun { recorder, seconds, t_reached, stats, failure }
 }
 
 /// How a point ended.
@@ -496,7 +510,7 @@ pub struct PointResult {
     pub accuracy: Option<Accuracy>,
     /// The chosen metric's value.
     pub error: Option<f64>,
-    /// Fastest timed run, seconds (building the simulation and running it).
+    /// Fastest timed run, seconds (the integration; the simulation is built beforehand).
     pub time_min_s: f64,
     /// Median of the timed runs.
     pub time_median_s: f64,
