@@ -3,27 +3,14 @@
 
 mod common;
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use common::{fhsim, root, temp_dir};
 
-fn fhsim(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_fhsim")).args(args).output().expect("run fhsim")
-}
+use std::path::Path;
+use std::process::{Command, Output};
 
 /// `fhsim run FILE -o DIR --stats STATS --quiet`.
 fn run_with_stats(file: &Path, dir: &Path, stats: &Path) -> Output {
     common::run_command(file, dir, stats).output().expect("run fhsim")
-}
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("fhsim-test-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
 }
 
 /// Each row: file, `line:col`, the exact message. Checks exit 2, no panic, and that the first

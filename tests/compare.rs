@@ -3,24 +3,10 @@
 
 mod common;
 
+use common::{fhsim, root, temp_dir};
+
 use serde_json::Value;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn fhsim(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_fhsim")).args(args).output().expect("run fhsim")
-}
-
-fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-fn temp_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("fhsim-compare-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
 
 fn robertson() -> PathBuf {
     root().join("fixtures/bdf/robertson.xml")

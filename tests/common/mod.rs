@@ -5,6 +5,24 @@ use fhsim::config::{self, SimConfig};
 use fhsim::observe::Recorder;
 use fhsim::simulation::Simulation;
 
+/// Runs the `fhsim` binary with `args`.
+pub fn fhsim(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_fhsim")).args(args).output().expect("run fhsim")
+}
+
+/// The crate root.
+pub fn root() -> std::path::PathBuf {
+    std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// A fresh, empty directory for one test (named after the process and `name`).
+pub fn temp_dir(name: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("fhsim-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
 /// `fhsim run FILE -o DIR --stats STATS --quiet`, ready to run or spawn.
 pub fn run_command(file: &std::path::Path, dir: &std::path::Path, stats: &std::path::Path) -> std::process::Command {
     let mut c = std::process::Command::new(env!("CARGO_BIN_EXE_fhsim"));
