@@ -91,6 +91,8 @@ unary! {
     cosh => cosh;
     /// Hyperbolic tangent.
     tanh => tanh;
+    /// Inverse hyperbolic sine.
+    asinh => asinh;
     /// `e^x`.
     exp => exp;
     /// Natural logarithm.

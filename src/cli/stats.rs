@@ -10,6 +10,7 @@ pub struct Outcome {
     pub status: &'static str,
     pub t_final: f64,
     pub final_state: Option<Vec<f64>>,
+    pub final_outputs: Option<Vec<(String, f64)>>,
     pub stats: IntegratorStats,
     pub failure: Option<String>,
 }
@@ -20,13 +21,14 @@ impl Outcome {
             status: "ok",
             t_final: r.t_final,
             final_state: Some(r.final_state.clone()),
+            final_outputs: Some(r.final_outputs.clone()),
             stats: r.stats,
             failure: None,
         }
     }
     pub fn from_failure(e: &IntegrationError) -> Self {
         let status = if e.reason == FailReason::Interrupted { "interrupted" } else { "failed" };
-        Outcome { status, t_final: e.t, final_state: None, stats: *e.stats, failure: Some(e.reason.to_string()) }
+        Outcome { status, t_final: e.t, final_state: None, final_outputs: None, stats: *e.stats, failure: Some(e.reason.to_string()) }
     }
 }
 
@@ -75,6 +77,9 @@ pub fn to_json(info: &RunInfo, out: &Outcome, setup: Duration, wall: Duration) -
         "failure": out.failure,
         "state_names": info.state_names,
         "final_state": out.final_state,
+        "final_outputs": out.final_outputs.as_ref().map(|o| {
+            o.iter().map(|(k, v)| (k.clone(), Value::from(*v))).collect::<serde_json::Map<String, Value>>()
+        }),
         "setup_s": setup.as_secs_f64(),
         "wall_s": wall.as_secs_f64(),
         "warnings": info.warnings,

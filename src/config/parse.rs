@@ -693,7 +693,7 @@ fn observers(cx: &mut Ctx<'_>, el: &XElement, timing: Option<&Timing>) -> Vec<Ob
     // Each file once: two observers writing one file would interleave their rows.
     let mut files: Vec<(String, Span)> = Vec::new();
     for obs in children(el, "Observer") {
-        cx.check_attrs(obs, &["Type", "File", "TOutput", "States"]);
+        cx.check_attrs(obs, &["Type", "File", "TOutput", "States", "Outputs"]);
         cx.check_children(obs, &[]);
         let kind = cx.required(obs, "Type").and_then(|a| cx.keyword("Observer", a, &[("Csv", ())]));
         let file = cx.required(obs, "File").and_then(|a| {
@@ -714,12 +714,18 @@ fn observers(cx: &mut Ctx<'_>, el: &XElement, timing: Option<&Timing>) -> Vec<Ob
             Some(a) => output_times(cx, a, timing).map(Some),
             None => Some(None),
         };
+        let outputs = match obs.attr("Outputs") {
+            Some(a) => output_selection(cx, a),
+            None => Some(Vec::new()),
+        };
+        // With `Outputs` and no `States`, the observer writes the outputs alone.
         let states = match obs.attr("States") {
             Some(a) => state_selection(cx, a),
+            None if outputs.as_ref().is_some_and(|o| !o.is_empty()) => Some(StateSelection::List(Vec::new())),
             None => Some(StateSelection::All),
         };
-        if let (Some(()), Some(file), Some(times), Some(states)) = (kind, file, times, states) {
-            out.push(ObserverConfig { kind: ObserverKind::Csv { file }, times, states, span: obs.span });
+        if let (Some(()), Some(file), Some(times), Some(states), Some(outputs)) = (kind, file, times, states, outputs) {
+            out.push(ObserverConfig { kind: ObserverKind::Csv { file }, times, states, outputs, span: obs.span });
         }
     }
     out
@@ -745,6 +751,29 @@ fn output_times(cx: &mut Ctx<'_>, a: &XAttr, timing: Option<&Timing>) -> Option<
         }
     }
     Some(times)
+}
+
+/// `Outputs="Line1.ForceB, Buoy.Pos"`: a comma list of `Obj.Output`.
+fn output_selection(cx: &mut Ctx<'_>, a: &XAttr) -> Option<Vec<PortRef>> {
+    let mut refs = Vec::new();
+    let mut ok = true;
+    for (off, item) in split_items(&a.attr.value, ',') {
+        let (lead, s) = trim_with_offset(item);
+        let at = xml::value_pos(cx.lines, a, off + lead);
+        match split_port_ref(s) {
+            Some((object, port)) => refs.push(PortRef { object: object.to_string(), port: port.to_string(), span: at }),
+            None => {
+                ok = false;
+                let what = if s.is_empty() { "an empty entry".to_string() } else { format!("'{s}'") };
+                let message = format!(
+                    "invalid value \"{}\" for <Observer Outputs>: {what} is not Object.Output; use a comma list such as \"Line1.ForceB, Buoy.Pos\"",
+                    a.attr.value
+                );
+                cx.err(at, message);
+            }
+        }
+    }
+    ok.then_some(refs)
 }
 
 /// `States="all"` or a comma list of `Obj` and `Obj.State`.

@@ -561,8 +561,11 @@ pub struct ObserverConfig {
     /// `TOutput`: the output times, sorted and inside `[TStart, TEnd]`; `None` when absent (then
     /// 101 equally spaced times from `TStart` to `TEnd`).
     pub times: Option<Vec<f64>>,
-    /// `States`: the states written (all when absent).
+    /// `States`: the states written (all when absent, none when absent and `Outputs` is given).
     pub states: StateSelection,
+    /// `Outputs`: the object outputs written after the states (`Line1.ForceB`), each as its
+    /// components `Line1.ForceB[0]`, ….
+    pub outputs: Vec<PortRef>,
     /// Position of the `<Observer` tag.
     pub span: Span,
 }

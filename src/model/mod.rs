@@ -11,7 +11,7 @@ pub mod verify;
 pub mod wiring;
 
 use crate::config::{
-    ConnectionConfig, InitialConditionConfig, InputError, JacobianPolicy, Span, StateSelection, Tolerances,
+    ConnectionConfig, InitialConditionConfig, InputError, JacobianPolicy, PortRef, Span, StateSelection, Tolerances,
 };
 use crate::integrate::{JacobianStorage, OdeSystem, RhsError};
 use crate::linalg::{CsrPattern, ObjectRange, SystemStructure};
@@ -556,6 +556,42 @@ impl Model {
                     Err(errors)
                 }
             }
+        }
+    }
+
+    /// The output ports an observer's `Outputs` names, as (object, port), and their column
+    /// names `Obj.Port[k]`.
+    pub fn select_outputs(&self, refs: &[PortRef]) -> Result<(Vec<(usize, usize)>, Vec<String>), Vec<InputError>> {
+        let lookup = Lookup::new(&self.objects);
+        let mut ports = Vec::new();
+        let mut names = Vec::new();
+        let mut errors = Vec::new();
+        for r in refs {
+            match lookup.output(r) {
+                Ok((o, p)) => {
+                    ports.push((o, p));
+                    let spec = &self.objects[o].outputs()[p];
+                    names.extend((0..spec.width).map(|k| format!("{}.{}[{k}]", r.object, spec.name)));
+                }
+                Err(e) => errors.push(e),
+            }
+        }
+        if errors.is_empty() {
+            Ok((ports, names))
+        } else {
+            Err(errors)
+        }
+    }
+
+    /// The values of output ports `ports` (object, port) at (t, x), concatenated into `out`.
+    pub fn output_values(&mut self, t: f64, x: &[f64], ports: &[(usize, usize)], out: &mut [f64]) {
+        self.evaluate_ports(t, x);
+        let mut at = 0;
+        for &(o, p) in ports {
+            let w = self.objects[o].outputs()[p].width;
+            let e = self.eval_of(t, x, o);
+            self.objects[o].output(p, &e, &mut out[at..at + w]);
+            at += w;
         }
     }
 

@@ -1,234 +1,305 @@
-//! `Cable`: a lumped-mass line of `Nodes` free nodes joined by axial spring–dashpots.
+//! `Cable`: a hydrodynamic lumped-mass line as MoorDyn models it (Hall & Goupee 2015,
+//! "Validation of a lumped-mass mooring line model with DeepCwind semisubmersible model test
+//! data", Ocean Engineering 104; the formulas of MoorDyn v2's `Line.cpp`).
 //!
 //! ```text
-//!   open (default):  A ── 0 ── 1 ── … ── N−1 ── B      N+1 segments, A and B from inputs
-//!   Closed="true":   0 ── 1 ── … ── N−1 ── 0           N segments, no ports
-//!   state group Nodes (6N), node-major [x, y, z, vx, vy, vz]: ∂f/∂x is block-tridiagonal
-//!   with 6×6 blocks (plus the two corner blocks of the ring)
+//!   open (default):  A ── 1 ── 2 ── … ── N−1 ── B     N segments, N−1 free nodes;
+//!                    the ends A, B are the inputs PositionA/B, VelocityA/B
+//!   Closed="true":   0 ── 1 ── … ── N−1 ── 0          N segments, N nodes, no ports
+//!   state group Nodes, node-major [x, y, z, vx, vy, vz]: ∂f/∂x is block-tridiagonal with
+//!   6×6 blocks (plus the two corner blocks of the ring)
 //! ```
 //!
-//! The segment law is `SpringLaw` (Hooke with rest length, isotropic dashpot between
-//! neighbouring nodes; see `objects/link.rs`). The two end segments are springs without a
-//! dashpot: the end points' velocities are not inputs, and a dashpot against a point taken
-//! to be at rest would be wrong as soon as the point moves. Outputs `ForceA`/`ForceB` are the
-//! forces the cable exerts on the end points; they feed through from `PositionA`/`PositionB`.
+//! Segment j joins nodes j and j+1, unstretched length l = Length/N, stretched length ℓ,
+//! unit vector e = (r_{j+1} − r_j)/ℓ and stretch rate ℓ̇ = e·(v_{j+1} − v_j):
 //!
-//! Parameters: `Nodes` (required, ≥ 1; ≥ 3 when closed), `Stiffness` (required, ≥ 0),
-//! `Damping` (default 0), either `SegmentLength` (rest length of a segment) or `Length` (the
-//! unstretched length of the whole line: `SegmentLength = Length/(N+1)` open, `Length/N`
-//! closed), `NodeMass` (required, > 0), `Gravity` (default 9.81), `Closed` (default false).
-//! Default initial state, at rest: open, the nodes evenly spaced on the segment from
-//! `InitialA` (default 0,0,0) to `InitialB` (default `((N+1)·SegmentLength, 0, 0)`, i.e. the
-//! unstretched line along north); closed, a horizontal circle around `Center` (default
-//! 0,0,0) of `Radius` (default `SegmentLength/(2 sin(π/N))`, the unstretched ring).
+//! ```text
+//!   tension     T_j = EA (ℓ − l)/l e   when ℓ > l, else 0  (a slack segment carries nothing)
+//!   damping     D_j = BA ℓ̇/l e         (BA in N·s; DampingRatio ζ: BA = ζ l √(EA w));
+//!               it acts on slack segments too, as in MoorDyn v2
+//!   node i      F_i = T_i + D_i − T_{i−1} − D_{i−1} + W_i + Dn_i + Dt_i + B_i
+//!   weight      W_i = (w − ρ A) g l e_z                          (A = π d²/4)
+//!   drag        u = U(z_i) − v_i relative to the current, q_i = unit(r_{i+1} − r_{i−1}),
+//!               u_t = (u·q) q, u_n = u − u_t:
+//!               Dn = ½ ρ Cdn d l |u_n| u_n,   Dt = ½ ρ Cdt π d l |u_t| u_t
+//!   seabed      penetration δ = z_i − Depth > 0: B_z = −(k_b δ + c_b v_z) d l, and friction
+//!               against the horizontal velocity v_h: min(μ c_f |v_h|, μ |B_z|), MoorDyn v2's
+//!               smoothed Coulomb law (c_f = `FrictionDamping`, its `FricDamp`, 200 N·s/m)
+//!   mass        M_i = w l I + ρ A l [Can (I − q qᵀ) + Cat q qᵀ],   dv_i/dt = M_i⁻¹ F_i
+//! ```
+//!
+//! M_i⁻¹ is applied in closed form (Sherman–Morrison: M = a I + b q qᵀ). `ForceA`/`ForceB`
+//! are the forces the line exerts on its end points, the end segments' tension and damping
+//! (the half-segment of weight, drag and mass at each end belongs to the body or anchor
+//! there); they feed through from the end inputs. The seabed constants, the current, ρ and g
+//! are the model `Environment`'s.
+//!
+//! Initial shape (no `<InitialCondition>`): an open line takes the elastic catenary between
+//! `InitialA` and `InitialB` (`objects/catenary.rs`), with the grounded part on the seabed
+//! when the lower end is on it, so a run starts near equilibrium; a straight line when no
+//! catenary exists (a buoyant line, ends one above the other). A ring starts as a horizontal
+//! circle around `Center` of `Radius` (default: the unstretched ring).
+//!
+//! The node law is one function over [`Real`]: the right-hand side evaluates it on `f64`, the
+//! Jacobian on dual numbers seeded with the node's and its neighbours' 18 states.
 
 use std::f64::consts::PI;
 
-use super::link::SpringLaw;
-use super::lumped::{rebuilding_setters, Anchor, Link, Network, MAX_NODES, NODE_STATES};
-use super::mass::STANDARD_GRAVITY;
+use super::ad::v3::{self, V3};
+use super::ad::{Dual, Real};
+use super::catenary::Catenary;
+use super::environment::Environment;
 use super::params::ParamReader;
 use super::{Analytical, Eval, ParamError, PortSpec, Signature, SimObject};
 use crate::config::{InputError, ObjectConfig};
 use crate::linalg::CsrPattern;
 
-#[derive(Clone, Debug)]
-enum InitialShape {
-    Line { a: [f64; 3], b: [f64; 3] },
-    Circle { center: [f64; 3], radius: f64 },
-}
+/// States per node.
+const NODE: usize = 6;
+/// The most segments one cable may have (6·10⁵ states).
+pub const MAX_SEGMENTS: usize = 100_000;
+/// Input ports of an open cable.
+const POSITION_A: usize = 0;
+const POSITION_B: usize = 1;
+const VELOCITY_A: usize = 2;
+const VELOCITY_B: usize = 3;
+/// MoorDyn v2's default `FricDamp` (N·s/m): the slope of seabed friction at low speed.
+const FRICTION_DAMPING: f64 = 200.0;
 
-/// How the rest length is given: per segment (`SegmentLength`) or for the whole line
-/// (`Length`).
+/// How internal damping is given.
 #[derive(Clone, Copy, Debug, PartialEq)]
-enum RestLength {
-    Segment(f64),
-    Total(f64),
+enum Damping {
+    /// `BA`, N·s.
+    Absolute(f64),
+    /// `DampingRatio` ζ.
+    Ratio(f64),
 }
 
-/// The parameters as given; everything else is derived from them by `Cable::rebuild`.
-#[derive(Clone, Debug)]
+/// The parameters as given.
+#[derive(Clone, Debug, PartialEq)]
 struct CableParams {
-    n_nodes: usize,
+    segments: usize,
     closed: bool,
-    stiffness: f64,
-    damping: f64,
-    rest: RestLength,
-    node_mass: f64,
-    gravity: f64,
+    length: f64,
+    diameter: f64,
+    mass_per_length: f64,
+    ea: f64,
+    damping: Damping,
+    cdn: f64,
+    cdt: f64,
+    can: f64,
+    cat: f64,
+    friction: f64,
+    friction_damping: f64,
     initial_a: [f64; 3],
     initial_b: Option<[f64; 3]>,
     center: [f64; 3],
     radius: Option<f64>,
+    env: Environment,
 }
 
-/// A lumped-mass cable (see the module documentation).
+/// The constants of the node law, derived from the parameters.
+#[derive(Clone, Copy, Debug, Default)]
+struct NodeLaw {
+    l: f64,
+    ea_l: f64,
+    ba_l: f64,
+    weight: f64,
+    drag_n: f64,
+    drag_t: f64,
+    mass: f64,
+    added_n: f64,
+    added_t: f64,
+    seabed: Option<(f64, f64, f64)>,
+    friction: f64,
+    friction_damping: f64,
+}
+
+/// A hydrodynamic lumped-mass line (see the module documentation).
 ///
 /// ```
 /// use fhsim::objects::{cable::Cable, SimObject};
-/// let c = Cable::new("C", 10).stiffness(500.0).segment_length(1.0).node_mass(0.5);
-/// assert_eq!(c.n_states(), 60);
+/// let c = Cable::new("Line", 20).length(100.0).diameter(0.1).mass_per_length(150.0).ea(5e8);
+/// assert_eq!(c.n_states(), 6 * 19);
 /// ```
 #[derive(Clone, Debug)]
 pub struct Cable {
     sig: Signature,
     p: CableParams,
-    law: SpringLaw,
-    network: Network,
-    initial: InitialShape,
+    law: NodeLaw,
+    n_nodes: usize,
 }
 
 impl Cable {
     /// The `SimObject` name in the input file.
     pub const TYPE_NAME: &'static str = "Cable";
 
-    /// An open cable of `nodes` free nodes (`Nodes`), of stiffness 0, segment length 1 m and
-    /// node mass 1 kg; set the parameters with the methods below.
-    pub fn new(name: impl Into<String>, nodes: usize) -> Self {
+    /// An open line of `segments` segments, 1 m long, 0.1 m in diameter, 1 kg/m, EA = 1 N,
+    /// without damping or hydrodynamic coefficients, in the default [`Environment`].
+    pub fn new(name: impl Into<String>, segments: usize) -> Self {
         let p = CableParams {
-            n_nodes: nodes,
+            segments,
             closed: false,
-            stiffness: 0.0,
-            damping: 0.0,
-            rest: RestLength::Segment(1.0),
-            node_mass: 1.0,
-            gravity: STANDARD_GRAVITY,
+            length: 1.0,
+            diameter: 0.1,
+            mass_per_length: 1.0,
+            ea: 1.0,
+            damping: Damping::Absolute(0.0),
+            cdn: 0.0,
+            cdt: 0.0,
+            can: 0.0,
+            cat: 0.0,
+            friction: 0.0,
+            friction_damping: FRICTION_DAMPING,
             initial_a: [0.0; 3],
             initial_b: None,
             center: [0.0; 3],
             radius: None,
+            env: Environment::default(),
         };
         let sig = Signature { name: name.into(), ..Signature::default() };
-        let law = SpringLaw { stiffness: 0.0, damping: 0.0, rest_length: 0.0 };
-        let network = Network::new(0, 1.0, 0.0, Vec::new(), Vec::new(), Vec::new());
-        let initial = InitialShape::Line { a: [0.0; 3], b: [0.0; 3] };
-        Cable { sig, p, law, network, initial }.rebuild()
+        Cable { sig, p, law: NodeLaw::default(), n_nodes: 0 }.rebuild()
     }
 
-    /// `Closed`: a ring with no end points (needs ≥ 3 nodes).
+    /// `Closed`: a ring (≥ 3 segments, no ports).
     pub fn closed(mut self, closed: bool) -> Self {
         self.p.closed = closed;
         self.rebuild()
     }
-    rebuilding_setters! {
-        /// `Stiffness` of a segment, N/m (≥ 0).
-        stiffness => stiffness;
-        /// `Damping` of a segment's dashpot, N·s/m (≥ 0).
-        damping => damping;
-        /// `NodeMass`, kg (> 0).
-        node_mass => node_mass;
-        /// `Gravity`, m/s² along +z.
-        gravity => gravity;
-    }
-    /// `SegmentLength`: the rest length of one segment, m.
-    pub fn segment_length(mut self, l: f64) -> Self {
-        self.p.rest = RestLength::Segment(l);
-        self.rebuild()
-    }
-    /// `Length`: the unstretched length of the whole line, m.
+    /// `Length`: unstretched, m.
     pub fn length(mut self, l: f64) -> Self {
-        self.p.rest = RestLength::Total(l);
+        self.p.length = l;
         self.rebuild()
     }
-    /// `InitialA` and `InitialB`: the ends of the initial straight line (open cable).
-    pub fn initial_line(mut self, a: [f64; 3], b: [f64; 3]) -> Self {
-        self.p.initial_a = a;
-        self.p.initial_b = Some(b);
+    /// `Diameter` (volume-equivalent), m.
+    pub fn diameter(mut self, d: f64) -> Self {
+        self.p.diameter = d;
         self.rebuild()
+    }
+    /// `MassPerLength`, kg/m (in air).
+    pub fn mass_per_length(mut self, w: f64) -> Self {
+        self.p.mass_per_length = w;
+        self.rebuild()
+    }
+    /// `EA`, N.
+    pub fn ea(mut self, ea: f64) -> Self {
+        self.p.ea = ea;
+        self.rebuild()
+    }
+    /// `BA`: internal damping, N·s.
+    pub fn ba(mut self, ba: f64) -> Self {
+        self.p.damping = Damping::Absolute(ba);
+        self.rebuild()
+    }
+    /// `DampingRatio` ζ: BA = ζ l √(EA w), MoorDyn's negative BA.
+    pub fn damping_ratio(mut self, zeta: f64) -> Self {
+        self.p.damping = Damping::Ratio(zeta);
+        self.rebuild()
+    }
+    /// `Cdn`, `Cdt`: normal and tangential drag coefficients.
+    pub fn drag(mut self, cdn: f64, cdt: f64) -> Self {
+        (self.p.cdn, self.p.cdt) = (cdn, cdt);
+        self.rebuild()
+    }
+    /// `Can`, `Cat`: normal and tangential added-mass coefficients.
+    pub fn added_mass(mut self, can: f64, cat: f64) -> Self {
+        (self.p.can, self.p.cat) = (can, cat);
+        self.rebuild()
+    }
+    /// `FrictionCoefficient` μ on the seabed and `FrictionDamping` c_f (N·s/m).
+    pub fn friction(mut self, mu: f64, damping: f64) -> Self {
+        (self.p.friction, self.p.friction_damping) = (mu, damping);
+        self.rebuild()
+    }
+    /// The water, gravity, seabed and current of `env`.
+    pub fn environment(mut self, env: &Environment) -> Self {
+        self.p.env = env.clone();
+        self.rebuild()
+    }
+    /// `InitialA` and `InitialB`: the ends the initial catenary hangs between.
+    pub fn initial_ends(mut self, a: [f64; 3], b: [f64; 3]) -> Self {
+        (self.p.initial_a, self.p.initial_b) = (a, Some(b));
+        self
     }
     /// `Center` and `Radius` of the initial circle (closed cable).
     pub fn initial_circle(mut self, center: [f64; 3], radius: f64) -> Self {
-        self.p.center = center;
-        self.p.radius = Some(radius);
-        self.rebuild()
-    }
-
-    /// Derive the law, the network, the ports and the initial shape from the parameters.
-    fn rebuild(mut self) -> Self {
-        let p = &self.p;
-        let closed = p.closed;
-        // At least one node (three closed) is built even when `check` will reject the count,
-        // so that the object never panics before it is reported.
-        let n = if p.n_nodes > MAX_NODES {
-            1
-        } else if closed {
-            p.n_nodes.max(3)
-        } else {
-            p.n_nodes.max(1)
-        };
-        let n_segments = if closed { n } else { n + 1 };
-        let rest_length = match p.rest {
-            RestLength::Segment(l) => l,
-            RestLength::Total(l) => l / n_segments as f64,
-        };
-        let law = SpringLaw { stiffness: p.stiffness, damping: p.damping, rest_length };
-        let links: Vec<Link> = if closed {
-            (0..n).map(|i| Link { a: i, b: (i + 1) % n, law }).collect()
-        } else {
-            (1..n).map(|i| Link { a: i - 1, b: i, law }).collect()
-        };
-        let anchors = if closed { Vec::new() } else { vec![Anchor { node: 0, law }, Anchor { node: n - 1, law }] };
-        self.network = Network::new(n, p.node_mass, p.gravity, vec![false; n], links, anchors);
-        self.initial = if closed {
-            let radius = p.radius.unwrap_or(rest_length / (2.0 * crate::math::sin(PI / n as f64)));
-            InitialShape::Circle { center: p.center, radius }
-        } else {
-            let a = p.initial_a;
-            let b = p.initial_b.unwrap_or([a[0] + n_segments as f64 * rest_length, a[1], a[2]]);
-            InitialShape::Line { a, b }
-        };
-        (self.sig.inputs, self.sig.outputs) = if closed {
-            (Vec::new(), Vec::new())
-        } else {
-            (
-                vec![PortSpec::new("PositionA", 3), PortSpec::new("PositionB", 3)],
-                vec![PortSpec::new("ForceA", 3), PortSpec::new("ForceB", 3)],
-            )
-        };
-        self.sig.states = vec![PortSpec::new("Nodes", NODE_STATES * n)];
-        self.law = law;
+        (self.p.center, self.p.radius) = (center, Some(radius));
         self
     }
 
-    /// From a `<Lib SimObject="Cable">` element: the XML names of the parameters.
-    pub fn from_config(cfg: &ObjectConfig) -> Result<Self, Vec<InputError>> {
+    /// The node law and the signature from the parameters.
+    fn rebuild(mut self) -> Self {
+        let p = &self.p;
+        let min = if p.closed { 3 } else { 2 };
+        // Built at a valid size even when `check` will reject the count (never a panic first).
+        let n = if p.segments > MAX_SEGMENTS { min } else { p.segments.max(min) };
+        self.n_nodes = if p.closed { n } else { n - 1 };
+        let l = p.length / n as f64;
+        let env = &p.env;
+        let rho = env.water_density;
+        let area = PI * p.diameter * p.diameter / 4.0;
+        let ba = match p.damping {
+            Damping::Absolute(ba) => ba,
+            // MoorDyn v2 `Line::setup`: a negative BA is a damping ratio, BA = −BA·l·√(EA·w).
+            Damping::Ratio(zeta) => zeta * l * (p.ea * p.mass_per_length).sqrt(),
+        };
+        self.law = NodeLaw {
+            l,
+            ea_l: p.ea / l,
+            ba_l: ba / l,
+            weight: (p.mass_per_length - rho * area) * env.gravity * l,
+            drag_n: 0.5 * rho * p.cdn * p.diameter * l,
+            drag_t: 0.5 * rho * p.cdt * PI * p.diameter * l,
+            mass: p.mass_per_length * l,
+            added_n: rho * area * l * p.can,
+            added_t: rho * area * l * p.cat,
+            seabed: env.depth.map(|d| (d, env.seabed_stiffness * p.diameter * l, env.seabed_damping * p.diameter * l)),
+            friction: p.friction,
+            friction_damping: p.friction_damping,
+        };
+        self.sig.states = vec![PortSpec::new("Nodes", NODE * self.n_nodes)];
+        (self.sig.inputs, self.sig.outputs) = if p.closed {
+            (Vec::new(), Vec::new())
+        } else {
+            (
+                ["PositionA", "PositionB", "VelocityA", "VelocityB"].iter().map(|&s| PortSpec::new(s, 3)).collect(),
+                vec![PortSpec::new("ForceA", 3), PortSpec::new("ForceB", 3)],
+            )
+        };
+        self
+    }
+
+    /// From a `<Lib SimObject="Cable">` element.
+    pub fn from_config(cfg: &ObjectConfig, env: &Environment) -> Result<Self, Vec<InputError>> {
         let mut r = ParamReader::new(cfg);
         let closed = r.bool_or("Closed", false);
-        let n_nodes = r.usize_required("Nodes", 1);
-        let mut c = Cable::new(&cfg.name, n_nodes)
+        let mut c = Cable::new(&cfg.name, r.usize_required("Segments", 1))
+            .environment(env)
             .closed(closed)
-            .stiffness(r.f64_required("Stiffness"))
-            .damping(r.f64_or("Damping", 0.0));
-        c = match (r.f64_opt("SegmentLength"), r.f64_opt("Length")) {
-            (Some(s), None) => c.segment_length(s),
-            (None, Some(l)) => c.length(l),
+            .length(r.f64_required("Length"))
+            .diameter(r.f64_required("Diameter"))
+            .mass_per_length(r.f64_required("MassPerLength"))
+            .ea(r.f64_required("EA"));
+        c = match (r.f64_opt("BA"), r.f64_opt("DampingRatio")) {
             (Some(_), Some(_)) => {
-                r.error(cfg.span, "give either 'SegmentLength' or 'Length', not both");
+                r.error(cfg.span, "give either 'BA' or 'DampingRatio', not both");
                 c
             }
-            (None, None) => {
-                let given = |n: &str| cfg.params.iter().any(|a| a.name == n);
-                if !given("SegmentLength") && !given("Length") {
-                    r.error(cfg.span, "missing required parameter 'SegmentLength' (or 'Length')");
-                }
-                c.segment_length(0.0)
-            }
+            (Some(ba), None) => c.ba(ba),
+            (None, Some(z)) => c.damping_ratio(z),
+            (None, None) => c,
         };
-        c = c.node_mass(r.f64_required("NodeMass")).gravity(r.f64_or("Gravity", STANDARD_GRAVITY));
+        c = c
+            .drag(r.f64_or("Cdn", 0.0), r.f64_or("Cdt", 0.0))
+            .added_mass(r.f64_or("Can", 0.0), r.f64_or("Cat", 0.0))
+            .friction(r.f64_or("FrictionCoefficient", 0.0), r.f64_or("FrictionDamping", FRICTION_DAMPING));
         if closed {
-            let center = to3(&r.vec_or("Center", &[0.0; 3]));
-            if let Some(radius) = r.f64_opt("Radius") {
-                c = c.initial_circle(center, radius);
-            } else {
-                c.p.center = center;
-                c = c.rebuild();
-            }
+            c.p.center = to3(&r.vec_or("Center", &[0.0; 3]));
+            c.p.radius = r.f64_opt("Radius");
         } else {
-            let a = to3(&r.vec_or("InitialA", &[0.0; 3]));
-            c.p.initial_a = a;
+            c.p.initial_a = to3(&r.vec_or("InitialA", &[0.0; 3]));
             let b = r.vec_or("InitialB", &[f64::NAN; 3]);
             c.p.initial_b = (!b[0].is_nan()).then(|| to3(&b));
-            c = c.rebuild();
         }
         r.check(&c);
         r.finish(false)?;
@@ -237,19 +308,268 @@ impl Cable {
 
     /// The number of free nodes.
     pub fn n_nodes(&self) -> usize {
-        self.network_nodes()
+        self.n_nodes
     }
-    fn network_nodes(&self) -> usize {
-        self.sig.states[0].width / NODE_STATES
+    /// The number of segments.
+    pub fn n_segments(&self) -> usize {
+        if self.p.closed {
+            self.n_nodes
+        } else {
+            self.n_nodes + 1
+        }
     }
     /// Whether the cable is a ring.
     pub fn is_closed(&self) -> bool {
         self.p.closed
     }
-    /// Rest length of one segment.
-    pub fn segment_length_value(&self) -> f64 {
-        self.law.rest_length
+    /// The unstretched length of one segment, m.
+    pub fn segment_length(&self) -> f64 {
+        self.law.l
     }
+    /// The submerged weight per metre, N/m.
+    pub fn submerged_weight(&self) -> f64 {
+        self.law.weight / self.law.l
+    }
+
+    /// The catenary the initial shape follows, if one exists: (catenary, horizontal unit
+    /// vector from A towards B, which end is the anchor).
+    pub fn initial_catenary(&self) -> Option<(Catenary, [f64; 2], bool)> {
+        let a = self.p.initial_a;
+        let b = self.p.initial_b?;
+        // The lower end (larger z in NED) is the anchor.
+        let a_is_anchor = a[2] >= b[2];
+        let (lo, hi) = if a_is_anchor { (a, b) } else { (b, a) };
+        let dx = [hi[0] - lo[0], hi[1] - lo[1]];
+        let span = dx[0].hypot(dx[1]);
+        let on_seabed = self.p.env.depth.is_some_and(|d| (lo[2] - d).abs() <= 1e-6 * d.max(1.0));
+        let w = self.submerged_weight();
+        let c = Catenary::solve(span, lo[2] - hi[2], self.p.length, w, self.p.ea, on_seabed).ok()?;
+        Some((c, [dx[0] / span, dx[1] / span], a_is_anchor))
+    }
+
+    /// The segment force on node `a` from node `b` of segment a→b: tension plus damping.
+    #[inline]
+    fn segment<S: Real>(&self, ra: V3<S>, va: V3<S>, rb: V3<S>, vb: V3<S>) -> V3<S> {
+        let law = &self.law;
+        let d = v3::sub(rb, ra);
+        let len = v3::norm(d);
+        if len.value() == 0.0 {
+            return [S::cst(0.0); 3];
+        }
+        let e = v3::scale(d, S::cst(1.0) / len);
+        let stretch_rate = v3::dot(e, v3::sub(vb, va));
+        let tension = if len.value() > law.l { (len - law.l) * law.ea_l } else { S::cst(0.0) };
+        // The damping acts on slack segments too, as in MoorDyn v2 (`Line::getStateDeriv`).
+        v3::scale(e, tension + stretch_rate * law.ba_l)
+    }
+
+    /// The acceleration of a free node at (r, v) between neighbours (rm, vm) and (rp, vp).
+    #[inline]
+    fn node<S: Real>(&self, rm: V3<S>, vm: V3<S>, r: V3<S>, v: V3<S>, rp: V3<S>, vp: V3<S>) -> V3<S> {
+        let law = &self.law;
+        let mut f = v3::sub(self.segment(r, v, rp, vp), self.segment(rm, vm, r, v));
+        f[2] += S::cst(law.weight);
+        let t = v3::sub(rp, rm);
+        let tn = v3::norm(t);
+        let q = if tn.value() > 0.0 { v3::scale(t, S::cst(1.0) / tn) } else { [S::cst(0.0); 3] };
+        if law.drag_n != 0.0 || law.drag_t != 0.0 {
+            let (u0, dudz) = self.p.env.current_at(r[2].value());
+            // The current as a function of the node's depth (linear in z on its segment).
+            let dz = r[2] - r[2].value();
+            let current: V3<S> = std::array::from_fn(|a| dz * dudz[a] + u0[a]);
+            let u = v3::sub(current, v);
+            let ut = v3::scale(q, v3::dot(u, q));
+            let un = v3::sub(u, ut);
+            f = v3::add(f, v3::scale(un, v3::norm(un) * law.drag_n));
+            f = v3::add(f, v3::scale(ut, v3::norm(ut) * law.drag_t));
+        }
+        if let Some((depth, k, c)) = law.seabed {
+            let pen = r[2] - depth;
+            if pen.value() > 0.0 {
+                let normal = pen * k + v[2] * c;
+                f[2] -= normal;
+                if law.friction > 0.0 {
+                    let fr = friction(law.friction, law.friction_damping, normal, [v[0], v[1]]);
+                    f[0] += fr[0];
+                    f[1] += fr[1];
+                }
+            }
+        }
+        // M = a I + b q qᵀ; M⁻¹ f = (f − b/(a + b) q (q·f))/a.
+        let a = law.mass + law.added_n;
+        let b = law.added_t - law.added_n;
+        let qf = v3::dot(q, f);
+        let corr = v3::scale(q, qf * (b / (a + b)));
+        v3::scale(v3::sub(f, corr), S::cst(1.0 / a))
+    }
+
+    /// The state range of free node `i`.
+    fn at(x: &[f64], i: usize) -> (V3<f64>, V3<f64>) {
+        let k = NODE * i;
+        (to3(&x[k..k + 3]), to3(&x[k + 3..k + 6]))
+    }
+
+    /// Node `i`'s neighbours: (rm, vm, rp, vp), from the inputs at the ends of an open line.
+    fn neighbours(&self, e: &Eval<'_>, i: usize) -> (V3<f64>, V3<f64>, V3<f64>, V3<f64>) {
+        let n = self.n_nodes;
+        let (rm, vm) = if i > 0 {
+            Self::at(e.x, i - 1)
+        } else if self.p.closed {
+            Self::at(e.x, n - 1)
+        } else {
+            (to3(e.u.port(POSITION_A)), to3(e.u.port(VELOCITY_A)))
+        };
+        let (rp, vp) = if i + 1 < n {
+            Self::at(e.x, i + 1)
+        } else if self.p.closed {
+            Self::at(e.x, 0)
+        } else {
+            (to3(e.u.port(POSITION_B)), to3(e.u.port(VELOCITY_B)))
+        };
+        (rm, vm, rp, vp)
+    }
+
+    /// Node `i`'s acceleration with derivatives by its neighbours' and its own 18 states
+    /// (seeds 0..6: previous node, 6..12: node i, 12..18: next node; r before v).
+    fn node_dual(&self, e: &Eval<'_>, i: usize) -> V3<Dual<18>> {
+        let (r, v) = Self::at(e.x, i);
+        let (rm, vm, rp, vp) = self.neighbours(e, i);
+        self.node(
+            Dual::vars(&rm, 0),
+            Dual::vars(&vm, 3),
+            Dual::vars(&r, 6),
+            Dual::vars(&v, 9),
+            Dual::vars(&rp, 12),
+            Dual::vars(&vp, 15),
+        )
+    }
+
+    /// Whether a node's acceleration depends on its neighbours' velocities (internal damping)
+    /// and on its own velocity (damping, drag or the seabed).
+    fn velocity_coupling(&self) -> (bool, bool) {
+        let l = &self.law;
+        let own = l.ba_l != 0.0 || l.drag_n != 0.0 || l.drag_t != 0.0 || l.seabed.is_some();
+        (l.ba_l != 0.0, own)
+    }
+
+    /// The free nodes whose rows read node-column block `col` of node `i` (-1: previous,
+    /// 0: own, 1: next): None at an open end (that neighbour is an input).
+    fn neighbour_index(&self, i: usize, side: isize) -> Option<usize> {
+        let n = self.n_nodes as isize;
+        let j = i as isize + side;
+        if (0..n).contains(&j) {
+            Some(j as usize)
+        } else if self.p.closed {
+            Some(j.rem_euclid(n) as usize)
+        } else {
+            None
+        }
+    }
+
+    /// The column seeds of node `i`'s dependence on node-state block (side, kind) and
+    /// whether it is structurally present.
+    fn columns(&self, side: isize) -> [(usize, bool); 2] {
+        let (neighbour_v, own_v) = self.velocity_coupling();
+        let base = (6 * (side + 1)) as usize;
+        let v = if side == 0 { own_v } else { neighbour_v };
+        [(base, true), (base + 3, v)]
+    }
+
+    /// ∂(force on end A or B)/∂(its 12 seeds): the end point first, then the end node.
+    fn end_force_dual(&self, end: usize, e: &Eval<'_>) -> V3<Dual<12>> {
+        let (p_port, v_port, node) = if end == 0 { (POSITION_A, VELOCITY_A, 0) } else { (POSITION_B, VELOCITY_B, self.n_nodes - 1) };
+        let (r, v) = Self::at(e.x, node);
+        let rp = Dual::vars(e.u.port(p_port), 0);
+        let vp = Dual::vars(e.u.port(v_port), 3);
+        // The segment's force on the end point (the line pulls the point towards the node).
+        self.segment(rp, vp, Dual::vars(&r, 6), Dual::vars(&v, 9))
+    }
+}
+
+impl Cable {
+    /// Newton's method on the static equilibrium of the lumped-mass line (every node at rest
+    /// with zero acceleration) between fixed ends `a` and `b`, from the catenary in `x`: the
+    /// discrete line's own equilibrium (the lumped masses, the seabed springs), as MoorDyn's
+    /// initial-condition solver finds it, so that a run starts without a transient. The
+    /// system is block-tridiagonal in 3×3 blocks, solved by block elimination; a step that
+    /// does not reduce the residual is halved, and the iteration stops (keeping the best
+    /// shape) when a block is singular, as with slack segments.
+    fn relax(&self, x: &mut [f64], a: [f64; 3], b: [f64; 3]) {
+        use nalgebra::{Matrix3, Vector3};
+        let n = self.n_nodes;
+        let zero = [0.0; 3];
+        let pos = |x: &[f64], i: isize| -> [f64; 3] {
+            if i < 0 {
+                a
+            } else if i as usize >= n {
+                b
+            } else {
+                to3(&x[NODE * i as usize..])
+            }
+        };
+        let residual = |x: &[f64], i: usize| -> V3<Dual<9>> {
+            let i = i as isize;
+            let c = v3::cst::<Dual<9>>(zero);
+            self.node(Dual::vars(&pos(x, i - 1), 0), c, Dual::vars(&pos(x, i), 3), c, Dual::vars(&pos(x, i + 1), 6), c)
+        };
+        let norm = |x: &[f64]| (0..n).map(|i| v3::norm(residual(x, i).map(|d| d.v))).fold(0.0, f64::max);
+        let block = |r: &V3<Dual<9>>, seed: usize| Matrix3::from_fn(|i, j| r[i].d[seed + j]);
+        let mut current = norm(x);
+        let tol = 1e-9 * self.p.env.gravity.abs().max(1.0);
+        let mut rhs = vec![Vector3::zeros(); n];
+        let mut upper = vec![Matrix3::zeros(); n];
+        for _ in 0..50 {
+            if current < tol {
+                break;
+            }
+            // Forward elimination of J Δ = −r (block Thomas).
+            for i in 0..n {
+                let r = residual(x, i);
+                let (l, mut d, u) = (block(&r, 0), block(&r, 3), block(&r, 6));
+                let mut f = -Vector3::from(r.map(|v| v.v));
+                if i > 0 {
+                    d -= l * upper[i - 1];
+                    f -= l * rhs[i - 1];
+                }
+                let Some(inv) = d.try_inverse() else { return };
+                (upper[i], rhs[i]) = (inv * u, inv * f);
+            }
+            for i in (0..n.saturating_sub(1)).rev() {
+                rhs[i] = rhs[i] - upper[i] * rhs[i + 1];
+            }
+            let start = x.to_vec();
+            let mut step = 1.0;
+            loop {
+                for i in 0..n {
+                    for k in 0..3 {
+                        x[NODE * i + k] = start[NODE * i + k] + step * rhs[i][k];
+                    }
+                }
+                let next = norm(x);
+                if next.is_finite() && next < current {
+                    current = next;
+                    break;
+                }
+                step *= 0.5;
+                if step < 1e-4 {
+                    x.copy_from_slice(&start);
+                    return;
+                }
+            }
+        }
+    }
+}
+
+/// Seabed friction against the horizontal velocity `v`: `−μ c_f v` up to the Coulomb limit
+/// `μ |N|`, then `−μ |N| v/|v|` (MoorDyn v2, `Line::getStateDeriv`, `FricDamp` = c_f).
+fn friction<S: Real>(mu: f64, damping: f64, normal: S, v: [S; 2]) -> [S; 2] {
+    let speed = (v[0] * v[0] + v[1] * v[1]).sqrt();
+    let limit = normal.abs() * mu;
+    if speed.value() * mu * damping <= limit.value() {
+        return [v[0] * (-mu * damping), v[1] * (-mu * damping)];
+    }
+    let scale = limit / speed;
+    [-v[0] * scale, -v[1] * scale]
 }
 
 fn to3(v: &[f64]) -> [f64; 3] {
@@ -267,58 +587,93 @@ impl SimObject for Cable {
     fn check(&self) -> Vec<ParamError> {
         let p = &self.p;
         let mut e = Vec::new();
-        let min = if p.closed { 3 } else { 1 };
-        if p.n_nodes < min {
+        let min = if p.closed { 3 } else { 2 };
+        if p.segments < min {
             let what = if p.closed { "a closed cable needs" } else { "a cable needs" };
-            e.push(ParamError::new("Nodes", format!("{what} 'Nodes' ≥ {min}, got {}", p.n_nodes)));
+            e.push(ParamError::new("Segments", format!("{what} 'Segments' ≥ {min}, got {}", p.segments)));
         }
-        if p.n_nodes > MAX_NODES {
+        if p.segments > MAX_SEGMENTS {
             e.push(ParamError::new(
-                "Nodes",
-                format!("parameter 'Nodes' must be at most {MAX_NODES}, got {}", p.n_nodes),
+                "Segments",
+                format!("parameter 'Segments' must be at most {MAX_SEGMENTS}, got {}", p.segments),
             ));
         }
-        self.law.check(&mut e);
-        match p.rest {
-            RestLength::Segment(l) => ParamError::non_negative(&mut e, "SegmentLength", l),
-            RestLength::Total(l) => ParamError::non_negative(&mut e, "Length", l),
+        ParamError::positive(&mut e, "Length", p.length);
+        ParamError::positive(&mut e, "Diameter", p.diameter);
+        ParamError::positive(&mut e, "MassPerLength", p.mass_per_length);
+        ParamError::positive(&mut e, "EA", p.ea);
+        match p.damping {
+            Damping::Absolute(ba) => ParamError::non_negative(&mut e, "BA", ba),
+            Damping::Ratio(z) => ParamError::non_negative(&mut e, "DampingRatio", z),
         }
-        ParamError::positive(&mut e, "NodeMass", p.node_mass);
+        for (name, v) in [("Cdn", p.cdn), ("Cdt", p.cdt), ("Can", p.can), ("Cat", p.cat), ("FrictionCoefficient", p.friction), ("FrictionDamping", p.friction_damping)] {
+            ParamError::non_negative(&mut e, name, v);
+        }
         if let (true, Some(radius)) = (p.closed, p.radius) {
-            ParamError::non_negative(&mut e, "Radius", radius);
+            ParamError::positive(&mut e, "Radius", radius);
         }
         e
     }
 
     fn default_initial_state(&self, _: usize, x0: &mut [f64]) -> bool {
         x0.fill(0.0);
-        let n = self.network_nodes();
-        for (i, node) in x0.chunks_exact_mut(NODE_STATES).enumerate() {
-            let p = match self.initial {
-                InitialShape::Line { a, b } => {
-                    let s = (i + 1) as f64 / (n + 1) as f64;
-                    [a[0] + s * (b[0] - a[0]), a[1] + s * (b[1] - a[1]), a[2] + s * (b[2] - a[2])]
+        let n = self.n_nodes;
+        let segments = self.n_segments();
+        if self.p.closed {
+            let radius = self.p.radius.unwrap_or(self.law.l / (2.0 * crate::math::sin(PI / n as f64)));
+            let c = self.p.center;
+            for (i, node) in x0.chunks_exact_mut(NODE).enumerate() {
+                let theta = 2.0 * PI * i as f64 / n as f64;
+                node[0] = c[0] + radius * crate::math::cos(theta);
+                node[1] = c[1] + radius * crate::math::sin(theta);
+                node[2] = c[2];
+            }
+            return true;
+        }
+        let a = self.p.initial_a;
+        let b = self.p.initial_b.unwrap_or([a[0] + self.p.length, a[1], a[2]]);
+        let catenary = self.initial_catenary();
+        if let Some((cat, dir, a_is_anchor)) = catenary {
+            let anchor = if a_is_anchor { a } else { b };
+            for (i, node) in x0.chunks_exact_mut(NODE).enumerate() {
+                // Arc length from the anchor of free node i (counted from A).
+                let from_a = (i + 1) as f64 * self.law.l;
+                let s = if a_is_anchor { from_a } else { self.p.length - from_a };
+                let (h, up) = cat.position(s);
+                node[0] = anchor[0] + dir[0] * h;
+                node[1] = anchor[1] + dir[1] * h;
+                node[2] = anchor[2] - up;
+            }
+        } else {
+            for (i, node) in x0.chunks_exact_mut(NODE).enumerate() {
+                let s = (i + 1) as f64 / segments as f64;
+                for k in 0..3 {
+                    node[k] = a[k] + s * (b[k] - a[k]);
                 }
-                InitialShape::Circle { center, radius } => {
-                    let theta = 2.0 * PI * i as f64 / n as f64;
-                    [
-                        center[0] + radius * crate::math::cos(theta),
-                        center[1] + radius * crate::math::sin(theta),
-                        center[2],
-                    ]
-                }
-            };
-            node[..3].copy_from_slice(&p);
+            }
+        }
+        if catenary.is_some() {
+            self.relax(x0, a, b);
         }
         true
     }
 
     fn ode(&self, e: &Eval<'_>, dxdt: &mut [f64]) {
-        self.network.rates(e, dxdt);
+        for i in 0..self.n_nodes {
+            let (r, v) = Self::at(e.x, i);
+            let (rm, vm, rp, vp) = self.neighbours(e, i);
+            let acc = self.node(rm, vm, r, v, rp, vp);
+            let k = NODE * i;
+            dxdt[k..k + 3].copy_from_slice(&v);
+            dxdt[k + 3..k + 6].copy_from_slice(&acc);
+        }
     }
 
     fn output(&self, port: usize, e: &Eval<'_>, y: &mut [f64]) {
-        self.network.anchor_force(port, e, y);
+        let f = self.end_force_dual(port, e);
+        for a in 0..3 {
+            y[a] = f[a].v;
+        }
     }
 
     fn output_feedthrough(&self, _: usize) -> bool {
@@ -330,32 +685,126 @@ impl SimObject for Cable {
     }
 
     fn jac_x_pattern(&self) -> Option<CsrPattern> {
-        Some(self.network.pattern().clone())
+        let mut entries = Vec::new();
+        for i in 0..self.n_nodes {
+            let row = NODE * i;
+            entries.extend((0..3).map(|a| (row + a, row + 3 + a)));
+            for side in [-1, 0, 1] {
+                let Some(j) = self.neighbour_index(i, side) else { continue };
+                for (seed, present) in self.columns(side) {
+                    if present {
+                        let col = NODE * j + (seed % 6);
+                        entries.extend((0..3).flat_map(|a| (0..3).map(move |b| (row + 3 + a, col + b))));
+                    }
+                }
+            }
+        }
+        Some(CsrPattern::from_entries(NODE * self.n_nodes, NODE * self.n_nodes, entries))
     }
     fn jac_x(&self, e: &Eval<'_>, values: &mut [f64]) {
-        self.network.jac_x(e, values);
+        // Walk the rows in CSR order: node i's identity rows, then its acceleration rows with
+        // columns sorted by node index (a ring's wrap-around neighbour sorts first or last).
+        let mut k = 0;
+        for i in 0..self.n_nodes {
+            values[k..k + 3].fill(1.0);
+            k += 3;
+            let acc = self.node_dual(e, i);
+            let mut cols = [(usize::MAX, 0usize); 6];
+            let mut m = 0;
+            for side in [-1, 0, 1] {
+                if let Some(j) = self.neighbour_index(i, side) {
+                    for (seed, present) in self.columns(side) {
+                        if present {
+                            cols[m] = (NODE * j + seed % 6, seed);
+                            m += 1;
+                        }
+                    }
+                }
+            }
+            let cols = &mut cols[..m];
+            cols.sort_unstable();
+            for a in 0..3 {
+                for &(_, seed) in cols.iter() {
+                    for b in 0..3 {
+                        values[k] = acc[a].d[seed + b];
+                        k += 1;
+                    }
+                }
+            }
+        }
     }
 
+    /// Node 0 reads PositionA/VelocityA, the last node PositionB/VelocityB.
     fn jac_u_pattern(&self, input: usize) -> Option<CsrPattern> {
-        Some(self.network.jac_u_pattern(input))
+        let n = NODE * self.n_nodes;
+        let (node, velocity) = self.input_node(input);
+        let present = !velocity || self.velocity_coupling().0;
+        let entries = present.then(|| (0..3).flat_map(move |a| (0..3).map(move |b| (NODE * node + 3 + a, b))));
+        Some(CsrPattern::from_entries(n, 3, entries.into_iter().flatten()))
     }
     fn jac_u(&self, input: usize, e: &Eval<'_>, values: &mut [f64]) {
-        self.network.jac_u(input, e, values);
+        let (node, velocity) = self.input_node(input);
+        let acc = self.node_dual(e, node);
+        let side_seed = if input == POSITION_A || input == VELOCITY_A { 0 } else { 12 };
+        let seed = side_seed + if velocity { 3 } else { 0 };
+        if values.is_empty() {
+            return;
+        }
+        for a in 0..3 {
+            for b in 0..3 {
+                values[3 * a + b] = acc[a].d[seed + b];
+            }
+        }
     }
 
+    /// Each end force reads its end node's position (and velocity with damping).
     fn out_jac_x_pattern(&self, output: usize) -> Option<CsrPattern> {
-        Some(self.network.anchor_force_x_pattern(output))
+        let node = if output == 0 { 0 } else { self.n_nodes - 1 };
+        let damped = self.velocity_coupling().0;
+        let cols: Vec<usize> = (0..if damped { 6 } else { 3 }).map(|c| NODE * node + c).collect();
+        Some(CsrPattern::from_entries(3, NODE * self.n_nodes, (0..3).flat_map(|a| cols.iter().map(move |&c| (a, c)))))
     }
     fn out_jac_x(&self, output: usize, e: &Eval<'_>, values: &mut [f64]) {
-        self.network.anchor_force_jac(output, 1.0, e, values);
+        let f = self.end_force_dual(output, e);
+        let width = if self.velocity_coupling().0 { 6 } else { 3 };
+        for a in 0..3 {
+            for c in 0..width {
+                values[a * width + c] = f[a].d[6 + c];
+            }
+        }
     }
 
     fn out_jac_u_pattern(&self, output: usize, input: usize) -> Option<CsrPattern> {
-        Some(self.network.anchor_force_u_pattern(output, input))
+        let own = matches!((output, input), (0, POSITION_A) | (0, VELOCITY_A) | (1, POSITION_B) | (1, VELOCITY_B));
+        let velocity = input == VELOCITY_A || input == VELOCITY_B;
+        if own && (!velocity || self.velocity_coupling().0) {
+            Some(CsrPattern::from_entries(3, 3, (0..3).flat_map(|a| (0..3).map(move |b| (a, b)))))
+        } else {
+            Some(CsrPattern::empty(3, 3))
+        }
     }
     fn out_jac_u(&self, output: usize, input: usize, e: &Eval<'_>, values: &mut [f64]) {
-        if output == input {
-            self.network.anchor_force_jac(output, -1.0, e, values);
+        if values.is_empty() {
+            return;
+        }
+        let f = self.end_force_dual(output, e);
+        let seed = if input == VELOCITY_A || input == VELOCITY_B { 3 } else { 0 };
+        for a in 0..3 {
+            for b in 0..3 {
+                values[3 * a + b] = f[a].d[seed + b];
+            }
+        }
+    }
+}
+
+impl Cable {
+    /// The free node an input acts on and whether it is a velocity.
+    fn input_node(&self, input: usize) -> (usize, bool) {
+        match input {
+            POSITION_A => (0, false),
+            VELOCITY_A => (0, true),
+            POSITION_B => (self.n_nodes - 1, false),
+            _ => (self.n_nodes - 1, true),
         }
     }
 }
@@ -364,257 +813,84 @@ impl SimObject for Cable {
 mod tests {
     use super::*;
     use crate::objects::testing::{check_derivatives, object_config, TestRng};
-    use crate::objects::Inputs;
 
-    fn cable(params: &[(&str, &str)]) -> Cable {
-        Cable::from_config(&object_config(Cable::TYPE_NAME, "C", params)).unwrap()
+    fn cable(params: &[(&str, &str)], env: &Environment) -> Cable {
+        Cable::from_config(&object_config(Cable::TYPE_NAME, "C", params), env).unwrap()
     }
 
-    /// Random positions around the default line (so segment lengths vary around the rest
-    /// length) and random velocities.
+    const LINE: [(&str, &str); 10] = [
+        ("Segments", "6"),
+        ("Length", "30"),
+        ("Diameter", "0.1"),
+        ("MassPerLength", "150"),
+        ("EA", "5e6"),
+        ("DampingRatio", "0.5"),
+        ("Cdn", "1.2"),
+        ("Cdt", "0.3"),
+        ("Can", "1.0"),
+        ("Cat", "0.2"),
+    ];
+
+    /// Nodes moved about the initial shape, stretched on average, with random velocities.
     fn random_state(c: &Cable, rng: &mut TestRng) -> Vec<f64> {
         let mut x = vec![0.0; c.n_states()];
         c.default_initial_state(0, &mut x);
-        for node in x.chunks_exact_mut(NODE_STATES) {
+        for node in x.chunks_exact_mut(NODE) {
             for (k, v) in node.iter_mut().enumerate() {
-                *v += if k < 3 { rng.uniform(-0.4, 0.4) } else { rng.uniform(-2.0, 2.0) };
+                *v += if k < 3 { rng.uniform(-0.5, 0.5) } else { rng.uniform(-1.0, 1.0) };
             }
         }
         x
     }
 
-    /// Block-tridiagonal 6×6 structure: the node blocks (i, j) that hold entries.
-    fn node_blocks(p: &CsrPattern) -> Vec<(usize, usize)> {
-        let mut b: Vec<_> = p.entries().map(|(i, j)| (i / NODE_STATES, j / NODE_STATES)).collect();
-        b.dedup();
-        b.sort_unstable();
-        b.dedup();
-        b
-    }
-
     #[test]
-    fn open_cable_derivatives_match_differences_with_exact_patterns() {
-        let mut rng = TestRng::new(3);
-        for (nodes, damping) in [("1", "0"), ("2", "1.5"), ("7", "4")] {
-            let c = cable(&[
-                ("Nodes", nodes),
-                ("Stiffness", "300"),
-                ("Damping", damping),
-                ("Length", "6"),
-                ("NodeMass", "1.7"),
-                ("InitialA", "0,0,0"),
-                ("InitialB", "5,1,2"),
-            ]);
-            for _ in 0..3 {
-                let x = random_state(&c, &mut rng);
-                let u: Vec<f64> = [rng.vec(3, -0.5, 0.5), rng.vec(3, 4.5, 5.5)].concat();
-                check_derivatives(&c, 0.0, &x, &u).assert_exact(1e-6);
-            }
-        }
-    }
-
-    #[test]
-    fn open_cable_pattern_is_block_tridiagonal() {
-        let c =
-            cable(&[("Nodes", "5"), ("Stiffness", "10"), ("Damping", "1"), ("SegmentLength", "1"), ("NodeMass", "1")]);
-        let p = c.jac_x_pattern().unwrap();
-        let expected: Vec<_> =
-            (0..5usize).flat_map(|i| (i.saturating_sub(1)..(i + 2).min(5)).map(move |j| (i, j))).collect();
-        assert_eq!(node_blocks(&p), expected);
-        // Per interior node row block: 3 identity + 3 rows × (3 neighbour blocks × (3 K + 1 c)).
-        let interior_nnz: usize = (12..18).map(|i| p.row(i).len()).sum();
-        assert_eq!(interior_nnz, 3 + 3 * 3 * 4);
-        let (lo, up) = p.bandwidths();
-        // As the chain of the CVODE 6.4.1 reference runs: row vz_i → column x_{i−1}, row vx_i → column vx_{i+1}.
-        assert_eq!((lo, up), (11, 6));
-    }
-
-    #[test]
-    fn ring_derivatives_and_pattern() {
-        let mut rng = TestRng::new(4);
-        let c = cable(&[
-            ("Nodes", "6"),
-            ("Closed", "true"),
-            ("Stiffness", "80"),
-            ("Damping", "2"),
-            ("Length", "6"),
-            ("NodeMass", "0.5"),
-        ]);
-        assert!(c.inputs().is_empty() && c.outputs().is_empty());
-        for _ in 0..3 {
-            check_derivatives(&c, 0.0, &random_state(&c, &mut rng), &[]).assert_exact(1e-6);
-        }
-        let blocks = node_blocks(&c.jac_x_pattern().unwrap());
-        assert!(blocks.contains(&(0, 5)) && blocks.contains(&(5, 0)) && !blocks.contains(&(0, 3)));
-        assert_eq!(blocks.len(), 6 * 3);
-        // The smallest ring: every node neighbours both others.
-        let c = cable(&[
-            ("Nodes", "3"),
-            ("Closed", "true"),
-            ("Stiffness", "80"),
-            ("Damping", "2"),
-            ("SegmentLength", "1"),
-            ("NodeMass", "0.5"),
-        ]);
-        check_derivatives(&c, 0.0, &random_state(&c, &mut rng), &[]).assert_exact(1e-6);
-        assert_eq!(node_blocks(&c.jac_x_pattern().unwrap()).len(), 9);
-    }
-
-    #[test]
-    fn unstretched_ring_at_rest_only_feels_gravity() {
-        let c = cable(&[
-            ("Nodes", "8"),
-            ("Closed", "true"),
-            ("Stiffness", "1e4"),
-            ("SegmentLength", "0.5"),
-            ("NodeMass", "2"),
-        ]);
-        let mut x = vec![0.0; c.n_states()];
-        c.default_initial_state(0, &mut x);
-        let mut dx = vec![1.0; x.len()];
-        c.ode(&Eval { t: 0.0, x: &x, u: Inputs::none() }, &mut dx);
-        for node in dx.chunks_exact(NODE_STATES) {
-            for (k, v) in node.iter().enumerate() {
-                let expected = if k == 5 { STANDARD_GRAVITY } else { 0.0 };
-                assert!((v - expected).abs() < 1e-9, "{node:?}");
-            }
-        }
-    }
-
-    /// Momentum balance: Σ m a_i = N m g ẑ − ForceA − ForceB (internal forces cancel; the end
-    /// points push back on the cable with the reactions).
-    #[test]
-    fn momentum_balance_with_end_forces() {
+    fn derivatives_match_differences_open_and_closed() {
+        let env = Environment::default().depth(20.0).current_profile(vec![(0.0, [0.5, 0.2, 0.0]), (40.0, [0.1, 0.0, 0.0])]);
         let mut rng = TestRng::new(5);
-        let (n, m) = (9, 0.8);
-        let c = cable(&[
-            ("Nodes", "9"),
-            ("Stiffness", "500"),
-            ("Damping", "3"),
-            ("Length", "12"),
-            ("NodeMass", "0.8"),
-            ("InitialB", "10,0,3"),
-        ]);
-        let x = random_state(&c, &mut rng);
-        let u = [rng.uniform(-0.3, 0.3), 0.1, -0.2, 10.0, 0.2, 3.1];
-        let offsets = [0, 3, 6];
-        let e = Eval { t: 0.0, x: &x, u: Inputs::new(&u, &offsets) };
-        let mut dx = vec![0.0; x.len()];
-        c.ode(&e, &mut dx);
-        let (mut fa, mut fb) = ([0.0; 3], [0.0; 3]);
-        c.output(0, &e, &mut fa);
-        c.output(1, &e, &mut fb);
-        for a in 0..3 {
-            let momentum_rate: f64 = dx.chunks_exact(NODE_STATES).map(|node| m * node[3 + a]).sum();
-            let weight = if a == 2 { n as f64 * m * STANDARD_GRAVITY } else { 0.0 };
-            let external = weight - fa[a] - fb[a];
-            assert!((momentum_rate - external).abs() < 1e-10 * (1.0 + fa[a].abs() + fb[a].abs()), "axis {a}");
+        let mut params = LINE.to_vec();
+        params.extend([("InitialA", "0,0,20.3"), ("InitialB", "27,0,2"), ("FrictionCoefficient", "0.5")]);
+        let open = cable(&params, &env);
+        for _ in 0..4 {
+            let x = random_state(&open, &mut rng);
+            let u = [0.0, 0.0, 20.2, 27.0, 0.5, 2.0, 0.0, 0.0, 0.0, 0.3, -0.2, 0.1];
+            check_derivatives(&open, 0.0, &x, &u).assert_exact(1e-5);
+        }
+        let mut ring = LINE.to_vec();
+        ring.extend([("Closed", "true"), ("Center", "0,0,5")]);
+        let ring = cable(&ring, &env);
+        for _ in 0..3 {
+            check_derivatives(&ring, 0.0, &random_state(&ring, &mut rng), &[]).assert_exact(1e-5);
         }
     }
 
-    /// A cable hanging between two fixed points at the same height: Newton on the rates
-    /// (dv/dt = 0, with the full Jacobian) finds the static shape; there the end forces
-    /// carry the weight, half each, and are mirror images.
     #[test]
-    fn hanging_cable_equilibrium_is_symmetric_and_carries_its_weight() {
-        let (n, m) = (7, 0.5);
-        let c = cable(&[
-            ("Nodes", "7"),
-            ("Stiffness", "2000"),
-            ("Damping", "1"),
-            ("Length", "10"),
-            ("NodeMass", "0.5"),
-            ("InitialA", "0,0,0"),
-            ("InitialB", "8,0,0"),
-        ]);
-        let u = [0.0, 0.0, 0.0, 8.0, 0.0, 0.0];
-        let offsets = [0, 3, 6];
-        let mut x = vec![0.0; c.n_states()];
-        c.default_initial_state(0, &mut x);
-        // Start near the parabola of the right arc length (depth ≈ 2.45), on the hanging side:
-        // the inverted arch is an equilibrium too.
-        for (i, node) in x.chunks_exact_mut(NODE_STATES).enumerate() {
-            let s = (i + 1) as f64 / (n + 1) as f64;
-            node[2] = 10.4 * s * (1.0 - s);
-        }
-        let pattern = c.jac_x_pattern().unwrap();
-        let mut values = vec![0.0; pattern.nnz()];
-        let nn = x.len();
-        let mut residual = vec![0.0; nn];
-        for _ in 0..50 {
-            let e = Eval { t: 0.0, x: &x, u: Inputs::new(&u, &offsets) };
-            c.ode(&e, &mut residual);
-            if residual.iter().map(|r| r.abs()).fold(0.0, f64::max) < 1e-11 {
-                break;
-            }
-            c.jac_x(&e, &mut values);
-            let mut dense = vec![0.0; nn * nn];
-            for ((i, j), v) in pattern.entries().zip(&values) {
-                dense[i * nn + j] = *v;
-            }
-            let step = dense_solve(nn, &mut dense, &mut residual);
-            for (xi, s) in x.iter_mut().zip(step) {
-                *xi -= s;
-            }
-        }
-        let e = Eval { t: 0.0, x: &x, u: Inputs::new(&u, &offsets) };
-        c.ode(&e, &mut residual);
-        assert!(residual.iter().all(|r| r.abs() < 1e-9), "not converged: {residual:?}");
-        let (mut fa, mut fb) = ([0.0; 3], [0.0; 3]);
-        c.output(0, &e, &mut fa);
-        c.output(1, &e, &mut fb);
-        let weight = n as f64 * m * STANDARD_GRAVITY;
-        // Each end point is pulled down (+z) by half the weight, and toward the middle.
-        assert!((fa[2] - weight / 2.0).abs() < 1e-8 && (fb[2] - weight / 2.0).abs() < 1e-8, "{fa:?} {fb:?}");
-        assert!((fa[0] + fb[0]).abs() < 1e-8 && fa[0] > 0.0, "{fa:?} {fb:?}");
-        assert!(fa[1].abs() < 1e-10 && fb[1].abs() < 1e-10);
-        // Mirror-symmetric shape: node i and node n−1−i have the same depth.
-        for i in 0..n {
-            let j = n - 1 - i;
-            assert!((x[NODE_STATES * i + 2] - x[NODE_STATES * j + 2]).abs() < 1e-9);
-            assert!((x[NODE_STATES * i] + x[NODE_STATES * j] - 8.0).abs() < 1e-9);
-        }
-    }
-
-    /// Gaussian elimination with partial pivoting (test reference only): solves `a s = b`.
-    fn dense_solve(n: usize, a: &mut [f64], b: &mut [f64]) -> Vec<f64> {
-        for k in 0..n {
-            let p = (k..n).max_by(|&i, &j| a[i * n + k].abs().total_cmp(&a[j * n + k].abs())).unwrap();
-            for j in 0..n {
-                a.swap(k * n + j, p * n + j);
-            }
-            b.swap(k, p);
-            for i in k + 1..n {
-                let f = a[i * n + k] / a[k * n + k];
-                for j in k..n {
-                    a[i * n + j] -= f * a[k * n + j];
-                }
-                b[i] -= f * b[k];
-            }
-        }
-        let mut s = vec![0.0; n];
-        for k in (0..n).rev() {
-            let sum: f64 = (k + 1..n).map(|j| a[k * n + j] * s[j]).sum();
-            s[k] = (b[k] - sum) / a[k * n + k];
-        }
-        s
+    fn a_slack_segment_carries_nothing() {
+        let c = Cable::new("C", 2).length(2.0).ea(1e3);
+        let f = c.segment([0.0; 3], [0.0; 3], [0.5, 0.0, 0.0], [0.0; 3]);
+        assert_eq!(f, [0.0; 3]);
+        let f = c.segment([0.0; 3], [0.0; 3], [1.5, 0.0, 0.0], [0.0; 3]);
+        assert!((f[0] - 1e3 * 0.5).abs() < 1e-9, "{f:?}");
     }
 
     #[test]
     fn parameter_errors() {
-        let errs = |p: &[(&str, &str)]| Cable::from_config(&object_config(Cable::TYPE_NAME, "C", p)).unwrap_err();
-        let e = errs(&[("Stiffness", "1"), ("NodeMass", "1")]);
-        assert!(e.iter().any(|e| e.message.contains("missing required parameter 'Nodes'")));
-        assert!(e.iter().any(|e| e.message.contains("'SegmentLength' (or 'Length')")));
-        let e =
-            errs(&[("Nodes", "2"), ("Closed", "true"), ("Stiffness", "1"), ("SegmentLength", "1"), ("NodeMass", "1")]);
-        assert!(e[0].message.contains("closed cable needs 'Nodes' ≥ 3"));
-        let e = errs(&[("Nodes", "2"), ("Stiffness", "1"), ("SegmentLength", "1"), ("Length", "3"), ("NodeMass", "1")]);
-        assert!(e[0].message.contains("either 'SegmentLength' or 'Length'"));
-        // Closed-only parameters are unknown on an open cable.
-        let e = errs(&[("Nodes", "2"), ("Stiffness", "1"), ("SegmentLength", "1"), ("NodeMass", "1"), ("Radius", "1")]);
-        assert!(e[0].message.contains("unknown parameter 'Radius'"), "{e:?}");
-        let e = errs(&[("Nodes", "0"), ("Stiffness", "1"), ("SegmentLength", "1"), ("NodeMass", "1")]);
-        assert!(e[0].message.contains("not a whole number ≥ 1"));
+        let env = Environment::default();
+        let errs = |p: &[(&str, &str)]| {
+            let e = Cable::from_config(&object_config(Cable::TYPE_NAME, "C", p), &env).unwrap_err();
+            e.iter().map(|e| e.message.clone()).collect::<Vec<_>>().join("\n")
+        };
+        let mut p = LINE.to_vec();
+        p[2] = ("Diameter", "0");
+        assert!(errs(&p).contains("'Diameter' must be > 0"));
+        let mut p = LINE.to_vec();
+        p.push(("BA", "3"));
+        assert!(errs(&p).contains("either 'BA' or 'DampingRatio'"));
+        let mut p = LINE.to_vec();
+        p[0] = ("Segments", "2");
+        p.push(("Closed", "true"));
+        assert!(errs(&p).contains("closed cable needs 'Segments' ≥ 3"));
+        let mut p = LINE.to_vec();
+        p.push(("Stiffness", "3"));
+        assert!(errs(&p).contains("unknown parameter 'Stiffness'"));
     }
 }

@@ -7,7 +7,7 @@
 //!   dPos/dt = Vel,   dVel/dt = Force/m + (0, 0, g)
 //! ```
 //!
-//! Parameters: `Mass` (required, > 0), `Gravity` (default 9.81). `Pos` has no default initial
+//! Parameter: `Mass` (required, > 0); gravity is the model `Environment`'s. `Pos` has no default initial
 //! value (an `<InitialCondition>` must give it); `Vel` starts at rest.
 
 use super::params::ParamReader;
@@ -15,8 +15,8 @@ use super::{Analytical, Eval, ParamError, PortSpec, Signature, SimObject};
 use crate::config::{InputError, ObjectConfig};
 use crate::linalg::CsrPattern;
 
-/// Standard gravity, m/s² (the default `Gravity` of every built-in object).
-pub const STANDARD_GRAVITY: f64 = 9.81;
+pub use super::environment::STANDARD_GRAVITY;
+use super::environment::Environment;
 
 /// A point mass (see the module documentation).
 ///
@@ -56,16 +56,16 @@ impl Mass {
         self
     }
 
-    /// `Gravity`, m/s² along +z (down).
+    /// Gravity, m/s² along +z (down); from the XML, the `Environment`'s `Gravity`.
     pub fn gravity(mut self, gravity: f64) -> Self {
         self.gravity = gravity;
         self
     }
 
     /// From a `<Lib SimObject="Body/Mass">` element: the XML names of the parameters.
-    pub fn from_config(cfg: &ObjectConfig) -> Result<Self, Vec<InputError>> {
+    pub fn from_config(cfg: &ObjectConfig, env: &Environment) -> Result<Self, Vec<InputError>> {
         let mut r = ParamReader::new(cfg);
-        let m = Mass::new(&cfg.name).mass(r.f64_required("Mass")).gravity(r.f64_or("Gravity", STANDARD_GRAVITY));
+        let m = Mass::new(&cfg.name).mass(r.f64_required("Mass")).gravity(env.gravity);
         r.check(&m);
         r.finish(false)?;
         Ok(m)
@@ -162,12 +162,13 @@ mod tests {
     use crate::objects::Inputs;
 
     fn mass(params: &[(&str, &str)]) -> Mass {
-        Mass::from_config(&object_config(Mass::TYPE_NAME, "M1", params)).unwrap()
+        Mass::from_config(&object_config(Mass::TYPE_NAME, "M1", params), &Environment::default()).unwrap()
     }
 
     #[test]
     fn constant_force_gives_f_over_m_plus_gravity() {
-        let m = mass(&[("Mass", "4"), ("Gravity", "9.5")]);
+        let cfg = object_config(Mass::TYPE_NAME, "M1", &[("Mass", "4")]);
+        let m = Mass::from_config(&cfg, &Environment::default().gravity(9.5)).unwrap();
         let x = [1.0, 2.0, 3.0, -0.5, 0.25, 2.0];
         let force = [8.0, -2.0, 6.0];
         let mut dx = [0.0; 6];
@@ -203,11 +204,15 @@ mod tests {
 
     #[test]
     fn bad_parameters_are_reported() {
-        let errs = |p: &[(&str, &str)]| Mass::from_config(&object_config(Mass::TYPE_NAME, "M1", p)).unwrap_err();
+        let errs = |p: &[(&str, &str)]| Mass::from_config(&object_config(Mass::TYPE_NAME, "M1", p), &Environment::default()).unwrap_err();
         assert!(errs(&[])[0].message.contains("missing required parameter 'Mass'"));
         assert!(errs(&[("Mass", "-1")])[0].message.contains("must be > 0"));
         assert!(errs(&[("Mass", "x")])[0].message.contains("not a finite number"));
         let e = errs(&[("Mass", "1"), ("Stiffness", "3")]);
-        assert!(e[0].message.contains("unknown parameter 'Stiffness'; valid parameters: Gravity, Mass"));
+        assert!(e[0].message.contains("unknown parameter 'Stiffness'; valid parameters: Mass"));
+        let e = errs(&[("Mass", "1"), ("Gravity", "9.8")]);
+        assert!(e[0].message.contains("'Gravity' is set on the model's Environment object"), "{e:?}");
+        let e = errs(&[("Masss", "1")]);
+        assert!(e.iter().any(|e| e.message.contains("unknown parameter 'Masss'; did you mean 'Mass'?")), "{e:?}");
     }
 }

@@ -8,7 +8,10 @@
 //!
 //! Objects know nothing about solvers, files or other objects: the model wires them.
 
+pub mod ad;
 pub mod cable;
+pub mod catenary;
+pub mod environment;
 pub mod equations;
 mod link;
 mod lumped;
@@ -16,6 +19,7 @@ pub mod mass;
 pub mod net_panel;
 pub mod params;
 pub mod registry;
+pub mod rigid_body;
 pub mod spring;
 pub mod testing;
 

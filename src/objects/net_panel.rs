@@ -13,7 +13,7 @@
 //! Every link is a `SpringLaw` with the isotropic dashpot `Damping` (see `objects/link.rs`).
 //! No ports. Parameters: `Rows`, `Cols` (required, ≥ 2), `Stiffness` (required, ≥ 0),
 //! `DiagonalStiffness` (default `Stiffness`), `Damping` (default 0), `Spacing` (required, > 0),
-//! `NodeMass` (required, > 0), `Gravity` (default 9.81), `Origin` (default 0,0,0). Default
+//! `NodeMass` (required, > 0), `Origin` (default 0,0,0). Default
 //! initial state: the flat, unstretched grid in the horizontal plane, node (r, c) at
 //! `Origin + (r·Spacing, c·Spacing, 0)` (rows along north), at rest.
 
@@ -21,7 +21,7 @@ use std::f64::consts::SQRT_2;
 
 use super::link::SpringLaw;
 use super::lumped::{rebuilding_setters, Link, Network, MAX_NODES, NODE_STATES};
-use super::mass::STANDARD_GRAVITY;
+use super::environment::{Environment, STANDARD_GRAVITY};
 use super::params::ParamReader;
 use super::{Analytical, Eval, ParamError, PortSpec, Signature, SimObject};
 use crate::config::{InputError, ObjectConfig};
@@ -81,7 +81,7 @@ impl NetPanel {
         damping => damping;
         /// `NodeMass`, kg (> 0).
         node_mass => node_mass;
-        /// `Gravity`, m/s² along +z.
+        /// Gravity, m/s² along +z (from the XML: the `Environment`'s).
         gravity => gravity;
     }
     /// `DiagonalStiffness`, N/m (default: `Stiffness`).
@@ -141,7 +141,7 @@ impl NetPanel {
     }
 
     /// From a `<Lib SimObject="NetPanel">` element: the XML names of the parameters.
-    pub fn from_config(cfg: &ObjectConfig) -> Result<Self, Vec<InputError>> {
+    pub fn from_config(cfg: &ObjectConfig, env: &Environment) -> Result<Self, Vec<InputError>> {
         let mut r = ParamReader::new(cfg);
         let rows = r.usize_required("Rows", 2);
         let cols = r.usize_required("Cols", 2);
@@ -153,7 +153,7 @@ impl NetPanel {
             .damping(r.f64_or("Damping", 0.0))
             .spacing(r.f64_required("Spacing"))
             .node_mass(r.f64_required("NodeMass"))
-            .gravity(r.f64_or("Gravity", STANDARD_GRAVITY));
+            .gravity(env.gravity);
         let o = r.vec_or("Origin", &[0.0; 3]);
         let p = p.origin([o[0], o[1], o[2]]);
         r.check(&p);
@@ -245,7 +245,7 @@ mod tests {
     use crate::objects::Inputs;
 
     fn panel(params: &[(&str, &str)]) -> NetPanel {
-        NetPanel::from_config(&object_config(NetPanel::TYPE_NAME, "N", params)).unwrap()
+        NetPanel::from_config(&object_config(NetPanel::TYPE_NAME, "N", params), &Environment::default()).unwrap()
     }
 
     fn random_state(p: &NetPanel, rng: &mut TestRng) -> Vec<f64> {
@@ -320,14 +320,9 @@ mod tests {
 
     #[test]
     fn flat_panel_at_rest_falls_with_gravity_except_the_corners() {
-        let p = panel(&[
-            ("Rows", "3"),
-            ("Cols", "4"),
-            ("Stiffness", "1e3"),
-            ("Spacing", "0.25"),
-            ("NodeMass", "1"),
-            ("Gravity", "9.8"),
-        ]);
+        let params = [("Rows", "3"), ("Cols", "4"), ("Stiffness", "1e3"), ("Spacing", "0.25"), ("NodeMass", "1")];
+        let cfg = object_config(NetPanel::TYPE_NAME, "N", &params);
+        let p = NetPanel::from_config(&cfg, &Environment::default().gravity(9.8)).unwrap();
         let mut x = vec![0.0; p.n_states()];
         p.default_initial_state(0, &mut x);
         assert_eq!(&x[NODE_STATES * 5..NODE_STATES * 5 + 3], &[0.25, 0.25, 0.0]);
@@ -349,7 +344,7 @@ mod tests {
             "N",
             &[("Rows", "1"), ("Stiffness", "1"), ("Spacing", "0"), ("NodeMass", "1")],
         );
-        let e = NetPanel::from_config(&cfg).unwrap_err();
+        let e = NetPanel::from_config(&cfg, &Environment::default()).unwrap_err();
         let msgs: Vec<_> = e.iter().map(|e| e.message.as_str()).collect();
         assert!(msgs[0].contains("'Rows': '1' is not a whole number ≥ 2"), "{msgs:?}");
         assert!(msgs[1].contains("missing required parameter 'Cols'"), "{msgs:?}");

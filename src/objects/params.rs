@@ -1,7 +1,7 @@
 //! Reading an object's parameters from its `<Lib>` attributes, with errors that name the
 //! object, the attribute and its position, and that list the valid names.
 
-use super::SimObject;
+use super::{ParamError, SimObject};
 use crate::config::{Attr, InputError, ObjectConfig, Span};
 
 /// Hands out an object's attributes by name and, at [`ParamReader::finish`], rejects any it
@@ -36,6 +36,24 @@ impl<'a> ParamReader<'a> {
             span,
             format!("object '{}' ({}): {}", self.cfg.name, self.cfg.sim_object, message.as_ref()),
         ));
+    }
+
+    /// The attribute `name` as written (its text is the caller's to read), or `None`.
+    pub fn text(&mut self, name: &'static str) -> Option<&'a Attr> {
+        self.attr(name)
+    }
+
+    /// Marks `name` as unreadable: its range is not checked again (its text was reported).
+    pub fn mark_unreadable(&mut self, name: &'static str) {
+        self.unreadable.push(name);
+    }
+
+    /// Reports one [`ParamError`] at its parameter's value (the `<Lib` tag when absent).
+    pub fn param_error(&mut self, e: ParamError) {
+        if !self.unreadable.contains(&e.param) {
+            let span = self.value_span(e.param);
+            self.error(span, e.message);
+        }
     }
 
     /// A finite number, or `default` when the attribute is absent.
@@ -81,10 +99,7 @@ impl<'a> ParamReader<'a> {
     /// has been reported already.
     pub fn check(&mut self, object: &dyn SimObject) {
         for e in object.check() {
-            if !self.unreadable.contains(&e.param) {
-                let span = self.value_span(e.param);
-                self.error(span, e.message);
-            }
+            self.param_error(e);
         }
     }
 
@@ -154,7 +169,12 @@ impl<'a> ParamReader<'a> {
         for a in &self.cfg.params {
             if !self.asked.contains(&a.name.as_str()) {
                 let list = if valid.is_empty() { "none".to_string() } else { valid.join(", ") };
-                let msg = format!("unknown parameter '{}'; valid parameters: {list}", a.name);
+                let hint = if ENVIRONMENT_PARAMS.contains(&a.name.as_str()) {
+                    format!("; '{}' is set on the model's Environment object", a.name)
+                } else {
+                    crate::config::diag::did_you_mean(&a.name, &valid)
+                };
+                let msg = format!("unknown parameter '{}'{hint}; valid parameters: {list}", a.name);
                 self.errors.push(InputError::new(
                     a.span,
                     format!("object '{}' ({}): {msg}", self.cfg.name, self.cfg.sim_object),
@@ -177,3 +197,8 @@ impl<'a> ParamReader<'a> {
         }
     }
 }
+
+/// The parameters of the `Environment`, which other objects read from it rather than
+/// repeating them.
+const ENVIRONMENT_PARAMS: [&str; 6] =
+    ["Gravity", "WaterDensity", "Depth", "SeabedStiffness", "SeabedDamping", "Current"];

@@ -2,13 +2,15 @@
 //! constructors. The built-in objects are the library `base`; a user adds their own library
 //! the way FhSim users load theirs, and the same constructor serves the XML input.
 
-use super::{cable, equations, mass, net_panel, spring, SimObject};
+use super::environment::Environment;
+use super::{cable, equations, mass, net_panel, rigid_body, spring, SimObject};
 use crate::config::{InputError, ObjectConfig};
 use std::sync::Arc;
 
-/// Builds an object from its `<Lib>` element (read its parameters with
-/// [`super::params::ParamReader`], which locates every error).
-pub type Constructor = dyn Fn(&ObjectConfig) -> Result<Box<dyn SimObject>, Vec<InputError>> + Send + Sync;
+/// Builds an object from its `<Lib>` element and the model's [`Environment`] (read its
+/// parameters with [`super::params::ParamReader`], which locates every error).
+pub type Constructor =
+    dyn Fn(&ObjectConfig, &Environment) -> Result<Box<dyn SimObject>, Vec<InputError>> + Send + Sync;
 
 #[derive(Clone)]
 struct Entry {
@@ -23,7 +25,7 @@ struct Entry {
 /// use fhsim::objects::{Registry, mass::Mass};
 /// let mut registry = Registry::builtin();
 /// // A library of one's own: here it only re-exports the point mass under another name.
-/// registry.register("mylib", "Ball", |cfg| Ok(Box::new(Mass::from_config(cfg)?)));
+/// registry.register("mylib", "Ball", |cfg, env| Ok(Box::new(Mass::from_config(cfg, env)?)));
 /// assert!(registry.types("mylib").any(|t| t == "Ball"));
 /// ```
 #[derive(Clone)]
@@ -60,18 +62,21 @@ impl Registry {
     /// The built-in objects, in library `base`.
     pub fn builtin() -> Self {
         let mut r = Registry::empty();
-        r.register(BASE, mass::Mass::TYPE_NAME, |c| mass::Mass::from_config(c).map(boxed));
-        r.register(BASE, spring::Spring::TYPE_NAME, |c| spring::Spring::from_config(c).map(boxed));
-        r.register(BASE, cable::Cable::TYPE_NAME, |c| cable::Cable::from_config(c).map(boxed));
-        r.register(BASE, net_panel::NetPanel::TYPE_NAME, |c| net_panel::NetPanel::from_config(c).map(boxed));
-        r.register(BASE, equations::Equations::TYPE_NAME, |c| equations::Equations::from_config(c).map(boxed));
+        r.register(BASE, mass::Mass::TYPE_NAME, |c, env| mass::Mass::from_config(c, env).map(boxed));
+        r.register(BASE, rigid_body::RigidBody::TYPE_NAME, |c, env| {
+            rigid_body::RigidBody::from_config(c, env).map(boxed)
+        });
+        r.register(BASE, spring::Spring::TYPE_NAME, |c, _| spring::Spring::from_config(c).map(boxed));
+        r.register(BASE, cable::Cable::TYPE_NAME, |c, env| cable::Cable::from_config(c, env).map(boxed));
+        r.register(BASE, net_panel::NetPanel::TYPE_NAME, |c, env| net_panel::NetPanel::from_config(c, env).map(boxed));
+        r.register(BASE, equations::Equations::TYPE_NAME, |c, _| equations::Equations::from_config(c).map(boxed));
         r
     }
 
     /// Add (or replace) the constructor of `SimObject="type_name"` in `LibName="lib"`.
     pub fn register<F>(&mut self, lib: &str, type_name: &str, build: F) -> &mut Self
     where
-        F: Fn(&ObjectConfig) -> Result<Box<dyn SimObject>, Vec<InputError>> + Send + Sync + 'static,
+        F: Fn(&ObjectConfig, &Environment) -> Result<Box<dyn SimObject>, Vec<InputError>> + Send + Sync + 'static,
     {
         self.entries.retain(|e| !(e.lib == lib && e.type_name == type_name));
         self.entries.push(Entry { lib: lib.into(), type_name: type_name.into(), build: Arc::new(build) });
@@ -94,9 +99,9 @@ impl Registry {
         self.entries.iter().filter(move |e| e.lib == lib).map(|e| e.type_name.as_str())
     }
 
-    /// Build the object a `<Lib>` element describes; an unknown library or type is an error
-    /// at its attribute that lists the valid names.
-    pub fn build(&self, cfg: &ObjectConfig) -> Result<Box<dyn SimObject>, Vec<InputError>> {
+    /// Build the object a `<Lib>` element describes in the model's environment `env`; an
+    /// unknown library or type is an error at its attribute that lists the valid names.
+    pub fn build(&self, cfg: &ObjectConfig, env: &Environment) -> Result<Box<dyn SimObject>, Vec<InputError>> {
         let libs = self.libraries();
         if !libs.contains(&cfg.lib_name.as_str()) {
             return Err(vec![InputError::new(
@@ -105,7 +110,7 @@ impl Registry {
             )]);
         }
         match self.entries.iter().find(|e| e.lib == cfg.lib_name && e.type_name == cfg.sim_object) {
-            Some(e) => (e.build)(cfg),
+            Some(e) => (e.build)(cfg, env),
             None => {
                 let types: Vec<&str> = self.types(&cfg.lib_name).collect();
                 Err(vec![InputError::new(

@@ -11,6 +11,9 @@ use crate::integrate::backward_euler::{BackwardEuler, BackwardEulerOptions};
 use crate::integrate::Integrator;
 use crate::linalg::factory::{build_engine_solver, BuildError, SolverChoice, SparseOrderingChoice};
 use crate::model::{Model, ModelSpec};
+use crate::config::ObjectConfig;
+use crate::objects::environment::Environment;
+use crate::objects::registry::BASE;
 use crate::objects::{Registry, SimObject};
 
 /// The objects of a model with where each was declared.
@@ -22,12 +25,34 @@ pub(crate) struct BuiltObjects {
     pub explicit: Vec<bool>,
 }
 
+/// Whether `<Lib>` element `o` is the model's `Environment` (not a SimObject: it carries no
+/// state and is read by the objects as they are built).
+fn is_environment(o: &ObjectConfig) -> bool {
+    o.lib_name == BASE && o.sim_object == Environment::TYPE_NAME
+}
+
+/// The model's environment: its `<Lib SimObject="Environment">` (at most one), or the defaults.
+pub(crate) fn environment(cfg: &SimConfig) -> Result<Environment, Vec<InputError>> {
+    let mut found = cfg.objects.iter().filter(|o| is_environment(o));
+    let Some(first) = found.next() else { return Ok(Environment::default()) };
+    if let Some(second) = found.next() {
+        let msg = format!(
+            "a model has one Environment; '{}' at {} is the first (merge their parameters into one)",
+            first.name, first.span
+        );
+        return Err(vec![InputError::new(second.sim_object_span, msg)]);
+    }
+    Environment::from_config(first)
+}
+
 /// Build the objects of `cfg` with the registry's constructors; every error is collected.
 pub(crate) fn build_objects(cfg: &SimConfig, registry: &Registry) -> Result<BuiltObjects, Vec<InputError>> {
+    let env = environment(cfg)?;
     let mut errors = Vec::new();
     let mut objects = Vec::new();
-    for o in &cfg.objects {
-        match registry.build(o) {
+    let lib = || cfg.objects.iter().filter(|o| !is_environment(o));
+    for o in lib() {
+        match registry.build(o, &env) {
             Ok(obj) => objects.push(obj),
             Err(mut e) => errors.append(&mut e),
         }
@@ -36,11 +61,7 @@ pub(crate) fn build_objects(cfg: &SimConfig, registry: &Registry) -> Result<Buil
         errors.sort_by_key(|e| e.span);
         return Err(errors);
     }
-    Ok(BuiltObjects {
-        objects,
-        spans: cfg.objects.iter().map(|o| o.span).collect(),
-        explicit: cfg.objects.iter().map(|o| o.explicit).collect(),
-    })
+    Ok(BuiltObjects { objects, spans: lib().map(|o| o.span).collect(), explicit: lib().map(|o| o.explicit).collect() })
 }
 
 /// Check the objects' parameters, then wire them with `cfg`'s connections and initial

@@ -93,8 +93,22 @@ pub struct RunOutcome {
     pub t_final: f64,
     /// The state there.
     pub final_state: Vec<f64>,
+    /// The observed outputs there (the observers' `Outputs`), by column name.
+    pub final_outputs: Vec<(String, f64)>,
     /// The integrator's counters.
     pub stats: IntegratorStats,
+}
+
+/// The object outputs the observers write: evaluated at each output time and appended to the
+/// states in the view the observers see.
+#[derive(Clone, Debug, Default)]
+struct ObservedOutputs {
+    /// (object, port), each once.
+    ports: Vec<(usize, usize)>,
+    /// The state names, then the outputs' column names.
+    names: Vec<String>,
+    /// The states, then the output values (reused at every output time).
+    values: Vec<f64>,
 }
 
 /// One `<Observer>` of the input, resolved: the states it writes and its output times.
@@ -102,7 +116,8 @@ pub struct RunOutcome {
 pub struct OutputSpec {
     /// The index of the `<Observer>` in the input file.
     pub observer: usize,
-    /// The state indices it writes, in its order.
+    /// The columns it writes, in its order: state indices, then `n_states + k` for the k-th
+    /// observed output value.
     pub columns: Vec<usize>,
     /// Its output times within [TStart, TEnd], sorted.
     pub times: Vec<f64>,
@@ -116,6 +131,7 @@ pub struct Simulation {
     config: SimConfig,
     warnings: Vec<Warning>,
     outputs: Vec<OutputSpec>,
+    observed: ObservedOutputs,
     output_times: Vec<f64>,
     /// The time of `x`, and whether the simulation has moved from its start.
     t: f64,
@@ -183,7 +199,7 @@ impl Simulation {
         let policy = build::jacobian_policy(&config);
         let mut model = build::assemble_model(objects, &config, policy)?;
         let built = build::build_integrator(&config, &mut model)?;
-        let outputs = resolve_outputs(&config, &model)?;
+        let (outputs, observed) = resolve_outputs(&config, &model)?;
         let output_times = if outputs.is_empty() {
             default_output_times(config.timing.t_start, config.timing.t_end)
         } else {
@@ -198,6 +214,7 @@ impl Simulation {
             config,
             warnings: built.warnings,
             outputs,
+            observed,
             output_times,
             x,
             moved: false,
@@ -312,12 +329,31 @@ impl Simulation {
     /// still ahead (the start time included on a fresh simulation). After a failure the
     /// observer is still finished, so its output up to the failure is kept.
     pub fn run(&mut self, observer: &mut dyn Observer) -> Result<RunOutcome, RunError> {
-        observer.start(self.model.state_names())?;
+        if self.observed.ports.is_empty() {
+            observer.start(self.model.state_names())?;
+        } else {
+            observer.start(&self.observed.names)?;
+        }
         let result = self.run_loop(observer);
         let finished = observer.finish();
         result?;
         finished?;
-        Ok(RunOutcome { t_final: self.t, final_state: self.x.clone(), stats: self.stats() })
+        let n = self.model.n_states();
+        self.evaluate_observed();
+        let names = self.observed.names.iter().skip(n);
+        let final_outputs = names.cloned().zip(self.observed.values.iter().skip(n).copied()).collect();
+        Ok(RunOutcome { t_final: self.t, final_state: self.x.clone(), final_outputs, stats: self.stats() })
+    }
+
+    /// The states and the observed outputs at the current time, into `observed.values`.
+    fn evaluate_observed(&mut self) {
+        let ObservedOutputs { ports, values, .. } = &mut self.observed;
+        if ports.is_empty() {
+            return;
+        }
+        let n = self.x.len();
+        values[..n].copy_from_slice(&self.x);
+        self.model.output_values(self.t, &self.x, ports, &mut values[n..]);
     }
 
     fn run_loop(&mut self, observer: &mut dyn Observer) -> Result<(), RunError> {
@@ -327,7 +363,12 @@ impl Simulation {
             self.output_times.iter().copied().filter(|&t| (t > t0 || (fresh && t == t0)) && t <= t_end).collect();
         for &t in &times {
             self.advance_to(t)?;
-            observer.observe(t, &StateView::new(self.model.state_names(), &self.x))?;
+            if self.observed.ports.is_empty() {
+                observer.observe(t, &StateView::new(self.model.state_names(), &self.x))?;
+            } else {
+                self.evaluate_observed();
+                observer.observe(t, &StateView::new(&self.observed.names, &self.observed.values))?;
+            }
         }
         if self.t < t_end || !self.moved {
             self.advance_to(t_end)?;
@@ -345,12 +386,37 @@ impl Simulation {
     }
 }
 
-/// Resolve the file's observers: their state columns and their times within the interval.
-fn resolve_outputs(cfg: &SimConfig, model: &Model) -> Result<Vec<OutputSpec>, InputErrors> {
+/// Resolve the file's observers: their columns (states and outputs) and their times within
+/// the interval.
+fn resolve_outputs(cfg: &SimConfig, model: &Model) -> Result<(Vec<OutputSpec>, ObservedOutputs), InputErrors> {
     let (t0, t1) = (cfg.timing.t_start, cfg.timing.t_end);
     let mut errors = Vec::new();
     let mut outputs = Vec::new();
+    let mut observed = ObservedOutputs { names: model.state_names().to_vec(), ..Default::default() };
+    let mut port_at: Vec<usize> = Vec::new();
     for (k, o) in cfg.observers.iter().enumerate() {
+        let mut output_columns = Vec::new();
+        match model.select_outputs(&o.outputs) {
+            Ok((ports, names)) => {
+                let mut names = names.into_iter();
+                for port in ports {
+                    let width = model.objects()[port.0].outputs()[port.1].width;
+                    let port_names = names.by_ref().take(width);
+                    // Each port is evaluated once, however many observers write it.
+                    let at = match observed.ports.iter().position(|q| *q == port) {
+                        Some(i) => port_at[i],
+                        None => {
+                            observed.ports.push(port);
+                            port_at.push(observed.names.len());
+                            observed.names.extend(port_names);
+                            observed.names.len() - width
+                        }
+                    };
+                    output_columns.extend(at..at + width);
+                }
+            }
+            Err(mut e) => errors.append(&mut e),
+        }
         let columns = match &o.states {
             StateSelection::All => (0..model.n_states()).collect(),
             sel => match model.select_states(sel) {
@@ -365,10 +431,12 @@ fn resolve_outputs(cfg: &SimConfig, model: &Model) -> Result<Vec<OutputSpec>, In
             Some(t) => t.iter().copied().filter(|&t| t >= t0.min(t1) && t <= t0.max(t1)).collect(),
             None => default_output_times(t0, t1),
         };
+        let columns = columns.into_iter().chain(output_columns).collect();
         outputs.push(OutputSpec { observer: k, columns, times });
     }
+    observed.values = vec![0.0; observed.names.len()];
     if errors.is_empty() {
-        Ok(outputs)
+        Ok((outputs, observed))
     } else {
         Err(InputErrors::new(errors))
     }

@@ -1,0 +1,697 @@
+//! `Body/RigidBody`: a 6-DOF rigid body with 13 states, as FhSim's bodies.
+//!
+//! ```text
+//!   states  Pos(3)    origin, world (North-East-Down: z down, z = 0 at the surface)
+//!           Quat(4)   unit quaternion q = (w, x, y, z), body → world
+//!           LinVel(3) velocity of the origin, body frame
+//!           AngVel(3) angular velocity ω, body frame
+//!   inputs  Force, Moment (world frame; the moment about the body origin),
+//!           PointForce0, PointForce1, … (world frame, at attachment point k)
+//!   outputs Pos, Quat, LinVel, AngVel; PointPos0, PointVel0, … (world frame)
+//!
+//!   dPos/dt = R(q̂) v                 q̂ = q/|q|
+//!   dq/dt   = ½ q ⊗ (0, ω) + λ (1 − |q|²) q
+//!   (M_RB + M_A) dν/dt = τ − C_RB(ν) ν        ν = (v, ω)   (Fossen 2011, eqs. 3.44–3.57)
+//!   M_RB = [ m I, −m S(c) ; m S(c), I_o ],   I_o = I_c − m S(c)²
+//!   C_RB(ν) ν = [ m (ω × v + ω × (ω × c)) ; m c × (ω × v) + ω × (I_o ω) ]
+//! ```
+//!
+//! The drift term `λ (1 − |q|²) q` (`QuatCorrection` λ, 1/s, default 1) pulls |q| back to 1
+//! without changing the rotation (it is along q); R is built from q̂, so the dynamics never
+//! see |q| ≠ 1. τ collects, in the body frame: the inputs; gravity m g at the centre of
+//! gravity `CoG` c; buoyancy; linear and quadratic damping `−D_l ν − D_q |ν| ν` (6 values each,
+//! per component of ν). `AddedMass` (6 values, diagonal, body frame, default 0) adds to the
+//! mass matrix; its Coriolis part is left out (a small term at the speeds of moored bodies).
+//!
+//! Buoyancy: `Volume` V (m³) displaced at the centre of buoyancy `CoB` b. With `Height` H the
+//! volume is a vertical prism of height H centred at b, of waterplane area V/H: the submerged
+//! height is h = clamp(z_b + H/2, 0, H) for b at depth z_b (tilt is not taken into the
+//! waterline), the buoyancy ρ g V h/H acts up at the centre of the submerged part. A floating
+//! buoy's heave then has the hydrostatic stiffness ρ g V/H and the draft hydrostatics gives.
+//! Without `Height` the whole volume is always submerged (a subsea body). ρ and g are the
+//! model `Environment`'s.
+//!
+//! `Inertia` about the CoG in body axes: `Ixx,Iyy,Izz` or `Ixx,Iyy,Izz,Ixy,Ixz,Iyz` (the tensor's
+//! entries, positive definite). `AttachmentPoints="x,y,z; x,y,z"` in body coordinates gives the
+//! point ports. The laws are written once over [`Real`]: the right-hand side evaluates them
+//! on `f64`, the Jacobian on dual numbers (`objects/ad.rs`), so both are the same expressions.
+
+use nalgebra::{Matrix3, Matrix6, Vector3};
+
+use super::ad::v3::{self, V3};
+use super::ad::{Dual, Real};
+use super::environment::Environment;
+use super::params::ParamReader;
+use super::{Analytical, Eval, ParamError, PortSpec, Signature, SimObject};
+use crate::config::{InputError, ObjectConfig};
+use crate::linalg::CsrPattern;
+
+/// States of a rigid body.
+pub const BODY_STATES: usize = 13;
+const POS: usize = 0;
+const QUAT: usize = 3;
+const LIN: usize = 7;
+const ANG: usize = 10;
+
+/// Input ports before the point forces.
+const FORCE: usize = 0;
+const MOMENT: usize = 1;
+const FIRST_POINT_FORCE: usize = 2;
+/// Output ports before the point outputs: Pos, Quat, LinVel, AngVel.
+const STATE_OUTPUTS: usize = 4;
+
+/// The parameters as given.
+#[derive(Clone, Debug, PartialEq)]
+struct BodyParams {
+    mass: f64,
+    /// Ixx, Iyy, Izz, Ixy, Ixz, Iyz about the CoG.
+    inertia: [f64; 6],
+    cog: [f64; 3],
+    volume: f64,
+    cob: [f64; 3],
+    height: Option<f64>,
+    added_mass: [f64; 6],
+    linear_damping: [f64; 6],
+    quadratic_damping: [f64; 6],
+    points: Vec<[f64; 3]>,
+    quat_correction: f64,
+    water_density: f64,
+    gravity: f64,
+}
+
+/// A 6-DOF rigid body (see the module documentation).
+///
+/// ```
+/// use fhsim::objects::{rigid_body::RigidBody, SimObject};
+/// let b = RigidBody::new("Buoy").mass(1e3).inertia([500.0, 500.0, 300.0]).attachment_points(vec![[0.0, 0.0, 1.0]]);
+/// assert_eq!(b.n_states(), 13);
+/// assert_eq!(b.outputs().len(), 6);
+/// ```
+#[derive(Clone, Debug)]
+pub struct RigidBody {
+    sig: Signature,
+    p: BodyParams,
+    /// (M_RB + M_A)⁻¹, row-major (the identity when the parameters are invalid).
+    inv_mass: [[f64; 6]; 6],
+    /// I_o = I_c − m S(c)², row-major.
+    inertia_origin: [[f64; 3]; 3],
+}
+
+impl RigidBody {
+    /// The `SimObject` name in the input file.
+    pub const TYPE_NAME: &'static str = "Body/RigidBody";
+
+    /// A 1 kg body with unit inertia, no buoyancy, damping or attachment points, in the
+    /// default [`Environment`]; set the parameters with the methods below.
+    pub fn new(name: impl Into<String>) -> Self {
+        let env = Environment::default();
+        let p = BodyParams {
+            mass: 1.0,
+            inertia: [1.0, 1.0, 1.0, 0.0, 0.0, 0.0],
+            cog: [0.0; 3],
+            volume: 0.0,
+            cob: [0.0; 3],
+            height: None,
+            added_mass: [0.0; 6],
+            linear_damping: [0.0; 6],
+            quadratic_damping: [0.0; 6],
+            points: Vec::new(),
+            quat_correction: 1.0,
+            water_density: env.water_density,
+            gravity: env.gravity,
+        };
+        let sig = Signature { name: name.into(), ..Signature::default() };
+        RigidBody { sig, p, inv_mass: [[0.0; 6]; 6], inertia_origin: [[0.0; 3]; 3] }.rebuild()
+    }
+
+    /// `Mass`, kg.
+    pub fn mass(mut self, m: f64) -> Self {
+        self.p.mass = m;
+        self.rebuild()
+    }
+    /// `Inertia` about the CoG: the principal moments `[Ixx, Iyy, Izz]`.
+    pub fn inertia(self, diagonal: [f64; 3]) -> Self {
+        self.inertia_tensor([diagonal[0], diagonal[1], diagonal[2], 0.0, 0.0, 0.0])
+    }
+    /// `Inertia` about the CoG: `[Ixx, Iyy, Izz, Ixy, Ixz, Iyz]`.
+    pub fn inertia_tensor(mut self, i: [f64; 6]) -> Self {
+        self.p.inertia = i;
+        self.rebuild()
+    }
+    /// `CoG`, body frame.
+    pub fn cog(mut self, c: [f64; 3]) -> Self {
+        self.p.cog = c;
+        self.rebuild()
+    }
+    /// `Volume` (m³) at `CoB`, and the prism `Height` (see the module documentation).
+    pub fn buoyancy(mut self, volume: f64, cob: [f64; 3], height: Option<f64>) -> Self {
+        (self.p.volume, self.p.cob, self.p.height) = (volume, cob, height);
+        self
+    }
+    /// `AddedMass`, 6 diagonal values, body frame.
+    pub fn added_mass(mut self, a: [f64; 6]) -> Self {
+        self.p.added_mass = a;
+        self.rebuild()
+    }
+    /// `LinearDamping` and `QuadraticDamping`, 6 values each.
+    pub fn damping(mut self, linear: [f64; 6], quadratic: [f64; 6]) -> Self {
+        (self.p.linear_damping, self.p.quadratic_damping) = (linear, quadratic);
+        self
+    }
+    /// `AttachmentPoints`, body frame.
+    pub fn attachment_points(mut self, points: Vec<[f64; 3]>) -> Self {
+        self.p.points = points;
+        self.rebuild()
+    }
+    /// `QuatCorrection` λ, 1/s.
+    pub fn quat_correction(mut self, lambda: f64) -> Self {
+        self.p.quat_correction = lambda;
+        self
+    }
+    /// The water density and gravity of `env`.
+    pub fn environment(mut self, env: &Environment) -> Self {
+        (self.p.water_density, self.p.gravity) = (env.water_density, env.gravity);
+        self
+    }
+
+    /// The CoG inertia tensor.
+    fn inertia_cog(&self) -> Matrix3<f64> {
+        let [xx, yy, zz, xy, xz, yz] = self.p.inertia;
+        Matrix3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz)
+    }
+
+    /// The signature and the constant mass matrices from the parameters.
+    fn rebuild(mut self) -> Self {
+        let p = &self.p;
+        let m = p.mass;
+        let c = Vector3::from(p.cog);
+        let s = c.cross_matrix();
+        let i_o = self.inertia_cog() - m * s * s;
+        let mut mrb = Matrix6::<f64>::zeros();
+        mrb.fixed_view_mut::<3, 3>(0, 0).copy_from(&(Matrix3::identity() * m));
+        mrb.fixed_view_mut::<3, 3>(0, 3).copy_from(&(-m * s));
+        mrb.fixed_view_mut::<3, 3>(3, 0).copy_from(&(m * s));
+        mrb.fixed_view_mut::<3, 3>(3, 3).copy_from(&i_o);
+        for k in 0..6 {
+            mrb[(k, k)] += p.added_mass[k];
+        }
+        let inv = mrb.try_inverse().unwrap_or_else(Matrix6::identity);
+        self.inv_mass = std::array::from_fn(|i| std::array::from_fn(|j| inv[(i, j)]));
+        self.inertia_origin = std::array::from_fn(|i| std::array::from_fn(|j| i_o[(i, j)]));
+        let mut inputs = vec![PortSpec::new("Force", 3), PortSpec::new("Moment", 3)];
+        let mut outputs: Vec<PortSpec> = [("Pos", 3), ("Quat", 4), ("LinVel", 3), ("AngVel", 3)]
+            .iter()
+            .map(|&(n, w)| PortSpec::new(n, w))
+            .collect();
+        for k in 0..p.points.len() {
+            inputs.push(PortSpec::new(format!("PointForce{k}"), 3));
+        }
+        for k in 0..p.points.len() {
+            outputs.push(PortSpec::new(format!("PointPos{k}"), 3));
+            outputs.push(PortSpec::new(format!("PointVel{k}"), 3));
+        }
+        self.sig.states = [("Pos", 3), ("Quat", 4), ("LinVel", 3), ("AngVel", 3)]
+            .iter()
+            .map(|&(n, w)| PortSpec::new(n, w))
+            .collect();
+        (self.sig.inputs, self.sig.outputs) = (inputs, outputs);
+        self
+    }
+
+    /// From a `<Lib SimObject="Body/RigidBody">` element.
+    pub fn from_config(cfg: &ObjectConfig, env: &Environment) -> Result<Self, Vec<InputError>> {
+        let mut r = ParamReader::new(cfg);
+        let mut b = RigidBody::new(&cfg.name).environment(env).mass(r.f64_required("Mass"));
+        if let Some(i) = list_param(&mut r, "Inertia", &[3, 6]) {
+            b = if i.len() == 3 { b.inertia([i[0], i[1], i[2]]) } else { b.inertia_tensor(to6(&i)) };
+        } else if !cfg.params.iter().any(|a| a.name == "Inertia") {
+            r.error(cfg.span, "missing required parameter 'Inertia' (Ixx,Iyy,Izz or Ixx,Iyy,Izz,Ixy,Ixz,Iyz)");
+        }
+        let cog = to3(&r.vec_or("CoG", &[0.0; 3]));
+        let volume = r.f64_or("Volume", 0.0);
+        let cob = to3(&r.vec_or("CoB", &[0.0; 3]));
+        let height = r.f64_opt("Height");
+        let added = to6(&r.vec_or("AddedMass", &[0.0; 6]));
+        let lin = to6(&r.vec_or("LinearDamping", &[0.0; 6]));
+        let quad = to6(&r.vec_or("QuadraticDamping", &[0.0; 6]));
+        let points = match r.text("AttachmentPoints") {
+            None => Vec::new(),
+            Some(a) => match parse_points(&a.value) {
+                Ok(p) => p,
+                Err(msg) => {
+                    r.error(a.value_span, format!("parameter 'AttachmentPoints': {msg}"));
+                    r.mark_unreadable("AttachmentPoints");
+                    Vec::new()
+                }
+            },
+        };
+        let lambda = r.f64_or("QuatCorrection", 1.0);
+        b = b
+            .cog(cog)
+            .buoyancy(volume, cob, height)
+            .added_mass(added)
+            .damping(lin, quad)
+            .attachment_points(points)
+            .quat_correction(lambda);
+        r.check(&b);
+        r.finish(false)?;
+        Ok(b)
+    }
+
+    /// The number of attachment points.
+    pub fn n_points(&self) -> usize {
+        self.p.points.len()
+    }
+
+    /// The rates of the 13 states at `x` under the given world-frame loads.
+    fn rates<S: Real>(&self, x: &[S; BODY_STATES], force: V3<S>, moment: V3<S>, points: &[V3<S>], out: &mut [S]) {
+        let p = &self.p;
+        let q = [x[QUAT], x[QUAT + 1], x[QUAT + 2], x[QUAT + 3]];
+        let q2 = q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3];
+        let r = rotation(q);
+        let v: V3<S> = [x[LIN], x[LIN + 1], x[LIN + 2]];
+        let w: V3<S> = [x[ANG], x[ANG + 1], x[ANG + 2]];
+        // dPos/dt = R v.
+        let pdot = mul(&r, v);
+        out[POS..POS + 3].copy_from_slice(&pdot);
+        // dq/dt = ½ q ⊗ (0, ω) + λ(1 − |q|²) q.
+        let k = (S::cst(1.0) - q2) * p.quat_correction;
+        let u = [q[1], q[2], q[3]];
+        let uw = v3::cross(u, w);
+        out[QUAT] = -v3::dot(u, w) * 0.5 + k * q[0];
+        for a in 0..3 {
+            out[QUAT + 1 + a] = (q[0] * w[a] + uw[a]) * 0.5 + k * u[a];
+        }
+        // World loads, then into the body frame.
+        let mut f_world = force;
+        let mut m_body = mul_t(&r, moment);
+        for (pt, f) in p.points.iter().zip(points) {
+            f_world = v3::add(f_world, *f);
+            m_body = v3::add(m_body, v3::cross(v3::cst(*pt), mul_t(&r, *f)));
+        }
+        let weight: V3<S> = v3::cst([0.0, 0.0, p.mass * p.gravity]);
+        let weight_b = mul_t(&r, weight);
+        m_body = v3::add(m_body, v3::cross(v3::cst(p.cog), weight_b));
+        f_world = v3::add(f_world, weight);
+        if p.volume > 0.0 {
+            let (lift, arm) = self.lift(x, &r);
+            let lift_w: V3<S> = [S::cst(0.0), S::cst(0.0), -lift];
+            let lift_b = mul_t(&r, lift_w);
+            m_body = v3::add(m_body, v3::cross(arm, lift_b));
+            f_world = v3::add(f_world, lift_w);
+        }
+        let mut tau = [S::cst(0.0); 6];
+        let f_body = mul_t(&r, f_world);
+        let c = v3::cst::<S>(p.cog);
+        let m = p.mass;
+        // τ − C_RB(ν) ν.
+        let wv = v3::cross(w, v);
+        let wwc = v3::cross(w, v3::cross(w, c));
+        let io_w = mul_c(&self.inertia_origin, w);
+        let c_ang = v3::add(v3::scale(v3::cross(c, wv), S::cst(m)), v3::cross(w, io_w));
+        for a in 0..3 {
+            tau[a] = f_body[a] - (wv[a] + wwc[a]) * m;
+            tau[3 + a] = m_body[a] - c_ang[a];
+        }
+        let nu = [v[0], v[1], v[2], w[0], w[1], w[2]];
+        for a in 0..6 {
+            tau[a] -= nu[a] * p.linear_damping[a] + nu[a] * nu[a].abs() * p.quadratic_damping[a];
+        }
+        for i in 0..6 {
+            let mut acc = S::cst(0.0);
+            for (j, t) in tau.iter().enumerate() {
+                acc += *t * self.inv_mass[i][j];
+            }
+            out[LIN + i] = acc;
+        }
+    }
+
+    /// The buoyancy (N, upward) and its point of action relative to the origin, body frame.
+    fn lift<S: Real>(&self, x: &[S; BODY_STATES], r: &[[S; 3]; 3]) -> (S, V3<S>) {
+        let p = &self.p;
+        let full = p.water_density * p.gravity * p.volume;
+        let cob = v3::cst::<S>(p.cob);
+        let Some(h) = p.height else { return (S::cst(full), cob) };
+        let z_b = x[POS + 2] + mul(r, cob)[2];
+        let sub = z_b + h / 2.0;
+        let (sub, shift) = if sub.value() <= 0.0 {
+            (S::cst(0.0), S::cst(h / 2.0))
+        } else if sub.value() >= h {
+            (S::cst(h), S::cst(0.0))
+        } else {
+            (sub, (S::cst(h) - sub) * 0.5)
+        };
+        // The submerged part's centre lies `shift` below b along the world vertical.
+        let arm = v3::add(cob, mul_t(r, [S::cst(0.0), S::cst(0.0), shift]));
+        (sub * (full / h), arm)
+    }
+
+    /// Point k's world position and velocity.
+    fn point<S: Real>(&self, k: usize, x: &[S; BODY_STATES]) -> (V3<S>, V3<S>) {
+        let r = rotation([x[QUAT], x[QUAT + 1], x[QUAT + 2], x[QUAT + 3]]);
+        let pk = v3::cst::<S>(self.p.points[k]);
+        let pos = v3::add([x[POS], x[POS + 1], x[POS + 2]], mul(&r, pk));
+        let v = [x[LIN], x[LIN + 1], x[LIN + 2]];
+        let w = [x[ANG], x[ANG + 1], x[ANG + 2]];
+        (pos, mul(&r, v3::add(v, v3::cross(w, pk))))
+    }
+
+    /// The `Force` and `Moment` inputs.
+    fn loads(&self, e: &Eval<'_>) -> ([f64; 3], [f64; 3]) {
+        (to3(e.u.port(FORCE)), to3(e.u.port(MOMENT)))
+    }
+}
+
+/// R(q/|q|): the rotation matrix of the normalised quaternion, body → world.
+fn rotation<S: Real>(q: [S; 4]) -> [[S; 3]; 3] {
+    let n2 = q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3];
+    let s = S::cst(2.0) / n2;
+    let [w, x, y, z] = q;
+    let one = S::cst(1.0);
+    [
+        [one - (y * y + z * z) * s, (x * y - w * z) * s, (x * z + w * y) * s],
+        [(x * y + w * z) * s, one - (x * x + z * z) * s, (y * z - w * x) * s],
+        [(x * z - w * y) * s, (y * z + w * x) * s, one - (x * x + y * y) * s],
+    ]
+}
+
+fn mul<S: Real>(r: &[[S; 3]; 3], v: V3<S>) -> V3<S> {
+    std::array::from_fn(|i| r[i][0] * v[0] + r[i][1] * v[1] + r[i][2] * v[2])
+}
+fn mul_t<S: Real>(r: &[[S; 3]; 3], v: V3<S>) -> V3<S> {
+    std::array::from_fn(|i| r[0][i] * v[0] + r[1][i] * v[1] + r[2][i] * v[2])
+}
+fn mul_c<S: Real>(m: &[[f64; 3]; 3], v: V3<S>) -> V3<S> {
+    std::array::from_fn(|i| v[0] * m[i][0] + v[1] * m[i][1] + v[2] * m[i][2])
+}
+
+fn to3(v: &[f64]) -> [f64; 3] {
+    [v[0], v[1], v[2]]
+}
+fn to6(v: &[f64]) -> [f64; 6] {
+    std::array::from_fn(|k| v[k])
+}
+
+/// A comma list whose length is one of `lens` (`None` when absent or wrong, with an error).
+fn list_param(r: &mut ParamReader<'_>, name: &'static str, lens: &[usize]) -> Option<Vec<f64>> {
+    let a = r.text(name)?;
+    let v: Result<Vec<f64>, _> = a.value.split(',').map(|s| s.trim().parse::<f64>()).collect();
+    match v {
+        Ok(v) if lens.contains(&v.len()) && v.iter().all(|x| x.is_finite()) => Some(v),
+        _ => {
+            let counts: Vec<String> = lens.iter().map(|l| l.to_string()).collect();
+            let span = a.value_span;
+            r.error(span, format!("parameter '{name}': '{}' is not a list of {} numbers", a.value, counts.join(" or ")));
+            r.mark_unreadable(name);
+            None
+        }
+    }
+}
+
+/// `x,y,z; x,y,z; …`.
+pub(crate) fn parse_points(text: &str) -> Result<Vec<[f64; 3]>, String> {
+    text.split(';')
+        .filter(|s| !s.trim().is_empty())
+        .map(|s| {
+            let v: Result<Vec<f64>, _> = s.split(',').map(|c| c.trim().parse::<f64>()).collect();
+            match v {
+                Ok(v) if v.len() == 3 && v.iter().all(|c| c.is_finite()) => Ok([v[0], v[1], v[2]]),
+                _ => Err(format!("'{}' is not a point x,y,z", s.trim())),
+            }
+        })
+        .collect()
+}
+
+/// The 13 states of `e.x` as an array.
+fn state(x: &[f64]) -> [f64; BODY_STATES] {
+    std::array::from_fn(|k| x[k])
+}
+
+impl SimObject for RigidBody {
+    fn signature(&self) -> &Signature {
+        &self.sig
+    }
+    fn type_name(&self) -> &'static str {
+        Self::TYPE_NAME
+    }
+
+    fn check(&self) -> Vec<ParamError> {
+        let p = &self.p;
+        let mut e = Vec::new();
+        ParamError::positive(&mut e, "Mass", p.mass);
+        if self.inertia_cog().cholesky().is_none() {
+            e.push(ParamError::new("Inertia", format!("the inertia tensor {:?} is not positive definite", p.inertia)));
+        }
+        ParamError::non_negative(&mut e, "Volume", p.volume);
+        if let Some(h) = p.height {
+            ParamError::positive(&mut e, "Height", h);
+        }
+        for (name, v) in [("AddedMass", p.added_mass), ("LinearDamping", p.linear_damping)] {
+            if v.iter().any(|c| *c < 0.0) {
+                e.push(ParamError::new(name, format!("parameter '{name}' must be ≥ 0, got {v:?}")));
+            }
+        }
+        if p.quadratic_damping.iter().any(|c| *c < 0.0) {
+            e.push(ParamError::new("QuadraticDamping", "parameter 'QuadraticDamping' must be ≥ 0"));
+        }
+        ParamError::non_negative(&mut e, "QuatCorrection", p.quat_correction);
+        if p.points.len() > MAX_POINTS {
+            e.push(ParamError::new(
+                "AttachmentPoints",
+                format!("at most {MAX_POINTS} attachment points, got {}", p.points.len()),
+            ));
+        }
+        e
+    }
+
+    fn default_initial_state(&self, group: usize, x0: &mut [f64]) -> bool {
+        x0.fill(0.0);
+        match group {
+            0 => false,
+            1 => {
+                x0[0] = 1.0;
+                true
+            }
+            _ => true,
+        }
+    }
+
+    fn ode(&self, e: &Eval<'_>, dxdt: &mut [f64]) {
+        let (f, m) = self.loads(e);
+        let n = self.p.points.len();
+        // At most a few points: a fixed-size buffer keeps the step free of allocation.
+        let mut buf = [[0.0; 3]; MAX_POINTS];
+        for (k, b) in buf.iter_mut().enumerate().take(n) {
+            *b = to3(e.u.port(FIRST_POINT_FORCE + k));
+        }
+        self.rates(&state(e.x), f, m, &buf[..n], dxdt);
+    }
+
+    fn output(&self, port: usize, e: &Eval<'_>, y: &mut [f64]) {
+        match port {
+            0 => y.copy_from_slice(&e.x[POS..POS + 3]),
+            1 => y.copy_from_slice(&e.x[QUAT..QUAT + 4]),
+            2 => y.copy_from_slice(&e.x[LIN..LIN + 3]),
+            3 => y.copy_from_slice(&e.x[ANG..ANG + 3]),
+            _ => {
+                let k = (port - STATE_OUTPUTS) / 2;
+                let (pos, vel) = self.point(k, &state(e.x));
+                y.copy_from_slice(if (port - STATE_OUTPUTS) % 2 == 0 { &pos } else { &vel });
+            }
+        }
+    }
+
+    fn analytical(&self) -> Analytical {
+        Analytical::ALL
+    }
+
+    fn jac_x_pattern(&self) -> Option<CsrPattern> {
+        let mut entries = Vec::new();
+        let depends_on_depth = self.p.volume > 0.0 && self.p.height.is_some();
+        for i in 0..3 {
+            entries.extend((QUAT..ANG).map(|j| (POS + i, j)));
+        }
+        for i in QUAT..LIN {
+            entries.extend((QUAT..LIN).chain(ANG..BODY_STATES).map(|j| (i, j)));
+        }
+        for i in LIN..BODY_STATES {
+            if depends_on_depth {
+                entries.push((i, POS + 2));
+            }
+            entries.extend((QUAT..BODY_STATES).map(|j| (i, j)));
+        }
+        Some(CsrPattern::from_entries(BODY_STATES, BODY_STATES, entries))
+    }
+    fn jac_x(&self, e: &Eval<'_>, values: &mut [f64]) {
+        let x: [Dual<BODY_STATES>; BODY_STATES] = Dual::vars(e.x, 0);
+        let (f, m) = self.loads(e);
+        let n = self.p.points.len();
+        let mut buf = [[Dual::cst(0.0); 3]; MAX_POINTS];
+        for (k, b) in buf.iter_mut().enumerate().take(n) {
+            *b = v3::cst(to3(e.u.port(FIRST_POINT_FORCE + k)));
+        }
+        let mut out = [Dual::cst(0.0); BODY_STATES];
+        self.rates(&x, v3::cst(f), v3::cst(m), &buf[..n], &mut out);
+        let pattern = self.jac_x_pattern().expect("pattern");
+        for ((i, j), v) in pattern.entries().zip(values.iter_mut()) {
+            *v = out[i].d[j];
+        }
+    }
+
+    /// Every input drives the accelerations (rows LinVel, AngVel).
+    fn jac_u_pattern(&self, _: usize) -> Option<CsrPattern> {
+        Some(CsrPattern::from_entries(BODY_STATES, 3, (LIN..BODY_STATES).flat_map(|i| (0..3).map(move |j| (i, j)))))
+    }
+    fn jac_u(&self, input: usize, e: &Eval<'_>, values: &mut [f64]) {
+        let x = state(e.x).map(Dual::<3>::cst);
+        let n = self.p.points.len();
+        let port = |k: usize| -> V3<Dual<3>> {
+            if k == input {
+                Dual::vars(e.u.port(k), 0)
+            } else {
+                v3::cst(to3(e.u.port(k)))
+            }
+        };
+        let mut buf = [[Dual::cst(0.0); 3]; MAX_POINTS];
+        for (k, b) in buf.iter_mut().enumerate().take(n) {
+            *b = port(FIRST_POINT_FORCE + k);
+        }
+        let mut out = [Dual::cst(0.0); BODY_STATES];
+        self.rates(&x, port(FORCE), port(MOMENT), &buf[..n], &mut out);
+        for (k, v) in values.iter_mut().enumerate() {
+            *v = out[LIN + k / 3].d[k % 3];
+        }
+    }
+
+    fn out_jac_x_pattern(&self, output: usize) -> Option<CsrPattern> {
+        let (w, entries): (usize, Vec<(usize, usize)>) = match output {
+            0 => (3, (0..3).map(|a| (a, POS + a)).collect()),
+            1 => (4, (0..4).map(|a| (a, QUAT + a)).collect()),
+            2 => (3, (0..3).map(|a| (a, LIN + a)).collect()),
+            3 => (3, (0..3).map(|a| (a, ANG + a)).collect()),
+            // Point position: Pos and Quat; point velocity: Quat and both velocities.
+            _ if (output - STATE_OUTPUTS) % 2 == 0 => {
+                (3, (0..3).flat_map(|a| std::iter::once((a, POS + a)).chain((QUAT..LIN).map(move |j| (a, j)))).collect())
+            }
+            _ => (3, (0..3).flat_map(|a| (QUAT..BODY_STATES).map(move |j| (a, j))).collect()),
+        };
+        Some(CsrPattern::from_entries(w, BODY_STATES, entries))
+    }
+    fn out_jac_x(&self, output: usize, e: &Eval<'_>, values: &mut [f64]) {
+        if output < STATE_OUTPUTS {
+            values.fill(1.0);
+            return;
+        }
+        let x: [Dual<BODY_STATES>; BODY_STATES] = Dual::vars(e.x, 0);
+        let k = (output - STATE_OUTPUTS) / 2;
+        let (pos, vel) = self.point(k, &x);
+        let y = if (output - STATE_OUTPUTS) % 2 == 0 { pos } else { vel };
+        let pattern = self.out_jac_x_pattern(output).expect("pattern");
+        for ((i, j), v) in pattern.entries().zip(values.iter_mut()) {
+            *v = y[i].d[j];
+        }
+    }
+
+    /// No output feeds through from an input.
+    fn out_jac_u_pattern(&self, output: usize, input: usize) -> Option<CsrPattern> {
+        Some(CsrPattern::empty(self.sig.outputs[output].width, self.sig.inputs[input].width))
+    }
+}
+
+/// The most attachment points one body may have.
+pub const MAX_POINTS: usize = 32;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::objects::testing::{check_derivatives, object_config, TestRng};
+    use crate::objects::Inputs;
+
+    fn body(params: &[(&str, &str)]) -> RigidBody {
+        RigidBody::from_config(&object_config(RigidBody::TYPE_NAME, "B", params), &Environment::default()).unwrap()
+    }
+
+    fn full_body() -> RigidBody {
+        body(&[
+            ("Mass", "1200"),
+            ("Inertia", "900, 1100, 700, 30, -20, 15"),
+            ("CoG", "0.1, -0.2, 0.3"),
+            ("Volume", "2.5"),
+            ("CoB", "0, 0.1, -0.4"),
+            ("Height", "2"),
+            ("AddedMass", "300, 300, 500, 50, 50, 20"),
+            ("LinearDamping", "10, 20, 30, 40, 50, 60"),
+            ("QuadraticDamping", "1, 2, 3, 4, 5, 6"),
+            ("AttachmentPoints", "1, 0, 0.5; -0.5, 0.8, 0.2"),
+            ("QuatCorrection", "2"),
+        ])
+    }
+
+    fn random_state(rng: &mut TestRng) -> Vec<f64> {
+        let mut x = rng.vec(BODY_STATES, -1.0, 1.0);
+        // Half submerged on average, a quaternion of norm near 1.
+        x[POS + 2] = rng.uniform(-0.8, 0.8);
+        let n = (x[QUAT..LIN].iter().map(|v| v * v).sum::<f64>()).sqrt();
+        for q in &mut x[QUAT..LIN] {
+            *q *= rng.uniform(0.95, 1.05) / n;
+        }
+        x
+    }
+
+    #[test]
+    fn derivatives_match_differences_with_exact_patterns() {
+        let b = full_body();
+        let mut rng = TestRng::new(11);
+        for _ in 0..5 {
+            let x = random_state(&mut rng);
+            let u = rng.vec(3 * (2 + b.n_points()), -500.0, 500.0);
+            check_derivatives(&b, 0.0, &x, &u).assert_exact(1e-6);
+        }
+    }
+
+    #[test]
+    fn at_rest_in_equilibrium_the_rates_vanish() {
+        // Neutrally buoyant, CoB above CoG, upright: no force, no moment.
+        let env = Environment::default();
+        let m = env.water_density * 2.0;
+        let b = RigidBody::new("B").mass(m).inertia([1.0, 2.0, 3.0]).buoyancy(2.0, [0.0, 0.0, -0.5], None);
+        let x = [0.0, 0.0, 10.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+        let u = [0.0; 6];
+        let mut dx = [1.0; BODY_STATES];
+        b.ode(&Eval { t: 0.0, x: &x, u: Inputs::new(&u, &[0, 3, 6]) }, &mut dx);
+        assert!(dx.iter().all(|v| v.abs() < 1e-12), "{dx:?}");
+    }
+
+    #[test]
+    fn point_outputs_follow_the_rotation() {
+        let b = RigidBody::new("B").attachment_points(vec![[1.0, 0.0, 0.0]]);
+        // 90° about z: body x → world y; ω = (0, 0, 2): the point moves along −x at 2 m/s.
+        let h = std::f64::consts::FRAC_1_SQRT_2;
+        let x = [1.0, 2.0, 3.0, h, 0.0, 0.0, h, 0.5, 0.0, 0.0, 0.0, 0.0, 2.0];
+        let u = [0.0; 9];
+        let e = Eval { t: 0.0, x: &x, u: Inputs::new(&u, &[0, 3, 6, 9]) };
+        let (mut pos, mut vel) = ([0.0; 3], [0.0; 3]);
+        b.output(4, &e, &mut pos);
+        b.output(5, &e, &mut vel);
+        for (got, want) in pos.iter().zip([1.0, 3.0, 3.0]) {
+            assert!((got - want).abs() < 1e-15, "{pos:?}");
+        }
+        for (got, want) in vel.iter().zip([-2.0, 0.5, 0.0]) {
+            assert!((got - want).abs() < 1e-15, "{vel:?}");
+        }
+    }
+
+    #[test]
+    fn bad_parameters_are_reported() {
+        let errs = |p: &[(&str, &str)]| {
+            RigidBody::from_config(&object_config(RigidBody::TYPE_NAME, "B", p), &Environment::default()).unwrap_err()
+        };
+        let msg = |p: &[(&str, &str)]| errs(p).iter().map(|e| e.message.clone()).collect::<Vec<_>>().join("\n");
+        assert!(msg(&[("Mass", "-1"), ("Inertia", "1,1,1")]).contains("'Mass' must be > 0"));
+        assert!(msg(&[("Mass", "1"), ("Inertia", "1,1")]).contains("'1,1' is not a list of 3 or 6 numbers"));
+        assert!(msg(&[("Mass", "1"), ("Inertia", "1,1,1,5,0,0")]).contains("not positive definite"));
+        assert!(msg(&[("Mass", "1")]).contains("missing required parameter 'Inertia'"));
+        assert!(msg(&[("Mass", "1"), ("Inertia", "1,1,1"), ("AttachmentPoints", "1,2")]).contains("'1,2' is not a point"));
+        assert!(msg(&[("Mass", "1"), ("Inertia", "1,1,1"), ("Volum", "1")]).contains("did you mean 'Volume'?"));
+    }
+}
