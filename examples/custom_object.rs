@@ -13,6 +13,7 @@
 
 use fhsim::config::{InputError, ObjectConfig};
 use fhsim::linalg::CsrPattern;
+use fhsim::objects::environment::{Environment, STANDARD_GRAVITY};
 use fhsim::objects::params::ParamReader;
 use fhsim::prelude::*;
 
@@ -39,7 +40,7 @@ impl Pendulum {
             length: 1.0,
             mass: 1.0,
             damping: 0.0,
-            gravity: 9.81,
+            gravity: STANDARD_GRAVITY,
         }
     }
     /// `Length`, m.
@@ -59,13 +60,14 @@ impl Pendulum {
     }
 
     /// The XML names of the parameters: the one place the input file meets the type.
-    pub fn from_config(cfg: &ObjectConfig) -> Result<Self, Vec<InputError>> {
+    pub fn from_config(cfg: &ObjectConfig, env: &Environment) -> Result<Self, Vec<InputError>> {
         let mut r = ParamReader::new(cfg);
         let p = Pendulum::new(&cfg.name)
             .length(r.f64_required("Length"))
             .mass(r.f64_or("Mass", 1.0))
             .damping(r.f64_or("Damping", 0.0));
-        let p = Pendulum { gravity: r.f64_or("Gravity", 9.81), ..p };
+        // Gravity is the model's, from its `Environment` (standard gravity without one).
+        let p = Pendulum { gravity: env.gravity, ..p };
         r.check(&p);
         r.finish(false)?;
         Ok(p)
@@ -151,7 +153,7 @@ const XML: &str = r#"<Contents>
 
 /// θ(t) of the linearised pendulum θ'' + c θ' + (g/L) θ = 0, θ(0) = θ0, θ'(0) = 0.
 fn small_angle(t: f64) -> f64 {
-    let w0 = (9.81 / LENGTH).sqrt();
+    let w0 = (STANDARD_GRAVITY / LENGTH).sqrt();
     let wd = (w0 * w0 - DAMPING * DAMPING / 4.0).sqrt();
     THETA0 * (-DAMPING * t / 2.0).exp() * ((wd * t).cos() + DAMPING / (2.0 * wd) * (wd * t).sin())
 }
@@ -181,7 +183,7 @@ fn run(mut sim: Simulation) -> Result<Recorder, fhsim::Error> {
 pub fn main() -> Result<(), fhsim::Error> {
     // From XML: the registry maps LibName/SimObject to the constructor.
     let mut registry = Registry::builtin();
-    registry.register("pendulums", "Pendulum", |cfg| Ok(Box::new(Pendulum::from_config(cfg)?)));
+    registry.register("pendulums", "Pendulum", |cfg, env| Ok(Box::new(Pendulum::from_config(cfg, env)?)));
     let from_xml = run(Simulation::from_xml_str_with(XML, &registry)?)?;
 
     // From code: the same pendulum through the builder.

@@ -23,7 +23,7 @@
 //! sim.run(&mut rec)?;
 //! // ... settles where the spring carries the weight: z = 1 + m g / k.
 //! let z = rec.column("M.Pos[2]").unwrap();
-//! assert!((z.last().unwrap() - (1.0 + 10.0 * 9.81 / 400.0)).abs() < 1e-3);
+//! assert!((z.last().unwrap() - (1.0 + 10.0 * 9.80665 / 400.0)).abs() < 1e-3);
 //! assert_eq!(sim.stats().steps, 1000);
 //! # Ok::<(), fhsim::Error>(())
 //! ```

@@ -7,7 +7,7 @@ use approx::assert_abs_diff_eq;
 
 #[test]
 fn hanging_chain_reaches_static_equilibrium() {
-    let (n, m, g, k, rest) = (10usize, 1.0, 9.81, 100.0, 1.0);
+    let (n, m, g, k, rest) = (10usize, 1.0, fhsim::objects::environment::STANDARD_GRAVITY, 100.0, 1.0);
     let text = common::fixture("hanging_chain.xml");
     let (_sim, out) = common::run_recorded(&text, vec![300.0]);
     let (t, x) = out.last().unwrap();

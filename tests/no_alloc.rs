@@ -12,6 +12,8 @@ use fhsim::linalg::{
     CsrPattern, Jacobian, LinearSolver, SparseLuSolver, SparseOrdering, SparseParams, SystemStructure,
 };
 use fhsim::objects::cable::Cable;
+use fhsim::objects::environment::Environment;
+use fhsim::objects::rigid_body::RigidBody;
 use fhsim::objects::mass::Mass;
 use fhsim::objects::net_panel::NetPanel;
 use fhsim::objects::spring::Spring;
@@ -78,7 +80,8 @@ fn assert_no_allocation(obj: &dyn SimObject) {
 
 #[test]
 fn evaluation_calls_do_not_allocate() {
-    let mass = Mass::from_config(&object_config("Body/Mass", "M", &[("Mass", "2")])).unwrap();
+    let env = Environment::default().depth(30.0).current([0.5, 0.0, 0.0]);
+    let mass = Mass::from_config(&object_config("Body/Mass", "M", &[("Mass", "2")]), &env).unwrap();
     let spring = Spring::from_config(&object_config(
         "Spring",
         "S",
@@ -88,22 +91,41 @@ fn evaluation_calls_do_not_allocate() {
     let cable = Cable::from_config(&object_config(
         "Cable",
         "C",
-        &[("Nodes", "20"), ("Stiffness", "100"), ("Damping", "1"), ("Length", "21"), ("NodeMass", "1")],
-    ))
+        &[
+            ("Segments", "21"),
+            ("Length", "21"),
+            ("Diameter", "0.1"),
+            ("MassPerLength", "1"),
+            ("EA", "1e4"),
+            ("BA", "1"),
+            ("Cdn", "1.2"),
+            ("Cdt", "0.4"),
+            ("Can", "1"),
+            ("FrictionCoefficient", "0.5"),
+            ("InitialA", "0,0,30"),
+            ("InitialB", "18,0,5"),
+        ],
+    ), &env)
     .unwrap();
     let ring = Cable::from_config(&object_config(
         "Cable",
         "R",
-        &[("Nodes", "20"), ("Closed", "true"), ("Stiffness", "100"), ("SegmentLength", "1"), ("NodeMass", "1")],
-    ))
+        &[("Segments", "20"), ("Closed", "true"), ("Length", "20"), ("Diameter", "0.1"), ("MassPerLength", "1"), ("EA", "1e4")],
+    ), &env)
+    .unwrap();
+    let body = RigidBody::from_config(&object_config(
+        "Body/RigidBody",
+        "B",
+        &[("Mass", "10"), ("Inertia", "1,2,3"), ("Volume", "0.02"), ("Height", "0.5"), ("AttachmentPoints", "1,0,0; 0,1,0")],
+    ), &env)
     .unwrap();
     let net = NetPanel::from_config(&object_config(
         "NetPanel",
         "N",
         &[("Rows", "6"), ("Cols", "7"), ("Stiffness", "100"), ("Damping", "1"), ("Spacing", "1"), ("NodeMass", "1")],
-    ))
+    ), &env)
     .unwrap();
-    for obj in [&mass as &dyn SimObject, &spring, &cable, &ring, &net] {
+    for obj in [&mass as &dyn SimObject, &spring, &cable, &ring, &body, &net] {
         assert_no_allocation(obj);
     }
 }

@@ -46,25 +46,22 @@
 use std::f64::consts::PI;
 
 use super::ad::v3::{self, V3};
-use super::ad::{Dual, Real};
+use super::ad::Dual;
 use super::catenary::Catenary;
+use super::line_network::{end_states, LineNetwork, LineProps, Locals, NodeRef, Segment, MAX_DEGREE, NODE};
 use super::environment::Environment;
 use super::params::ParamReader;
 use super::{Analytical, Eval, ParamError, PortSpec, Signature, SimObject};
 use crate::config::{InputError, ObjectConfig};
 use crate::linalg::CsrPattern;
 
-/// States per node.
-const NODE: usize = 6;
 /// The most segments one cable may have (6·10⁵ states).
 pub const MAX_SEGMENTS: usize = 100_000;
-/// Input ports of an open cable.
-const POSITION_A: usize = 0;
-const POSITION_B: usize = 1;
+/// Input ports of an open cable: PositionA, PositionB, VelocityA, VelocityB; end 0 is A.
 const VELOCITY_A: usize = 2;
-const VELOCITY_B: usize = 3;
-/// MoorDyn v2's default `FricDamp` (N·s/m): the slope of seabed friction at low speed.
-const FRICTION_DAMPING: f64 = 200.0;
+const END_POSITIONS: [usize; 2] = [0, 1];
+const END_VELOCITIES: [usize; 2] = [2, 3];
+use super::line_network::FRICTION_DAMPING;
 
 /// How internal damping is given.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -98,23 +95,6 @@ struct CableParams {
     env: Environment,
 }
 
-/// The constants of the node law, derived from the parameters.
-#[derive(Clone, Copy, Debug, Default)]
-struct NodeLaw {
-    l: f64,
-    ea_l: f64,
-    ba_l: f64,
-    weight: f64,
-    drag_n: f64,
-    drag_t: f64,
-    mass: f64,
-    added_n: f64,
-    added_t: f64,
-    seabed: Option<(f64, f64, f64)>,
-    friction: f64,
-    friction_damping: f64,
-}
-
 /// A hydrodynamic lumped-mass line (see the module documentation).
 ///
 /// ```
@@ -126,7 +106,8 @@ struct NodeLaw {
 pub struct Cable {
     sig: Signature,
     p: CableParams,
-    law: NodeLaw,
+    props: LineProps,
+    network: LineNetwork,
     n_nodes: usize,
 }
 
@@ -158,7 +139,10 @@ impl Cable {
             env: Environment::default(),
         };
         let sig = Signature { name: name.into(), ..Signature::default() };
-        Cable { sig, p, law: NodeLaw::default(), n_nodes: 0 }.rebuild()
+        let env = Environment::default();
+        let props = LineProps::line(1.0, 0.1, 1.0, 1.0, 0.0);
+        let network = LineNetwork::new(0, 0, &[], &[props], &[], &env);
+        Cable { sig, p, props, network, n_nodes: 0 }.rebuild()
     }
 
     /// `Closed`: a ring (≥ 3 segments, no ports).
@@ -235,28 +219,34 @@ impl Cable {
         let n = if p.segments > MAX_SEGMENTS { min } else { p.segments.max(min) };
         self.n_nodes = if p.closed { n } else { n - 1 };
         let l = p.length / n as f64;
-        let env = &p.env;
-        let rho = env.water_density;
-        let area = PI * p.diameter * p.diameter / 4.0;
         let ba = match p.damping {
             Damping::Absolute(ba) => ba,
             // MoorDyn v2 `Line::setup`: a negative BA is a damping ratio, BA = −BA·l·√(EA·w).
             Damping::Ratio(zeta) => zeta * l * (p.ea * p.mass_per_length).sqrt(),
         };
-        self.law = NodeLaw {
-            l,
-            ea_l: p.ea / l,
-            ba_l: ba / l,
-            weight: (p.mass_per_length - rho * area) * env.gravity * l,
-            drag_n: 0.5 * rho * p.cdn * p.diameter * l,
-            drag_t: 0.5 * rho * p.cdt * PI * p.diameter * l,
-            mass: p.mass_per_length * l,
-            added_n: rho * area * l * p.can,
-            added_t: rho * area * l * p.cat,
-            seabed: env.depth.map(|d| (d, env.seabed_stiffness * p.diameter * l, env.seabed_damping * p.diameter * l)),
+        let props = LineProps {
+            cdn: p.cdn,
+            cdt: p.cdt,
+            can: p.can,
+            cat: p.cat,
             friction: p.friction,
             friction_damping: p.friction_damping,
+            ..LineProps::line(l, p.diameter, p.mass_per_length, p.ea, ba)
         };
+        let m = self.n_nodes;
+        let segments: Vec<Segment> = if p.closed {
+            (0..m).map(|i| Segment { a: NodeRef::Free(i), b: NodeRef::Free((i + 1) % m), props: 0 }).collect()
+        } else {
+            let node = |k: usize| match k {
+                0 => NodeRef::End(0),
+                k if k == m + 1 => NodeRef::End(1),
+                k => NodeRef::Free(k - 1),
+            };
+            (0..=m).map(|k| Segment { a: node(k), b: node(k + 1), props: 0 }).collect()
+        };
+        let n_ends = if p.closed { 0 } else { 2 };
+        self.network = LineNetwork::new(m, n_ends, &segments, &[props], &[], &p.env);
+        self.props = props;
         self.sig.states = vec![PortSpec::new("Nodes", NODE * self.n_nodes)];
         (self.sig.inputs, self.sig.outputs) = if p.closed {
             (Vec::new(), Vec::new())
@@ -324,11 +314,12 @@ impl Cable {
     }
     /// The unstretched length of one segment, m.
     pub fn segment_length(&self) -> f64 {
-        self.law.l
+        self.props.l
     }
     /// The submerged weight per metre, N/m.
     pub fn submerged_weight(&self) -> f64 {
-        self.law.weight / self.law.l
+        let env = &self.p.env;
+        (self.props.mass_per_length - env.water_density * self.props.volume_per_length) * env.gravity
     }
 
     /// The catenary the initial shape follows, if one exists: (catenary, horizontal unit
@@ -346,144 +337,6 @@ impl Cable {
         let c = Catenary::solve(span, lo[2] - hi[2], self.p.length, w, self.p.ea, on_seabed).ok()?;
         Some((c, [dx[0] / span, dx[1] / span], a_is_anchor))
     }
-
-    /// The segment force on node `a` from node `b` of segment a→b: tension plus damping.
-    #[inline]
-    fn segment<S: Real>(&self, ra: V3<S>, va: V3<S>, rb: V3<S>, vb: V3<S>) -> V3<S> {
-        let law = &self.law;
-        let d = v3::sub(rb, ra);
-        let len = v3::norm(d);
-        if len.value() == 0.0 {
-            return [S::cst(0.0); 3];
-        }
-        let e = v3::scale(d, S::cst(1.0) / len);
-        let stretch_rate = v3::dot(e, v3::sub(vb, va));
-        let tension = if len.value() > law.l { (len - law.l) * law.ea_l } else { S::cst(0.0) };
-        // The damping acts on slack segments too, as in MoorDyn v2 (`Line::getStateDeriv`).
-        v3::scale(e, tension + stretch_rate * law.ba_l)
-    }
-
-    /// The acceleration of a free node at (r, v) between neighbours (rm, vm) and (rp, vp).
-    #[inline]
-    fn node<S: Real>(&self, rm: V3<S>, vm: V3<S>, r: V3<S>, v: V3<S>, rp: V3<S>, vp: V3<S>) -> V3<S> {
-        let law = &self.law;
-        let mut f = v3::sub(self.segment(r, v, rp, vp), self.segment(rm, vm, r, v));
-        f[2] += S::cst(law.weight);
-        let t = v3::sub(rp, rm);
-        let tn = v3::norm(t);
-        let q = if tn.value() > 0.0 { v3::scale(t, S::cst(1.0) / tn) } else { [S::cst(0.0); 3] };
-        if law.drag_n != 0.0 || law.drag_t != 0.0 {
-            let (u0, dudz) = self.p.env.current_at(r[2].value());
-            // The current as a function of the node's depth (linear in z on its segment).
-            let dz = r[2] - r[2].value();
-            let current: V3<S> = std::array::from_fn(|a| dz * dudz[a] + u0[a]);
-            let u = v3::sub(current, v);
-            let ut = v3::scale(q, v3::dot(u, q));
-            let un = v3::sub(u, ut);
-            f = v3::add(f, v3::scale(un, v3::norm(un) * law.drag_n));
-            f = v3::add(f, v3::scale(ut, v3::norm(ut) * law.drag_t));
-        }
-        if let Some((depth, k, c)) = law.seabed {
-            let pen = r[2] - depth;
-            if pen.value() > 0.0 {
-                let normal = pen * k + v[2] * c;
-                f[2] -= normal;
-                if law.friction > 0.0 {
-                    let fr = friction(law.friction, law.friction_damping, normal, [v[0], v[1]]);
-                    f[0] += fr[0];
-                    f[1] += fr[1];
-                }
-            }
-        }
-        // M = a I + b q qᵀ; M⁻¹ f = (f − b/(a + b) q (q·f))/a.
-        let a = law.mass + law.added_n;
-        let b = law.added_t - law.added_n;
-        let qf = v3::dot(q, f);
-        let corr = v3::scale(q, qf * (b / (a + b)));
-        v3::scale(v3::sub(f, corr), S::cst(1.0 / a))
-    }
-
-    /// The state range of free node `i`.
-    fn at(x: &[f64], i: usize) -> (V3<f64>, V3<f64>) {
-        let k = NODE * i;
-        (to3(&x[k..k + 3]), to3(&x[k + 3..k + 6]))
-    }
-
-    /// Node `i`'s neighbours: (rm, vm, rp, vp), from the inputs at the ends of an open line.
-    fn neighbours(&self, e: &Eval<'_>, i: usize) -> (V3<f64>, V3<f64>, V3<f64>, V3<f64>) {
-        let n = self.n_nodes;
-        let (rm, vm) = if i > 0 {
-            Self::at(e.x, i - 1)
-        } else if self.p.closed {
-            Self::at(e.x, n - 1)
-        } else {
-            (to3(e.u.port(POSITION_A)), to3(e.u.port(VELOCITY_A)))
-        };
-        let (rp, vp) = if i + 1 < n {
-            Self::at(e.x, i + 1)
-        } else if self.p.closed {
-            Self::at(e.x, 0)
-        } else {
-            (to3(e.u.port(POSITION_B)), to3(e.u.port(VELOCITY_B)))
-        };
-        (rm, vm, rp, vp)
-    }
-
-    /// Node `i`'s acceleration with derivatives by its neighbours' and its own 18 states
-    /// (seeds 0..6: previous node, 6..12: node i, 12..18: next node; r before v).
-    fn node_dual(&self, e: &Eval<'_>, i: usize) -> V3<Dual<18>> {
-        let (r, v) = Self::at(e.x, i);
-        let (rm, vm, rp, vp) = self.neighbours(e, i);
-        self.node(
-            Dual::vars(&rm, 0),
-            Dual::vars(&vm, 3),
-            Dual::vars(&r, 6),
-            Dual::vars(&v, 9),
-            Dual::vars(&rp, 12),
-            Dual::vars(&vp, 15),
-        )
-    }
-
-    /// Whether a node's acceleration depends on its neighbours' velocities (internal damping)
-    /// and on its own velocity (damping, drag or the seabed).
-    fn velocity_coupling(&self) -> (bool, bool) {
-        let l = &self.law;
-        let own = l.ba_l != 0.0 || l.drag_n != 0.0 || l.drag_t != 0.0 || l.seabed.is_some();
-        (l.ba_l != 0.0, own)
-    }
-
-    /// The free nodes whose rows read node-column block `col` of node `i` (-1: previous,
-    /// 0: own, 1: next): None at an open end (that neighbour is an input).
-    fn neighbour_index(&self, i: usize, side: isize) -> Option<usize> {
-        let n = self.n_nodes as isize;
-        let j = i as isize + side;
-        if (0..n).contains(&j) {
-            Some(j as usize)
-        } else if self.p.closed {
-            Some(j.rem_euclid(n) as usize)
-        } else {
-            None
-        }
-    }
-
-    /// The column seeds of node `i`'s dependence on node-state block (side, kind) and
-    /// whether it is structurally present.
-    fn columns(&self, side: isize) -> [(usize, bool); 2] {
-        let (neighbour_v, own_v) = self.velocity_coupling();
-        let base = (6 * (side + 1)) as usize;
-        let v = if side == 0 { own_v } else { neighbour_v };
-        [(base, true), (base + 3, v)]
-    }
-
-    /// ∂(force on end A or B)/∂(its 12 seeds): the end point first, then the end node.
-    fn end_force_dual(&self, end: usize, e: &Eval<'_>) -> V3<Dual<12>> {
-        let (p_port, v_port, node) = if end == 0 { (POSITION_A, VELOCITY_A, 0) } else { (POSITION_B, VELOCITY_B, self.n_nodes - 1) };
-        let (r, v) = Self::at(e.x, node);
-        let rp = Dual::vars(e.u.port(p_port), 0);
-        let vp = Dual::vars(e.u.port(v_port), 3);
-        // The segment's force on the end point (the line pulls the point towards the node).
-        self.segment(rp, vp, Dual::vars(&r, 6), Dual::vars(&v, 9))
-    }
 }
 
 impl Cable {
@@ -491,9 +344,12 @@ impl Cable {
     /// with zero acceleration) between fixed ends `a` and `b`, from the catenary in `x`: the
     /// discrete line's own equilibrium (the lumped masses, the seabed springs), as MoorDyn's
     /// initial-condition solver finds it, so that a run starts without a transient. The
-    /// system is block-tridiagonal in 3×3 blocks, solved by block elimination; a step that
-    /// does not reduce the residual is halved, and the iteration stops (keeping the best
-    /// shape) when a block is singular, as with slack segments.
+    /// system is block-tridiagonal in 3×3 blocks, solved by block elimination. Near the
+    /// touchdown point a chord of the catenary is shorter than its arc and a segment starts
+    /// slack, which leaves the Jacobian singular; the diagonal is therefore shifted by μ I
+    /// (pseudo-transient continuation, as an implicit step of dynamic relaxation would),
+    /// μ divided by 10 after each step that reduces the residual and multiplied by 100 after
+    /// one that does not. The iteration keeps the best shape found.
     fn relax(&self, x: &mut [f64], a: [f64; 3], b: [f64; 3]) {
         use nalgebra::{Matrix3, Vector3};
         let n = self.n_nodes;
@@ -510,15 +366,22 @@ impl Cable {
         let residual = |x: &[f64], i: usize| -> V3<Dual<9>> {
             let i = i as isize;
             let c = v3::cst::<Dual<9>>(zero);
-            self.node(Dual::vars(&pos(x, i - 1), 0), c, Dual::vars(&pos(x, i), 3), c, Dual::vars(&pos(x, i + 1), 6), c)
+            // The network's order of neighbours: A side first, then B side.
+            let mut l: Locals<Dual<9>> = [(c, c); MAX_DEGREE + 1];
+            l[0] = (Dual::vars(&pos(x, i), 3), c);
+            l[1] = (Dual::vars(&pos(x, i - 1), 0), c);
+            l[2] = (Dual::vars(&pos(x, i + 1), 6), c);
+            self.network.accel(i as usize, &l[..3])
         };
-        let norm = |x: &[f64]| (0..n).map(|i| v3::norm(residual(x, i).map(|d| d.v))).fold(0.0, f64::max);
+        let norm = |x: &[f64]| (0..n).map(|i| v3::norm(residual(x, i).map(|d| d.v))).fold(0.0, |m: f64, r| if r.is_nan() { f64::INFINITY } else { m.max(r) });
         let block = |r: &V3<Dual<9>>, seed: usize| Matrix3::from_fn(|i, j| r[i].d[seed + j]);
         let mut current = norm(x);
         let tol = 1e-9 * self.p.env.gravity.abs().max(1.0);
+        // The shift starts at 10⁻³ of the axial stiffness per node mass.
+        let mut shift = 1e-3 * self.props.ea / self.props.l / (self.props.mass_per_length * self.props.l);
         let mut rhs = vec![Vector3::zeros(); n];
         let mut upper = vec![Matrix3::zeros(); n];
-        for _ in 0..50 {
+        for _ in 0..100 {
             if current < tol {
                 break;
             }
@@ -531,6 +394,7 @@ impl Cable {
                     d -= l * upper[i - 1];
                     f -= l * rhs[i - 1];
                 }
+                d -= Matrix3::identity() * shift;
                 let Some(inv) = d.try_inverse() else { return };
                 (upper[i], rhs[i]) = (inv * u, inv * f);
             }
@@ -538,38 +402,21 @@ impl Cable {
                 rhs[i] = rhs[i] - upper[i] * rhs[i + 1];
             }
             let start = x.to_vec();
-            let mut step = 1.0;
-            loop {
-                for i in 0..n {
-                    for k in 0..3 {
-                        x[NODE * i + k] = start[NODE * i + k] + step * rhs[i][k];
-                    }
+            for i in 0..n {
+                for k in 0..3 {
+                    x[NODE * i + k] = start[NODE * i + k] + rhs[i][k];
                 }
-                let next = norm(x);
-                if next.is_finite() && next < current {
-                    current = next;
-                    break;
-                }
-                step *= 0.5;
-                if step < 1e-4 {
-                    x.copy_from_slice(&start);
-                    return;
-                }
+            }
+            let next = norm(x);
+            if next.is_finite() && next < current {
+                current = next;
+                shift /= 10.0;
+            } else {
+                x.copy_from_slice(&start);
+                shift *= 100.0;
             }
         }
     }
-}
-
-/// Seabed friction against the horizontal velocity `v`: `−μ c_f v` up to the Coulomb limit
-/// `μ |N|`, then `−μ |N| v/|v|` (MoorDyn v2, `Line::getStateDeriv`, `FricDamp` = c_f).
-fn friction<S: Real>(mu: f64, damping: f64, normal: S, v: [S; 2]) -> [S; 2] {
-    let speed = (v[0] * v[0] + v[1] * v[1]).sqrt();
-    let limit = normal.abs() * mu;
-    if speed.value() * mu * damping <= limit.value() {
-        return [v[0] * (-mu * damping), v[1] * (-mu * damping)];
-    }
-    let scale = limit / speed;
-    [-v[0] * scale, -v[1] * scale]
 }
 
 fn to3(v: &[f64]) -> [f64; 3] {
@@ -620,7 +467,7 @@ impl SimObject for Cable {
         let n = self.n_nodes;
         let segments = self.n_segments();
         if self.p.closed {
-            let radius = self.p.radius.unwrap_or(self.law.l / (2.0 * crate::math::sin(PI / n as f64)));
+            let radius = self.p.radius.unwrap_or(self.props.l / (2.0 * crate::math::sin(PI / n as f64)));
             let c = self.p.center;
             for (i, node) in x0.chunks_exact_mut(NODE).enumerate() {
                 let theta = 2.0 * PI * i as f64 / n as f64;
@@ -637,7 +484,7 @@ impl SimObject for Cable {
             let anchor = if a_is_anchor { a } else { b };
             for (i, node) in x0.chunks_exact_mut(NODE).enumerate() {
                 // Arc length from the anchor of free node i (counted from A).
-                let from_a = (i + 1) as f64 * self.law.l;
+                let from_a = (i + 1) as f64 * self.props.l;
                 let s = if a_is_anchor { from_a } else { self.p.length - from_a };
                 let (h, up) = cat.position(s);
                 node[0] = anchor[0] + dir[0] * h;
@@ -659,21 +506,11 @@ impl SimObject for Cable {
     }
 
     fn ode(&self, e: &Eval<'_>, dxdt: &mut [f64]) {
-        for i in 0..self.n_nodes {
-            let (r, v) = Self::at(e.x, i);
-            let (rm, vm, rp, vp) = self.neighbours(e, i);
-            let acc = self.node(rm, vm, r, v, rp, vp);
-            let k = NODE * i;
-            dxdt[k..k + 3].copy_from_slice(&v);
-            dxdt[k + 3..k + 6].copy_from_slice(&acc);
-        }
+        self.network.rates(e.x, &end_states(e, &END_POSITIONS, &END_VELOCITIES), dxdt);
     }
 
     fn output(&self, port: usize, e: &Eval<'_>, y: &mut [f64]) {
-        let f = self.end_force_dual(port, e);
-        for a in 0..3 {
-            y[a] = f[a].v;
-        }
+        self.network.end_force(port, e.x, &end_states(e, &END_POSITIONS, &END_VELOCITIES), y);
     }
 
     fn output_feedthrough(&self, _: usize) -> bool {
@@ -685,126 +522,35 @@ impl SimObject for Cable {
     }
 
     fn jac_x_pattern(&self) -> Option<CsrPattern> {
-        let mut entries = Vec::new();
-        for i in 0..self.n_nodes {
-            let row = NODE * i;
-            entries.extend((0..3).map(|a| (row + a, row + 3 + a)));
-            for side in [-1, 0, 1] {
-                let Some(j) = self.neighbour_index(i, side) else { continue };
-                for (seed, present) in self.columns(side) {
-                    if present {
-                        let col = NODE * j + (seed % 6);
-                        entries.extend((0..3).flat_map(|a| (0..3).map(move |b| (row + 3 + a, col + b))));
-                    }
-                }
-            }
-        }
-        Some(CsrPattern::from_entries(NODE * self.n_nodes, NODE * self.n_nodes, entries))
+        Some(self.network.pattern().clone())
     }
     fn jac_x(&self, e: &Eval<'_>, values: &mut [f64]) {
-        // Walk the rows in CSR order: node i's identity rows, then its acceleration rows with
-        // columns sorted by node index (a ring's wrap-around neighbour sorts first or last).
-        let mut k = 0;
-        for i in 0..self.n_nodes {
-            values[k..k + 3].fill(1.0);
-            k += 3;
-            let acc = self.node_dual(e, i);
-            let mut cols = [(usize::MAX, 0usize); 6];
-            let mut m = 0;
-            for side in [-1, 0, 1] {
-                if let Some(j) = self.neighbour_index(i, side) {
-                    for (seed, present) in self.columns(side) {
-                        if present {
-                            cols[m] = (NODE * j + seed % 6, seed);
-                            m += 1;
-                        }
-                    }
-                }
-            }
-            let cols = &mut cols[..m];
-            cols.sort_unstable();
-            for a in 0..3 {
-                for &(_, seed) in cols.iter() {
-                    for b in 0..3 {
-                        values[k] = acc[a].d[seed + b];
-                        k += 1;
-                    }
-                }
-            }
-        }
+        self.network.jac_x(e.x, &end_states(e, &END_POSITIONS, &END_VELOCITIES), values);
     }
 
-    /// Node 0 reads PositionA/VelocityA, the last node PositionB/VelocityB.
+    /// Inputs PositionA, PositionB, VelocityA, VelocityB: end `input % 2`.
     fn jac_u_pattern(&self, input: usize) -> Option<CsrPattern> {
-        let n = NODE * self.n_nodes;
-        let (node, velocity) = self.input_node(input);
-        let present = !velocity || self.velocity_coupling().0;
-        let entries = present.then(|| (0..3).flat_map(move |a| (0..3).map(move |b| (NODE * node + 3 + a, b))));
-        Some(CsrPattern::from_entries(n, 3, entries.into_iter().flatten()))
+        Some(self.network.jac_end_pattern(input % 2, input >= VELOCITY_A))
     }
     fn jac_u(&self, input: usize, e: &Eval<'_>, values: &mut [f64]) {
-        let (node, velocity) = self.input_node(input);
-        let acc = self.node_dual(e, node);
-        let side_seed = if input == POSITION_A || input == VELOCITY_A { 0 } else { 12 };
-        let seed = side_seed + if velocity { 3 } else { 0 };
-        if values.is_empty() {
-            return;
-        }
-        for a in 0..3 {
-            for b in 0..3 {
-                values[3 * a + b] = acc[a].d[seed + b];
-            }
-        }
+        let ends = end_states(e, &END_POSITIONS, &END_VELOCITIES);
+        self.network.jac_end(input % 2, input >= VELOCITY_A, e.x, &ends, values);
     }
 
-    /// Each end force reads its end node's position (and velocity with damping).
     fn out_jac_x_pattern(&self, output: usize) -> Option<CsrPattern> {
-        let node = if output == 0 { 0 } else { self.n_nodes - 1 };
-        let damped = self.velocity_coupling().0;
-        let cols: Vec<usize> = (0..if damped { 6 } else { 3 }).map(|c| NODE * node + c).collect();
-        Some(CsrPattern::from_entries(3, NODE * self.n_nodes, (0..3).flat_map(|a| cols.iter().map(move |&c| (a, c)))))
+        Some(self.network.end_force_x_pattern(output))
     }
     fn out_jac_x(&self, output: usize, e: &Eval<'_>, values: &mut [f64]) {
-        let f = self.end_force_dual(output, e);
-        let width = if self.velocity_coupling().0 { 6 } else { 3 };
-        for a in 0..3 {
-            for c in 0..width {
-                values[a * width + c] = f[a].d[6 + c];
-            }
-        }
+        self.network.end_force_jac_x(output, e.x, &end_states(e, &END_POSITIONS, &END_VELOCITIES), values);
     }
 
     fn out_jac_u_pattern(&self, output: usize, input: usize) -> Option<CsrPattern> {
-        let own = matches!((output, input), (0, POSITION_A) | (0, VELOCITY_A) | (1, POSITION_B) | (1, VELOCITY_B));
-        let velocity = input == VELOCITY_A || input == VELOCITY_B;
-        if own && (!velocity || self.velocity_coupling().0) {
-            Some(CsrPattern::from_entries(3, 3, (0..3).flat_map(|a| (0..3).map(move |b| (a, b)))))
-        } else {
-            Some(CsrPattern::empty(3, 3))
-        }
+        Some(self.network.end_force_u_pattern(output, input % 2, input >= VELOCITY_A))
     }
     fn out_jac_u(&self, output: usize, input: usize, e: &Eval<'_>, values: &mut [f64]) {
-        if values.is_empty() {
-            return;
-        }
-        let f = self.end_force_dual(output, e);
-        let seed = if input == VELOCITY_A || input == VELOCITY_B { 3 } else { 0 };
-        for a in 0..3 {
-            for b in 0..3 {
-                values[3 * a + b] = f[a].d[seed + b];
-            }
-        }
-    }
-}
-
-impl Cable {
-    /// The free node an input acts on and whether it is a velocity.
-    fn input_node(&self, input: usize) -> (usize, bool) {
-        match input {
-            POSITION_A => (0, false),
-            VELOCITY_A => (0, true),
-            POSITION_B => (self.n_nodes - 1, false),
-            _ => (self.n_nodes - 1, true),
+        if output == input % 2 {
+            let ends = end_states(e, &END_POSITIONS, &END_VELOCITIES);
+            self.network.end_force_jac_u(output, input >= VELOCITY_A, e.x, &ends, values);
         }
     }
 }
@@ -865,11 +611,20 @@ mod tests {
 
     #[test]
     fn a_slack_segment_carries_nothing() {
-        let c = Cable::new("C", 2).length(2.0).ea(1e3);
-        let f = c.segment([0.0; 3], [0.0; 3], [0.5, 0.0, 0.0], [0.0; 3]);
-        assert_eq!(f, [0.0; 3]);
-        let f = c.segment([0.0; 3], [0.0; 3], [1.5, 0.0, 0.0], [0.0; 3]);
-        assert!((f[0] - 1e3 * 0.5).abs() < 1e-9, "{f:?}");
+        // Two segments of 1 m without damping, the ends 1.2 m apart and the node between
+        // them: with the node at 0.5 m the first segment is slack and pulls nothing.
+        let c = Cable::new("C", 2).length(2.0).ea(1e3).mass_per_length(2.0).environment(&Environment::default().gravity(0.0));
+        let x = [0.5, 0.0, 0.0, 0.0, 0.0, 0.0];
+        let u = [0.0, 0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+        let e = Eval { t: 0.0, x: &x, u: crate::objects::Inputs::new(&u, &[0, 3, 6, 9, 12]) };
+        let mut dx = [0.0; 6];
+        c.ode(&e, &mut dx);
+        // Only the second segment (1.5 m, stretched 0.5 m) acts: 500 N on a node of 2 kg
+        // (half of each segment's mass).
+        assert!((dx[3] - 500.0 / 2.0).abs() < 1e-9, "{dx:?}");
+        let mut fa = [0.0; 3];
+        c.output(0, &e, &mut fa);
+        assert_eq!(fa, [0.0; 3]);
     }
 
     #[test]
@@ -892,5 +647,44 @@ mod tests {
         let mut p = LINE.to_vec();
         p.push(("Stiffness", "3"));
         assert!(errs(&p).contains("unknown parameter 'Stiffness'"));
+    }
+}
+
+#[cfg(test)]
+mod initial_shape_tests {
+    use super::*;
+    use crate::objects::Inputs;
+
+    /// The mooring line of `fixtures/marine/mooring_line_1000.xml` with `segments` segments.
+    fn mooring_line(segments: usize) -> Cable {
+        let env = Environment::default().depth(50.0);
+        Cable::new("L", segments)
+            .environment(&env)
+            .length(200.0)
+            .diameter(0.1)
+            .mass_per_length(150.0)
+            .ea(5e8)
+            .damping_ratio(0.8)
+            .drag(2.0, 0.4)
+            .added_mass(1.0, 0.0)
+            .initial_ends([-180.0, 0.0, 50.0], [0.0, 0.0, 1.0])
+    }
+
+    /// The largest node acceleration of the default initial state, m/s².
+    fn largest_acceleration(c: &Cable) -> f64 {
+        let mut x = vec![0.0; c.n_states()];
+        c.default_initial_state(0, &mut x);
+        let u = [-180.0, 0.0, 50.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+        let mut dx = vec![0.0; x.len()];
+        c.ode(&Eval { t: 0.0, x: &x, u: Inputs::new(&u, &[0, 3, 6, 9, 12]) }, &mut dx);
+        dx.chunks(NODE).map(|d| v3::norm([d[3], d[4], d[5]])).fold(0.0, f64::max)
+    }
+
+    #[test]
+    fn the_initial_shape_is_the_discrete_line_at_rest() {
+        for segments in [10, 100, 1000] {
+            let a = largest_acceleration(&mooring_line(segments));
+            assert!(a < 1e-4, "{segments} segments: |dv/dt| up to {a} m/s² at the start");
+        }
     }
 }

@@ -10,9 +10,11 @@
 
 pub mod ad;
 pub mod cable;
+pub mod cable_network;
 pub mod catenary;
 pub mod environment;
 pub mod equations;
+mod line_network;
 mod link;
 mod lumped;
 pub mod mass;

@@ -95,6 +95,10 @@ pub struct RigidBody {
     inv_mass: [[f64; 6]; 6],
     /// I_o = I_c − m S(c)², row-major.
     inertia_origin: [[f64; 3]; 3],
+    /// The (row, column) entries of ∂f/∂x and of each ∂y/∂x, in CSR order, kept so that the
+    /// Jacobian evaluations do not build their patterns.
+    jac_x_entries: Vec<(usize, usize)>,
+    out_x_entries: Vec<Vec<(usize, usize)>>,
 }
 
 impl RigidBody {
@@ -121,7 +125,15 @@ impl RigidBody {
             gravity: env.gravity,
         };
         let sig = Signature { name: name.into(), ..Signature::default() };
-        RigidBody { sig, p, inv_mass: [[0.0; 6]; 6], inertia_origin: [[0.0; 3]; 3] }.rebuild()
+        RigidBody {
+            sig,
+            p,
+            inv_mass: [[0.0; 6]; 6],
+            inertia_origin: [[0.0; 3]; 3],
+            jac_x_entries: Vec::new(),
+            out_x_entries: Vec::new(),
+        }
+        .rebuild()
     }
 
     /// `Mass`, kg.
@@ -146,7 +158,7 @@ impl RigidBody {
     /// `Volume` (m³) at `CoB`, and the prism `Height` (see the module documentation).
     pub fn buoyancy(mut self, volume: f64, cob: [f64; 3], height: Option<f64>) -> Self {
         (self.p.volume, self.p.cob, self.p.height) = (volume, cob, height);
-        self
+        self.rebuild()
     }
     /// `AddedMass`, 6 diagonal values, body frame.
     pub fn added_mass(mut self, a: [f64; 6]) -> Self {
@@ -215,6 +227,8 @@ impl RigidBody {
             .map(|&(n, w)| PortSpec::new(n, w))
             .collect();
         (self.sig.inputs, self.sig.outputs) = (inputs, outputs);
+        self.jac_x_entries = self.jac_x_structure();
+        self.out_x_entries = (0..self.sig.outputs.len()).map(|o| self.out_x_structure(o).1).collect();
         self
     }
 
@@ -256,6 +270,43 @@ impl RigidBody {
         r.check(&b);
         r.finish(false)?;
         Ok(b)
+    }
+
+    /// The entries of ∂f/∂x, in CSR order.
+    fn jac_x_structure(&self) -> Vec<(usize, usize)> {
+        let mut entries = Vec::new();
+        let depends_on_depth = self.p.volume > 0.0 && self.p.height.is_some();
+        for i in 0..3 {
+            entries.extend((QUAT..ANG).map(|j| (POS + i, j)));
+        }
+        for i in QUAT..LIN {
+            entries.extend((QUAT..LIN).chain(ANG..BODY_STATES).map(|j| (i, j)));
+        }
+        for i in LIN..BODY_STATES {
+            if depends_on_depth {
+                entries.push((i, POS + 2));
+            }
+            entries.extend((QUAT..BODY_STATES).map(|j| (i, j)));
+        }
+        entries.sort_unstable();
+        entries
+    }
+
+    /// The width and entries of ∂(output)/∂x, in CSR order.
+    fn out_x_structure(&self, output: usize) -> (usize, Vec<(usize, usize)>) {
+        let (w, mut entries): (usize, Vec<(usize, usize)>) = match output {
+            0 => (3, (0..3).map(|a| (a, POS + a)).collect()),
+            1 => (4, (0..4).map(|a| (a, QUAT + a)).collect()),
+            2 => (3, (0..3).map(|a| (a, LIN + a)).collect()),
+            3 => (3, (0..3).map(|a| (a, ANG + a)).collect()),
+            // Point position: Pos and Quat; point velocity: Quat and both velocities.
+            _ if (output - STATE_OUTPUTS) % 2 == 0 => {
+                (3, (0..3).flat_map(|a| std::iter::once((a, POS + a)).chain((QUAT..LIN).map(move |j| (a, j)))).collect())
+            }
+            _ => (3, (0..3).flat_map(|a| (QUAT..BODY_STATES).map(move |j| (a, j))).collect()),
+        };
+        entries.sort_unstable();
+        (w, entries)
     }
 
     /// The number of attachment points.
@@ -506,21 +557,7 @@ impl SimObject for RigidBody {
     }
 
     fn jac_x_pattern(&self) -> Option<CsrPattern> {
-        let mut entries = Vec::new();
-        let depends_on_depth = self.p.volume > 0.0 && self.p.height.is_some();
-        for i in 0..3 {
-            entries.extend((QUAT..ANG).map(|j| (POS + i, j)));
-        }
-        for i in QUAT..LIN {
-            entries.extend((QUAT..LIN).chain(ANG..BODY_STATES).map(|j| (i, j)));
-        }
-        for i in LIN..BODY_STATES {
-            if depends_on_depth {
-                entries.push((i, POS + 2));
-            }
-            entries.extend((QUAT..BODY_STATES).map(|j| (i, j)));
-        }
-        Some(CsrPattern::from_entries(BODY_STATES, BODY_STATES, entries))
+        Some(CsrPattern::from_entries(BODY_STATES, BODY_STATES, self.jac_x_entries.iter().copied()))
     }
     fn jac_x(&self, e: &Eval<'_>, values: &mut [f64]) {
         let x: [Dual<BODY_STATES>; BODY_STATES] = Dual::vars(e.x, 0);
@@ -532,11 +569,11 @@ impl SimObject for RigidBody {
         }
         let mut out = [Dual::cst(0.0); BODY_STATES];
         self.rates(&x, v3::cst(f), v3::cst(m), &buf[..n], &mut out);
-        let pattern = self.jac_x_pattern().expect("pattern");
-        for ((i, j), v) in pattern.entries().zip(values.iter_mut()) {
+        for (&(i, j), v) in self.jac_x_entries.iter().zip(values.iter_mut()) {
             *v = out[i].d[j];
         }
     }
+
 
     /// Every input drives the accelerations (rows LinVel, AngVel).
     fn jac_u_pattern(&self, _: usize) -> Option<CsrPattern> {
@@ -564,17 +601,7 @@ impl SimObject for RigidBody {
     }
 
     fn out_jac_x_pattern(&self, output: usize) -> Option<CsrPattern> {
-        let (w, entries): (usize, Vec<(usize, usize)>) = match output {
-            0 => (3, (0..3).map(|a| (a, POS + a)).collect()),
-            1 => (4, (0..4).map(|a| (a, QUAT + a)).collect()),
-            2 => (3, (0..3).map(|a| (a, LIN + a)).collect()),
-            3 => (3, (0..3).map(|a| (a, ANG + a)).collect()),
-            // Point position: Pos and Quat; point velocity: Quat and both velocities.
-            _ if (output - STATE_OUTPUTS) % 2 == 0 => {
-                (3, (0..3).flat_map(|a| std::iter::once((a, POS + a)).chain((QUAT..LIN).map(move |j| (a, j)))).collect())
-            }
-            _ => (3, (0..3).flat_map(|a| (QUAT..BODY_STATES).map(move |j| (a, j))).collect()),
-        };
+        let (w, entries) = self.out_x_structure(output);
         Some(CsrPattern::from_entries(w, BODY_STATES, entries))
     }
     fn out_jac_x(&self, output: usize, e: &Eval<'_>, values: &mut [f64]) {
@@ -586,8 +613,7 @@ impl SimObject for RigidBody {
         let k = (output - STATE_OUTPUTS) / 2;
         let (pos, vel) = self.point(k, &x);
         let y = if (output - STATE_OUTPUTS) % 2 == 0 { pos } else { vel };
-        let pattern = self.out_jac_x_pattern(output).expect("pattern");
-        for ((i, j), v) in pattern.entries().zip(values.iter_mut()) {
+        for (&(i, j), v) in self.out_x_entries[output].iter().zip(values.iter_mut()) {
             *v = y[i].d[j];
         }
     }

@@ -21,7 +21,7 @@
 //! sim.run(&mut Recorder::new())?;
 //! // At rest the spring carries the weight: z = 1 + m g / k.
 //! let z = sim.state_by_name("M1.Pos[2]").unwrap();
-//! assert!((z - (1.0 + 10.0 * 9.81 / 1000.0)).abs() < 1e-6);
+//! assert!((z - (1.0 + 10.0 * 9.80665 / 1000.0)).abs() < 1e-6);
 //! # Ok::<(), fhsim::Error>(())
 //! ```
 

@@ -3,7 +3,7 @@
     <Lib LibName="base" SimObject="Body/Mass" Name="M1" Mass="1"/>
     <Lib LibName="base" SimObject="Body/Mass" Name="M2" Mass="1"/>
     <Lib LibName="base" SimObject="Spring" Name="S" Stiffness="10" Damping="0.1" RestLength="1"/>
-    <Lib LibName="base" SimObject="Cable" Name="C" Nodes="0" Stiffness="1" SegmentLength="1" NodeMass="1"/>
+    <Lib LibName="base" SimObject="Cable" Name="C" Segments="3" Length="10" Diameter="0" MassPerLength="1" EA="1e5"/>
   </OBJECTS>
   <INTERCONNECTIONS>
     <Connection S.PosA="M1.Pos" S.PosB="M2.Pos" S.VelA="M1.Vel" S.VelB="M2.Vel"/>

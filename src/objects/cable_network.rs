@@ -1,0 +1,371 @@
+//! `CableNetwork`: mooring lines joined at junction nodes (bridles, T and psi junctions) as
+//! one SimObject, so that the near-tridiagonal structure of the joined lines is one object's.
+//!
+//! ```xml
+//! <Lib LibName="base" SimObject="CableNetwork" Name="Bridle" Diameter="0.1" MassPerLength="150"
+//!      EA="5e8" DampingRatio="0.8" Cdn="2.0" Cdt="0.4" Can="1.0">
+//!   <End Name="Anchor" Initial="-150,0,50"/>           <!-- inputs PositionAnchor, VelocityAnchor -->
+//!   <End Name="Fair1" Initial="0,-5,1"/>               <!-- output ForceFair1 -->
+//!   <End Name="Fair2" Initial="0,5,1"/>
+//!   <Junction Name="J" Initial="-30,0,20" Mass="500" Volume="0.1"/>
+//!   <Line From="Anchor" To="J" Segments="60" Length="130"/>
+//!   <Line From="J" To="Fair1" Segments="15" Length="32"/>
+//!   <Line From="J" To="Fair2" Segments="15" Length="32" Diameter="0.08" MassPerLength="100"/>
+//! </Lib>
+//! ```
+//!
+//! Every line is the `Cable`'s hydrodynamic lumped-mass line (the node law of
+//! `objects/line_network.rs`, MoorDyn's); the `<Lib>`'s line parameters (`Diameter`,
+//! `MassPerLength`, `EA`, `BA` or `DampingRatio`, `Cdn`, `Cdt`, `Can`, `Cat`,
+//! `FrictionCoefficient`, `FrictionDamping`) are each line's defaults, which a `<Line>` may
+//! override. A junction is a free node with its own `Mass` (kg, default 0) and `Volume` (m³,
+//! default 0) plus half of every segment that meets it; at most 5 lines meet at a junction.
+//! Ends are points given by inputs — `Position<End>` for every end in order, then
+//! `Velocity<End>` — and each has the output `Force<End>`, the force the network exerts on it.
+//!
+//! States: one group `Nodes`, 6 per free node: the interior nodes of each line in `<Line>`
+//! order (from `From` to `To`), then the junctions. The initial shape: straight lines between
+//! the `Initial` points of their ends.
+
+use std::collections::HashMap;
+
+use super::environment::Environment;
+use super::line_network::{end_states, LineNetwork, LineProps, NodeRef, Segment, MAX_DEGREE, NODE};
+use super::params::ParamReader;
+use super::{Analytical, Eval, ParamError, PortSpec, Signature, SimObject};
+use crate::config::{Element, InputError, ObjectConfig};
+use crate::linalg::CsrPattern;
+
+/// The most segments of one network (6·10⁵ states).
+pub const MAX_SEGMENTS: usize = 100_000;
+
+/// One `<Line>` as resolved.
+#[derive(Clone, Debug)]
+struct LineSpec {
+    from: NodeRef,
+    to: NodeRef,
+    segments: usize,
+    length: f64,
+    props: LineProps,
+}
+
+/// Lines joined at junctions (see the module documentation).
+#[derive(Clone, Debug)]
+pub struct CableNetwork {
+    sig: Signature,
+    network: LineNetwork,
+    initial: Vec<[f64; 3]>,
+    positions: Vec<usize>,
+    velocities: Vec<usize>,
+    errors: Vec<ParamError>,
+}
+
+/// How a line's internal damping was given.
+#[derive(Clone, Copy, Debug, Default)]
+struct DampingGiven {
+    ba: Option<f64>,
+    ratio: Option<f64>,
+}
+
+/// The line parameters of the `<Lib>` (`base` None) or of one `<Line>` (defaults `base`).
+fn line_props(r: &mut ParamReader<'_>, base: Option<&LineProps>) -> (LineProps, DampingGiven) {
+    let nan = LineProps { diameter: f64::NAN, mass_per_length: f64::NAN, ea: f64::NAN, ..LineProps::line(1.0, 0.0, 0.0, 0.0, 0.0) };
+    let d = base.copied().unwrap_or(nan);
+    let mut get = |name: &'static str, default: f64| r.f64_opt(name).unwrap_or(default);
+    let p = LineProps {
+        cdn: get("Cdn", d.cdn),
+        cdt: get("Cdt", d.cdt),
+        can: get("Can", d.can),
+        cat: get("Cat", d.cat),
+        friction: get("FrictionCoefficient", d.friction),
+        friction_damping: get("FrictionDamping", d.friction_damping),
+        ..LineProps::line(1.0, get("Diameter", d.diameter), get("MassPerLength", d.mass_per_length), get("EA", d.ea), 0.0)
+    };
+    let damping = DampingGiven { ba: r.f64_opt("BA"), ratio: r.f64_opt("DampingRatio") };
+    (p, damping)
+}
+
+/// A `<Lib>`-like view of a child element, so that its attributes are read (and their
+/// errors located) as the object's parameters are.
+fn child_config(cfg: &ObjectConfig, el: &Element) -> ObjectConfig {
+    ObjectConfig { params: el.attrs.clone(), span: el.span, children: Vec::new(), ..cfg.clone() }
+}
+
+impl CableNetwork {
+    /// The `SimObject` name in the input file.
+    pub const TYPE_NAME: &'static str = "CableNetwork";
+
+    /// From a `<Lib SimObject="CableNetwork">` element and its children.
+    pub fn from_config(cfg: &ObjectConfig, env: &Environment) -> Result<Self, Vec<InputError>> {
+        // The children are this object's to read: the reader sees the attributes alone.
+        let top = ObjectConfig { children: Vec::new(), ..cfg.clone() };
+        let mut r = ParamReader::new(&top);
+        let (base, base_damping) = line_props(&mut r, None);
+        let mut errors: Vec<InputError> = match r.finish(false) {
+            Ok(()) => Vec::new(),
+            Err(e) => e,
+        };
+        let mut names: HashMap<String, NodeRef> = HashMap::new();
+        let (mut ends, mut junctions) = (Vec::new(), Vec::new());
+        let mut end_initial = Vec::new();
+        let mut junction_initial = Vec::new();
+        let mut lines = Vec::new();
+        let tag = |msg: String| format!("object '{}' ({}): {msg}", cfg.name, Self::TYPE_NAME);
+    
+        for el in &cfg.children {
+            let c = child_config(cfg, el);
+            let mut r = ParamReader::new(&c);
+            match el.name.as_str() {
+                "End" | "Junction" => {
+                    let name = r.text("Name").map(|a| (a.value.trim().to_string(), a.value_span));
+                    let initial = r.vec_or("Initial", &[f64::NAN; 3]);
+                    let (mass, volume) = if el.name == "Junction" { (r.f64_or("Mass", 0.0), r.f64_or("Volume", 0.0)) } else { (0.0, 0.0) };
+                    if let Err(mut e) = r.finish(false) {
+                        errors.append(&mut e);
+                    }
+                    let Some((name, span)) = name else {
+                        errors.push(InputError::new(el.span, tag(format!("<{}> needs a Name", el.name))));
+                        continue;
+                    };
+                    if initial[0].is_nan() {
+                        errors.push(InputError::new(el.span, tag(format!("<{} Name=\"{name}\"> needs Initial=\"x,y,z\"", el.name))));
+                    }
+                    if mass < 0.0 || volume < 0.0 {
+                        errors.push(InputError::new(el.span, tag(format!("junction '{name}': Mass and Volume must be ≥ 0"))));
+                    }
+                    let node = if el.name == "End" { NodeRef::End(ends.len()) } else { NodeRef::Free(junctions.len()) };
+                    if names.insert(name.clone(), node).is_some() {
+                        errors.push(InputError::new(span, tag(format!("the name '{name}' is used twice"))));
+                    }
+                    let p = [initial[0], initial[1], initial[2]];
+                    if el.name == "End" {
+                        ends.push(name);
+                        end_initial.push(p);
+                    } else {
+                        junctions.push((name, mass, volume));
+                        junction_initial.push(p);
+                    }
+                }
+                "Line" => lines.push(el),
+                other => errors.push(InputError::new(el.span, tag(format!("unexpected child element <{other}>; valid: End, Junction, Line")))),
+            }
+        }
+        let mut specs = Vec::new();
+        for el in lines {
+            let c = child_config(cfg, el);
+            let mut r = ParamReader::new(&c);
+            let end = |r: &mut ParamReader<'_>, key: &'static str| -> Option<NodeRef> {
+                let a = r.text(key)?;
+                let v = a.value.trim();
+                match names.get(v) {
+                    Some(n) => Some(*n),
+                    None => {
+                        let mut valid: Vec<&str> = names.keys().map(|s| s.as_str()).collect();
+                        valid.sort_unstable();
+                        let span = a.value_span;
+                        r.error(span, format!("'{v}' is no End or Junction{}", crate::config::diag::did_you_mean(v, &valid)));
+                        None
+                    }
+                }
+            };
+            let from = end(&mut r, "From");
+            let to = end(&mut r, "To");
+            let segments = r.usize_required("Segments", 1);
+            let length = r.f64_required("Length");
+            let (mut props, damping) = line_props(&mut r, Some(&base));
+            props.l = length / segments.max(1) as f64;
+            // The line's own BA or DampingRatio, else the network's; a ratio ζ gives
+            // BA = ζ l √(EA w) (MoorDyn v2's negative BA).
+            let from_ratio = |z: f64| z * props.l * (props.ea * props.mass_per_length).sqrt();
+            let line_ba = damping.ba.or(damping.ratio.map(from_ratio));
+            props.ba = line_ba.or(base_damping.ba).or(base_damping.ratio.map(from_ratio)).unwrap_or(0.0);
+            if let Err(mut e) = r.finish(false) {
+                errors.append(&mut e);
+            }
+            match (from, to) {
+                (Some(from), Some(to)) if from != to => specs.push(LineSpec { from, to, segments, length, props }),
+                (Some(_), Some(_)) => errors.push(InputError::new(el.span, tag("a line must join two different points".into()))),
+                _ => {
+                    if !el.attrs.iter().any(|a| a.name == "From") || !el.attrs.iter().any(|a| a.name == "To") {
+                        errors.push(InputError::new(el.span, tag("<Line> needs From and To".into())));
+                    }
+                }
+            }
+        }
+        if !errors.is_empty() {
+            return Err(errors);
+        }
+        let net = CableNetwork::build(&cfg.name, &ends, &end_initial, &junctions, &junction_initial, &specs, env);
+        if net.errors.is_empty() {
+            Ok(net)
+        } else {
+            Err(net.errors.iter().map(|e| InputError::new(cfg.span, format!("object '{}' ({}): {}", cfg.name, Self::TYPE_NAME, e.message))).collect())
+        }
+    }
+
+    fn build(
+        name: &str,
+        ends: &[String],
+        end_initial: &[[f64; 3]],
+        junctions: &[(String, f64, f64)],
+        junction_initial: &[[f64; 3]],
+        lines: &[LineSpec],
+        env: &Environment,
+    ) -> Self {
+        let mut errors = Vec::new();
+        for (k, l) in lines.iter().enumerate() {
+            let p = &l.props;
+            let bad = |v: f64| !(v > 0.0 && v.is_finite());
+            if bad(p.diameter) || bad(p.mass_per_length) || bad(p.ea) || bad(l.length) {
+                errors.push(ParamError::new("Diameter", format!("line {k}: Length, Diameter, MassPerLength and EA must be > 0")));
+            }
+            if [p.ba, p.cdn, p.cdt, p.can, p.cat, p.friction].iter().any(|v| *v < 0.0) {
+                errors.push(ParamError::new("Cdn", format!("line {k}: BA, Cdn, Cdt, Can, Cat and FrictionCoefficient must be ≥ 0")));
+            }
+        }
+        let total: usize = lines.iter().map(|l| l.segments).sum();
+        if total > MAX_SEGMENTS {
+            errors.push(ParamError::new("Segments", format!("at most {MAX_SEGMENTS} segments in all, got {total}")));
+        }
+        // Free nodes: each line's interior nodes, then the junctions.
+        let n_interior: usize = lines.iter().map(|l| l.segments - 1).sum();
+        let junction = |r: NodeRef| match r {
+            NodeRef::Free(j) => NodeRef::Free(n_interior + j),
+            e => e,
+        };
+        let mut segments = Vec::new();
+        let mut initial = vec![[0.0; 3]; n_interior + junctions.len()];
+        let point = |r: NodeRef| match r {
+            NodeRef::Free(j) => junction_initial[j],
+            NodeRef::End(k) => end_initial[k],
+        };
+        let mut next = 0;
+        for (k, l) in lines.iter().enumerate() {
+            let (a, b) = (point(l.from), point(l.to));
+            let node = |i: usize| match i {
+                0 => junction(l.from),
+                i if i == l.segments => junction(l.to),
+                i => NodeRef::Free(next + i - 1),
+            };
+            for i in 0..l.segments {
+                segments.push(Segment { a: node(i), b: node(i + 1), props: k });
+            }
+            for i in 1..l.segments {
+                let s = i as f64 / l.segments as f64;
+                initial[next + i - 1] = std::array::from_fn(|c| a[c] + s * (b[c] - a[c]));
+            }
+            next += l.segments - 1;
+        }
+        for (j, p) in junction_initial.iter().enumerate() {
+            initial[n_interior + j] = *p;
+        }
+        let mut degree = vec![0usize; initial.len()];
+        for s in &segments {
+            for r in [s.a, s.b] {
+                if let NodeRef::Free(i) = r {
+                    degree[i] += 1;
+                }
+            }
+        }
+        for (j, (jname, _, _)) in junctions.iter().enumerate() {
+            let d = degree[n_interior + j];
+            if d == 0 || d > MAX_DEGREE {
+                errors.push(ParamError::new("Line", format!("junction '{jname}' joins {d} lines; 1 to {MAX_DEGREE} may meet there")));
+            }
+        }
+        let props: Vec<LineProps> = lines.iter().map(|l| l.props).collect();
+        let point_masses: Vec<(usize, f64, f64)> = junctions
+            .iter()
+            .enumerate()
+            .map(|(j, (_, m, v))| (n_interior + j, *m, (*m - env.water_density * v) * env.gravity))
+            .collect();
+        let network = if errors.is_empty() {
+            LineNetwork::new(initial.len(), ends.len(), &segments, &props, &point_masses, env)
+        } else {
+            LineNetwork::new(0, 0, &[], &[], &[], env)
+        };
+        let n_ends = ends.len();
+        let mut inputs: Vec<PortSpec> = ends.iter().map(|e| PortSpec::new(format!("Position{e}"), 3)).collect();
+        inputs.extend(ends.iter().map(|e| PortSpec::new(format!("Velocity{e}"), 3)));
+        let outputs = ends.iter().map(|e| PortSpec::new(format!("Force{e}"), 3)).collect();
+        let n_states = if errors.is_empty() { NODE * initial.len() } else { 0 };
+        CableNetwork {
+            sig: Signature { name: name.into(), states: vec![PortSpec::new("Nodes", n_states)], inputs, outputs },
+            network,
+            initial,
+            positions: (0..n_ends).collect(),
+            velocities: (n_ends..2 * n_ends).collect(),
+            errors,
+        }
+    }
+
+    fn n_ends(&self) -> usize {
+        self.positions.len()
+    }
+}
+
+impl SimObject for CableNetwork {
+    fn signature(&self) -> &Signature {
+        &self.sig
+    }
+    fn type_name(&self) -> &'static str {
+        Self::TYPE_NAME
+    }
+    fn check(&self) -> Vec<ParamError> {
+        self.errors.clone()
+    }
+
+    fn default_initial_state(&self, _: usize, x0: &mut [f64]) -> bool {
+        x0.fill(0.0);
+        for (node, p) in x0.chunks_exact_mut(NODE).zip(&self.initial) {
+            node[..3].copy_from_slice(p);
+        }
+        true
+    }
+
+    fn ode(&self, e: &Eval<'_>, dxdt: &mut [f64]) {
+        self.network.rates(e.x, &end_states(e, &self.positions, &self.velocities), dxdt);
+    }
+    fn output(&self, port: usize, e: &Eval<'_>, y: &mut [f64]) {
+        self.network.end_force(port, e.x, &end_states(e, &self.positions, &self.velocities), y);
+    }
+    fn output_feedthrough(&self, _: usize) -> bool {
+        true
+    }
+    fn analytical(&self) -> Analytical {
+        Analytical::ALL
+    }
+
+    fn jac_x_pattern(&self) -> Option<CsrPattern> {
+        Some(self.network.pattern().clone())
+    }
+    fn jac_x(&self, e: &Eval<'_>, values: &mut [f64]) {
+        self.network.jac_x(e.x, &end_states(e, &self.positions, &self.velocities), values);
+    }
+    fn jac_u_pattern(&self, input: usize) -> Option<CsrPattern> {
+        let n = self.n_ends();
+        Some(self.network.jac_end_pattern(input % n, input >= n))
+    }
+    fn jac_u(&self, input: usize, e: &Eval<'_>, values: &mut [f64]) {
+        let n = self.n_ends();
+        let ends = end_states(e, &self.positions, &self.velocities);
+        self.network.jac_end(input % n, input >= n, e.x, &ends, values);
+    }
+    fn out_jac_x_pattern(&self, output: usize) -> Option<CsrPattern> {
+        Some(self.network.end_force_x_pattern(output))
+    }
+    fn out_jac_x(&self, output: usize, e: &Eval<'_>, values: &mut [f64]) {
+        self.network.end_force_jac_x(output, e.x, &end_states(e, &self.positions, &self.velocities), values);
+    }
+    fn out_jac_u_pattern(&self, output: usize, input: usize) -> Option<CsrPattern> {
+        let n = self.n_ends();
+        Some(self.network.end_force_u_pattern(output, input % n, input >= n))
+    }
+    fn out_jac_u(&self, output: usize, input: usize, e: &Eval<'_>, values: &mut [f64]) {
+        let n = self.n_ends();
+        if output == input % n {
+            let ends = end_states(e, &self.positions, &self.velocities);
+            self.network.end_force_jac_u(output, input >= n, e.x, &ends, values);
+        }
+    }
+}

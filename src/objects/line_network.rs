@@ -1,0 +1,630 @@
+//! The hydrodynamic lumped-mass network shared by `Cable`, `CableNetwork` and `NetCage`:
+//! free nodes joined by tension-only segments, with MoorDyn's node law (Hall & Goupee 2015;
+//! MoorDyn v2 `Line::getStateDeriv`), and end points given by input ports.
+//!
+//! ```text
+//!   segment a→b, unstretched l, stretched ℓ, e = (r_b − r_a)/ℓ, ℓ̇ = e·(v_b − v_a):
+//!     force on a    EA (ℓ − l)/l e  when ℓ > l (else 0)  +  BA ℓ̇/l e  (on slack segments too)
+//!   node: each incident segment gives half of its weight, drag and mass:
+//!     weight        ½ (w − ρ V/l) g l e_z
+//!     drag          u = U(z) − v, tangent q, u_t = (u·q) q, u_n = u − u_t:
+//!                   ½ ρ Cdn d (l/2) |u_n| u_n + ½ ρ Cdt π d (l/2) |u_t| u_t
+//!     mass          ½ [w l I + ρ V (Can (I − q qᵀ) + Cat q qᵀ)]
+//!     seabed        δ = z − Depth > 0: B_z = −(k_b δ + c_b v_z) d (l/2) and MoorDyn's
+//!                   friction min(μ c_f |v_h|, μ |B_z|) against the horizontal velocity
+//!   q: an interior node of a line (two segments of one line) uses unit(r_next − r_prev), as
+//!   MoorDyn; a junction (any other count) uses each segment's own direction for its half
+//!   dv/dt = M⁻¹ F   (M = a I + b q qᵀ in closed form on a line; a 3×3 solve at a junction)
+//! ```
+//!
+//! Every law is written once over [`Real`]: `f64` for the right-hand side, dual numbers
+//! seeded with the node's and its neighbours' states for the Jacobian.
+
+use std::f64::consts::PI;
+
+use super::ad::v3::{self, V3};
+use super::ad::{Dual, Real};
+use super::environment::Environment;
+use super::Eval;
+use crate::linalg::CsrPattern;
+
+/// States per free node: [x, y, z, vx, vy, vz].
+pub(crate) const NODE: usize = 6;
+/// The most segments that may meet at one node (bridles and psi junctions have 3 or 4).
+pub(crate) const MAX_DEGREE: usize = 5;
+/// Seeds of a junction's dual numbers: itself and up to [`MAX_DEGREE`] neighbours.
+const JUNCTION_SEEDS: usize = NODE * (MAX_DEGREE + 1);
+/// MoorDyn v2's default `FricDamp` (N·s/m): the slope of seabed friction at low speed.
+pub(crate) const FRICTION_DAMPING: f64 = 200.0;
+
+/// A segment's material and hydrodynamics.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct LineProps {
+    /// Unstretched segment length, m.
+    pub l: f64,
+    /// Axial stiffness EA, N.
+    pub ea: f64,
+    /// Internal damping BA, N·s.
+    pub ba: f64,
+    /// Mass per length in air, kg/m.
+    pub mass_per_length: f64,
+    /// Displaced volume per length, m³/m.
+    pub volume_per_length: f64,
+    /// Drag diameter, m.
+    pub diameter: f64,
+    pub cdn: f64,
+    pub cdt: f64,
+    pub can: f64,
+    pub cat: f64,
+    pub friction: f64,
+    pub friction_damping: f64,
+}
+
+impl LineProps {
+    /// A line of `diameter` (volume-equivalent, also the drag diameter), segment length `l`.
+    pub fn line(l: f64, diameter: f64, mass_per_length: f64, ea: f64, ba: f64) -> Self {
+        LineProps {
+            l,
+            ea,
+            ba,
+            mass_per_length,
+            volume_per_length: PI * diameter * diameter / 4.0,
+            diameter,
+            cdn: 0.0,
+            cdt: 0.0,
+            can: 0.0,
+            cat: 0.0,
+            friction: 0.0,
+            friction_damping: FRICTION_DAMPING,
+        }
+    }
+}
+
+/// One end of a segment: a free node (its index) or an end point (an input).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum NodeRef {
+    Free(usize),
+    End(usize),
+}
+
+/// A segment between two nodes with the index of its properties.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Segment {
+    pub a: NodeRef,
+    pub b: NodeRef,
+    pub props: usize,
+}
+
+/// The half-segment constants one segment gives each of its nodes.
+#[derive(Clone, Copy, Debug, Default)]
+struct Half {
+    ea_l: f64,
+    ba_l: f64,
+    l: f64,
+    weight: f64,
+    drag_n: f64,
+    drag_t: f64,
+    mass: f64,
+    added_n: f64,
+    added_t: f64,
+    /// Seabed stiffness and damping over the half-segment's contact area.
+    seabed_k: f64,
+    seabed_c: f64,
+    friction: f64,
+    friction_damping: f64,
+}
+
+/// A free node's incident segments: the other end and the half-segment constants.
+#[derive(Clone, Debug)]
+struct FreeNode {
+    others: Vec<NodeRef>,
+    halves: Vec<Half>,
+    /// Extra mass at the node (a junction's or a sinker's), kg, and its weight in water, N.
+    point_mass: f64,
+    point_weight: f64,
+    /// Two segments of one line: MoorDyn's interior node.
+    interior: bool,
+}
+
+/// Where a free node's local seeds come from: itself (slot 0), then its neighbours.
+#[derive(Clone, Debug)]
+pub(crate) struct LineNetwork {
+    nodes: Vec<FreeNode>,
+    /// Per end point: the free nodes next to it, with the end's slot in their local lists.
+    end_users: Vec<Vec<(usize, usize)>>,
+    /// Per end point: the segments at it (other end, half constants).
+    end_segments: Vec<Vec<(NodeRef, Half)>>,
+    /// Per end point: the free-node columns its force reads, (column block, seed), sorted.
+    end_columns: Vec<Vec<(usize, usize)>>,
+    env: Environment,
+    pattern: CsrPattern,
+    /// Per free node: (column block start, local seed) of its acceleration rows, sorted.
+    row_blocks: Vec<Vec<(usize, usize)>>,
+}
+
+impl LineNetwork {
+    /// A network of `n_free` free nodes and `n_ends` end points joined by `segments` (each
+    /// with a `props` index), with extra point masses `(node, mass kg, weight N)`.
+    /// Panics on a node of degree 0 or above [`MAX_DEGREE`] (the objects check first).
+    pub fn new(
+        n_free: usize,
+        n_ends: usize,
+        segments: &[Segment],
+        props: &[LineProps],
+        point_masses: &[(usize, f64, f64)],
+        env: &Environment,
+    ) -> Self {
+        let rho = env.water_density;
+        let half = |p: &LineProps| -> Half {
+            let h = 0.5 * p.l;
+            let (k, c) = if env.depth.is_some() { (env.seabed_stiffness, env.seabed_damping) } else { (0.0, 0.0) };
+            Half {
+                ea_l: p.ea / p.l,
+                ba_l: p.ba / p.l,
+                l: p.l,
+                weight: (p.mass_per_length - rho * p.volume_per_length) * env.gravity * h,
+                drag_n: 0.5 * rho * p.cdn * p.diameter * h,
+                drag_t: 0.5 * rho * p.cdt * PI * p.diameter * h,
+                mass: p.mass_per_length * h,
+                added_n: rho * p.volume_per_length * h * p.can,
+                added_t: rho * p.volume_per_length * h * p.cat,
+                seabed_k: k * p.diameter * h,
+                seabed_c: c * p.diameter * h,
+                friction: p.friction,
+                friction_damping: p.friction_damping,
+            }
+        };
+        let mut nodes: Vec<FreeNode> = (0..n_free)
+            .map(|_| FreeNode { others: Vec::new(), halves: Vec::new(), point_mass: 0.0, point_weight: 0.0, interior: false })
+            .collect();
+        let mut end_segments = vec![Vec::new(); n_ends];
+        let mut props_of: Vec<Vec<usize>> = vec![Vec::new(); n_free];
+        for s in segments {
+            let h = half(&props[s.props]);
+            for (this, other) in [(s.a, s.b), (s.b, s.a)] {
+                match this {
+                    NodeRef::Free(i) => {
+                        nodes[i].others.push(other);
+                        nodes[i].halves.push(h);
+                        props_of[i].push(s.props);
+                    }
+                    NodeRef::End(k) => end_segments[k].push((other, h)),
+                }
+            }
+        }
+        for &(i, m, w) in point_masses {
+            nodes[i].point_mass += m;
+            nodes[i].point_weight += w;
+        }
+        for (node, p) in nodes.iter_mut().zip(&props_of) {
+            assert!((1..=MAX_DEGREE).contains(&node.others.len()), "node degree {}", node.others.len());
+            node.interior = node.others.len() == 2 && p[0] == p[1] && node.point_mass == 0.0;
+        }
+        let mut end_users = vec![Vec::new(); n_ends];
+        for (i, node) in nodes.iter().enumerate() {
+            for (slot, other) in node.others.iter().enumerate() {
+                if let NodeRef::End(k) = other {
+                    end_users[*k].push((i, slot + 1));
+                }
+            }
+        }
+        for users in &mut end_users {
+            users.sort_unstable();
+        }
+        let end_columns = (0..n_ends).map(|k| end_force_columns(&end_segments[k])).collect();
+        let mut net = LineNetwork {
+            nodes,
+            end_users,
+            end_columns,
+            end_segments,
+            env: env.clone(),
+            pattern: CsrPattern::empty(0, 0),
+            row_blocks: Vec::new(),
+        };
+        net.build_pattern();
+        net
+    }
+
+    pub fn n_free(&self) -> usize {
+        self.nodes.len()
+    }
+
+    pub fn pattern(&self) -> &CsrPattern {
+        &self.pattern
+    }
+
+    /// Whether node `i`'s acceleration depends on its own velocity, and on neighbour slot
+    /// `slot`'s (1-based) velocity.
+    fn velocity_dependence(&self, i: usize, slot: usize) -> bool {
+        let node = &self.nodes[i];
+        if slot == 0 {
+            let hydro = node.halves.iter().any(|h| h.drag_n != 0.0 || h.drag_t != 0.0 || h.ba_l != 0.0);
+            hydro || self.env.depth.is_some()
+        } else {
+            node.halves[slot - 1].ba_l != 0.0
+        }
+    }
+
+    fn build_pattern(&mut self) {
+        let n = NODE * self.nodes.len();
+        let mut entries = Vec::new();
+        let mut row_blocks = Vec::with_capacity(self.nodes.len());
+        for i in 0..self.nodes.len() {
+            let row = NODE * i;
+            entries.extend((0..3).map(|a| (row + a, row + 3 + a)));
+            let mut blocks = Vec::new();
+            let locals = std::iter::once(NodeRef::Free(i)).chain(self.nodes[i].others.iter().copied());
+            for (slot, r) in locals.enumerate() {
+                let NodeRef::Free(j) = r else { continue };
+                blocks.push((NODE * j, NODE * slot));
+                if self.velocity_dependence(i, slot) {
+                    blocks.push((NODE * j + 3, NODE * slot + 3));
+                }
+            }
+            blocks.sort_unstable();
+            blocks.dedup_by_key(|b| b.0);
+            for &(col, _) in &blocks {
+                entries.extend((0..3).flat_map(|a| (0..3).map(move |b| (row + 3 + a, col + b))));
+            }
+            row_blocks.push(blocks);
+        }
+        self.pattern = CsrPattern::from_entries(n, n, entries);
+        self.row_blocks = row_blocks;
+    }
+
+    /// The state (r, v) of node `r`: a free node from `x`, an end from the inputs.
+    #[inline]
+    fn state(r: NodeRef, x: &[f64], ends: &dyn Fn(usize) -> (V3<f64>, V3<f64>)) -> (V3<f64>, V3<f64>) {
+        match r {
+            NodeRef::Free(i) => {
+                let k = NODE * i;
+                ([x[k], x[k + 1], x[k + 2]], [x[k + 3], x[k + 4], x[k + 5]])
+            }
+            NodeRef::End(k) => ends(k),
+        }
+    }
+
+    /// The force on `a` of a segment a→b (tension and damping).
+    #[inline]
+    fn segment<S: Real>(h: &Half, ra: V3<S>, va: V3<S>, rb: V3<S>, vb: V3<S>) -> V3<S> {
+        let d = v3::sub(rb, ra);
+        let len = v3::norm(d);
+        if len.value() == 0.0 {
+            return [S::cst(0.0); 3];
+        }
+        let e = v3::scale(d, S::cst(1.0) / len);
+        let stretch_rate = v3::dot(e, v3::sub(vb, va));
+        let tension = if len.value() > h.l { (len - h.l) * h.ea_l } else { S::cst(0.0) };
+        // The damping acts on slack segments too, as in MoorDyn v2 (`Line::getStateDeriv`).
+        v3::scale(e, tension + stretch_rate * h.ba_l)
+    }
+
+    /// Drag of a half-segment with tangent q at a node at depth `z` moving at `v`.
+    #[inline]
+    fn drag<S: Real>(&self, h: &Half, z: S, v: V3<S>, q: V3<S>) -> V3<S> {
+        if h.drag_n == 0.0 && h.drag_t == 0.0 {
+            return [S::cst(0.0); 3];
+        }
+        let (u0, dudz) = self.env.current_at(z.value());
+        // The current as a function of the node's depth (linear in z on its interval).
+        let dz = z - z.value();
+        let current: V3<S> = std::array::from_fn(|a| dz * dudz[a] + u0[a]);
+        let u = v3::sub(current, v);
+        let ut = v3::scale(q, v3::dot(u, q));
+        let un = v3::sub(u, ut);
+        v3::add(v3::scale(un, v3::norm(un) * h.drag_n), v3::scale(ut, v3::norm(ut) * h.drag_t))
+    }
+
+    /// The seabed's force on a node at (r, v) over its halves' contact area: the normal
+    /// spring–damper, then MoorDyn v2's friction on the node's whole normal force,
+    /// min(μ c_f |v_h|, μ |N|) against the horizontal velocity (`Line::getStateDeriv`).
+    #[inline]
+    fn seabed<S: Real>(&self, halves: &[Half], r: V3<S>, v: V3<S>) -> V3<S> {
+        let zero = [S::cst(0.0); 3];
+        let Some(depth) = self.env.depth else { return zero };
+        let pen = r[2] - depth;
+        if pen.value() <= 0.0 {
+            return zero;
+        }
+        let (k, c) = halves.iter().fold((0.0, 0.0), |(k, c), h| (k + h.seabed_k, c + h.seabed_c));
+        let normal = pen * k + v[2] * c;
+        let mut f = [S::cst(0.0), S::cst(0.0), -normal];
+        let (mu, cf) = (halves[0].friction, halves[0].friction_damping);
+        if mu > 0.0 {
+            let speed = (v[0] * v[0] + v[1] * v[1]).sqrt();
+            let limit = normal.abs() * mu;
+            if speed.value() * mu * cf <= limit.value() {
+                f[0] = v[0] * (-mu * cf);
+                f[1] = v[1] * (-mu * cf);
+            } else {
+                let s = limit / speed;
+                f[0] = -v[0] * s;
+                f[1] = -v[1] * s;
+            }
+        }
+        f
+    }
+
+    /// The acceleration of free node `i` from its local states: slot 0 itself, slot k its
+    /// k-th neighbour.
+    pub fn accel<S: Real>(&self, i: usize, local: &[(V3<S>, V3<S>)]) -> V3<S> {
+        let node = &self.nodes[i];
+        let (r, v) = local[0];
+        let mut f = [S::cst(0.0), S::cst(0.0), S::cst(node.point_weight)];
+        for (k, h) in node.halves.iter().enumerate() {
+            let (rk, vk) = local[k + 1];
+            f = v3::add(f, Self::segment(h, r, v, rk, vk));
+            f[2] += S::cst(h.weight);
+        }
+        f = v3::add(f, self.seabed(&node.halves, r, v));
+        if node.interior {
+            let (h0, h1) = (&node.halves[0], &node.halves[1]);
+            let t = v3::sub(local[2].0, local[1].0);
+            let q = unit(t);
+            f = v3::add(f, self.drag(h0, r[2], v, q));
+            f = v3::add(f, self.drag(h1, r[2], v, q));
+            // M = a I + b q qᵀ; M⁻¹ f = (f − b/(a + b) q (q·f))/a.
+            let a = h0.mass + h1.mass + h0.added_n + h1.added_n;
+            let b = h0.added_t + h1.added_t - h0.added_n - h1.added_n;
+            let corr = v3::scale(q, v3::dot(q, f) * (b / (a + b)));
+            return v3::scale(v3::sub(f, corr), S::cst(1.0 / a));
+        }
+        // A junction: each half with its own segment's direction.
+        let mut m = [[S::cst(0.0); 3]; 3];
+        for (a, row) in m.iter_mut().enumerate() {
+            row[a] = S::cst(node.point_mass);
+        }
+        for (k, h) in node.halves.iter().enumerate() {
+            let q = unit(v3::sub(local[k + 1].0, r));
+            f = v3::add(f, self.drag(h, r[2], v, q));
+            for a in 0..3 {
+                for b in 0..3 {
+                    let qq = q[a] * q[b];
+                    let eye = if a == b { h.mass + h.added_n } else { 0.0 };
+                    m[a][b] += qq * (h.added_t - h.added_n) + eye;
+                }
+            }
+        }
+        solve3(&m, f)
+    }
+
+    /// The locals of node `i` at (x, ends), as `f64`.
+    fn locals(&self, i: usize, x: &[f64], ends: &dyn Fn(usize) -> (V3<f64>, V3<f64>)) -> Locals<f64> {
+        let mut l = [([0.0; 3], [0.0; 3]); MAX_DEGREE + 1];
+        l[0] = Self::state(NodeRef::Free(i), x, ends);
+        for (k, &o) in self.nodes[i].others.iter().enumerate() {
+            l[k + 1] = Self::state(o, x, ends);
+        }
+        l
+    }
+
+    /// The right-hand side of every free node.
+    pub fn rates(&self, x: &[f64], ends: &dyn Fn(usize) -> (V3<f64>, V3<f64>), dxdt: &mut [f64]) {
+        for i in 0..self.nodes.len() {
+            let l = self.locals(i, x, ends);
+            let acc = self.accel(i, &l[..self.nodes[i].others.len() + 1]);
+            let k = NODE * i;
+            dxdt[k..k + 3].copy_from_slice(&l[0].1);
+            dxdt[k + 3..k + 6].copy_from_slice(&acc);
+        }
+    }
+
+    /// Node `i`'s acceleration with derivatives by its locals' states (slot s: seeds 6s..6s+6).
+    fn accel_dual(&self, i: usize, x: &[f64], ends: &dyn Fn(usize) -> (V3<f64>, V3<f64>)) -> DualAccel {
+        let l = self.locals(i, x, ends);
+        let n = self.nodes[i].others.len() + 1;
+        if n <= 3 {
+            let d: Locals<Dual<18>> = std::array::from_fn(|s| seed_pair(&l, s));
+            DualAccel::Small(self.accel(i, &d[..n]))
+        } else {
+            let d: Locals<Dual<JUNCTION_SEEDS>> = std::array::from_fn(|s| seed_pair(&l, s));
+            DualAccel::Large(self.accel(i, &d[..n]))
+        }
+    }
+
+    /// ∂f/∂x in [`LineNetwork::pattern`]'s order.
+    pub fn jac_x(&self, x: &[f64], ends: &dyn Fn(usize) -> (V3<f64>, V3<f64>), values: &mut [f64]) {
+        let mut k = 0;
+        for i in 0..self.nodes.len() {
+            values[k..k + 3].fill(1.0);
+            k += 3;
+            let acc = self.accel_dual(i, x, ends);
+            for a in 0..3 {
+                for &(_, seed) in &self.row_blocks[i] {
+                    for b in 0..3 {
+                        values[k] = acc.d(a, seed + b);
+                        k += 1;
+                    }
+                }
+            }
+        }
+    }
+
+    /// Whether the velocity of end `end` enters the accelerations (through damping).
+    fn end_velocity_enters(&self, end: usize) -> bool {
+        self.end_segments[end].iter().any(|(_, h)| h.ba_l != 0.0)
+    }
+
+    /// The pattern of ∂f/∂(end `end`'s position, or its velocity).
+    pub fn jac_end_pattern(&self, end: usize, velocity: bool) -> CsrPattern {
+        let n = NODE * self.nodes.len();
+        if velocity && !self.end_velocity_enters(end) {
+            return CsrPattern::empty(n, 3);
+        }
+        let mut rows: Vec<usize> = self.end_users[end].iter().map(|&(i, _)| i).collect();
+        rows.sort_unstable();
+        rows.dedup();
+        CsrPattern::from_entries(n, 3, rows.into_iter().flat_map(|i| (0..9).map(move |e| (NODE * i + 3 + e / 3, e % 3))))
+    }
+
+    /// ∂f/∂(end position or velocity) in [`LineNetwork::jac_end_pattern`]'s order.
+    pub fn jac_end(&self, end: usize, velocity: bool, x: &[f64], ends: &dyn Fn(usize) -> (V3<f64>, V3<f64>), values: &mut [f64]) {
+        if values.is_empty() {
+            return;
+        }
+        let users = &self.end_users[end];
+        let mut k = 0;
+        let mut idx = 0;
+        while idx < users.len() {
+            let i = users[idx].0;
+            let acc = self.accel_dual(i, x, ends);
+            for a in 0..3 {
+                for b in 0..3 {
+                    // One end may meet a node through several segments: their seeds add.
+                    values[k] = users[idx..].iter().take_while(|u| u.0 == i).map(|&(_, slot)| {
+                        acc.d(a, NODE * slot + if velocity { 3 } else { 0 } + b)
+                    }).sum();
+                    k += 1;
+                }
+            }
+            while idx < users.len() && users[idx].0 == i {
+                idx += 1;
+            }
+        }
+    }
+
+    /// The force the network exerts on end `end`, with derivatives by the end's state (seeds
+    /// 0..6) and its neighbours' (6s..6s+6).
+    fn end_force_dual(&self, end: usize, x: &[f64], ends: &dyn Fn(usize) -> (V3<f64>, V3<f64>)) -> V3<Dual<JUNCTION_SEEDS>> {
+        let (r, v) = ends(end);
+        let (r, v) = (Dual::vars(&r, 0), Dual::vars(&v, 3));
+        let mut f = [Dual::cst(0.0); 3];
+        for (s, (other, h)) in self.end_segments[end].iter().enumerate() {
+            let (ro, vo) = Self::state(*other, x, ends);
+            let base = NODE * (s + 1);
+            f = v3::add(f, Self::segment(h, r, v, Dual::vars(&ro, base), Dual::vars(&vo, base + 3)));
+        }
+        f
+    }
+
+    /// The force on end `end`.
+    pub fn end_force(&self, end: usize, x: &[f64], ends: &dyn Fn(usize) -> (V3<f64>, V3<f64>), y: &mut [f64]) {
+        let (r, v) = ends(end);
+        let mut f = [0.0; 3];
+        for (other, h) in &self.end_segments[end] {
+            let (ro, vo) = Self::state(*other, x, ends);
+            f = v3::add(f, Self::segment(h, r, v, ro, vo));
+        }
+        y.copy_from_slice(&f);
+    }
+
+    pub fn end_force_x_pattern(&self, end: usize) -> CsrPattern {
+        let cols = &self.end_columns[end];
+        let n = NODE * self.nodes.len();
+        CsrPattern::from_entries(3, n, (0..3).flat_map(|a| cols.iter().flat_map(move |&(c, _)| (0..3).map(move |b| (a, c + b)))))
+    }
+
+    /// ∂(force on end)/∂x; the columns of one free node met twice add up (never the case
+    /// for the objects here: a node meets an end through one segment).
+    pub fn end_force_jac_x(&self, end: usize, x: &[f64], ends: &dyn Fn(usize) -> (V3<f64>, V3<f64>), values: &mut [f64]) {
+        let f = self.end_force_dual(end, x, ends);
+        let mut k = 0;
+        for fa in &f {
+            for &(_, seed) in &self.end_columns[end] {
+                for b in 0..3 {
+                    values[k] = fa.d[seed + b];
+                    k += 1;
+                }
+            }
+        }
+    }
+
+    /// The pattern of ∂(force on end `output`)/∂(end `input`'s position or velocity).
+    pub fn end_force_u_pattern(&self, output: usize, input: usize, velocity: bool) -> CsrPattern {
+        if output == input && (!velocity || self.end_velocity_enters(output)) {
+            CsrPattern::from_entries(3, 3, (0..9).map(|e| (e / 3, e % 3)))
+        } else {
+            CsrPattern::empty(3, 3)
+        }
+    }
+
+    pub fn end_force_jac_u(&self, end: usize, velocity: bool, x: &[f64], ends: &dyn Fn(usize) -> (V3<f64>, V3<f64>), values: &mut [f64]) {
+        if values.is_empty() {
+            return;
+        }
+        let f = self.end_force_dual(end, x, ends);
+        let seed = if velocity { 3 } else { 0 };
+        for a in 0..3 {
+            for b in 0..3 {
+                values[3 * a + b] = f[a].d[seed + b];
+            }
+        }
+    }
+}
+
+/// The free-node columns the force on an end reads: (column block, seed), sorted.
+fn end_force_columns(segments: &[(NodeRef, Half)]) -> Vec<(usize, usize)> {
+    let mut cols = Vec::new();
+    for (s, (other, h)) in segments.iter().enumerate() {
+        if let NodeRef::Free(j) = other {
+            cols.push((NODE * j, NODE * (s + 1)));
+            if h.ba_l != 0.0 {
+                cols.push((NODE * j + 3, NODE * (s + 1) + 3));
+            }
+        }
+    }
+    cols.sort_unstable();
+    cols
+}
+
+/// A node's own state and its neighbours', slot by slot.
+pub(crate) type Locals<S> = [(V3<S>, V3<S>); MAX_DEGREE + 1];
+
+fn seed_pair<const N: usize>(l: &Locals<f64>, s: usize) -> (V3<Dual<N>>, V3<Dual<N>>) {
+    if s < l.len() && NODE * s + NODE <= N {
+        (Dual::vars(&l[s].0, NODE * s), Dual::vars(&l[s].1, NODE * s + 3))
+    } else {
+        ([Dual::cst(0.0); 3], [Dual::cst(0.0); 3])
+    }
+}
+
+/// A node's acceleration as dual numbers of either size.
+enum DualAccel {
+    Small(V3<Dual<18>>),
+    Large(V3<Dual<JUNCTION_SEEDS>>),
+}
+
+impl DualAccel {
+    #[inline]
+    fn d(&self, a: usize, seed: usize) -> f64 {
+        match self {
+            DualAccel::Small(v) => v[a].d[seed],
+            DualAccel::Large(v) => v[a].d[seed],
+        }
+    }
+}
+
+#[inline]
+fn unit<S: Real>(t: V3<S>) -> V3<S> {
+    let n = v3::norm(t);
+    if n.value() > 0.0 {
+        v3::scale(t, S::cst(1.0) / n)
+    } else {
+        [S::cst(0.0); 3]
+    }
+}
+
+/// `m⁻¹ f` for a symmetric positive definite 3×3 `m`, by Cramer's rule.
+fn solve3<S: Real>(m: &[[S; 3]; 3], f: V3<S>) -> V3<S> {
+    let det3 = |c: [V3<S>; 3]| -> S { v3::dot(c[0], v3::cross(c[1], c[2])) };
+    let cols = [[m[0][0], m[1][0], m[2][0]], [m[0][1], m[1][1], m[2][1]], [m[0][2], m[1][2], m[2][2]]];
+    let det = det3(cols);
+    std::array::from_fn(|k| {
+        let mut c = cols;
+        c[k] = f;
+        det3(c) / det
+    })
+}
+
+/// The end states of a network, as read from the input ports: `positions[k]` and
+/// `velocities[k]` are the port indices of end k.
+pub(crate) fn end_states<'a>(
+    e: &'a Eval<'a>,
+    positions: &'a [usize],
+    velocities: &'a [usize],
+) -> impl Fn(usize) -> (V3<f64>, V3<f64>) + 'a {
+    move |k| {
+        let (p, v) = (e.u.port(positions[k]), e.u.port(velocities[k]));
+        ([p[0], p[1], p[2]], [v[0], v[1], v[2]])
+    }
+}

@@ -1,0 +1,201 @@
+//! The marine objects against closed forms: a torque-free rigid body, a floating body's
+//! draft, the elastic catenary of a hanging and of a grounded line; and the marine fixtures
+//! with the solver `auto` picks for each.
+
+mod common;
+
+use fhsim::objects::catenary::Catenary;
+use fhsim::objects::environment::STANDARD_GRAVITY;
+use fhsim::simulation::Simulation;
+use nalgebra::{Matrix3, Quaternion, UnitQuaternion, Vector3};
+
+/// A body of mass 10 kg and principal inertia (1, 2, 3) spinning mostly about the
+/// intermediate axis (which is unstable: it flips every few tens of seconds), drifting at
+/// (1, 0.5, 0) m/s, with no load at all: a non-stiff problem, integrated by ERK (BDF, which
+/// damps oscillations a little at every step, keeps the energy to 4e-9 at RelTol 1e-12).
+const TUMBLING: &str = r#"<?xml version="1.0" encoding="UTF-8"?>
+<Contents>
+  <OBJECTS>
+    <Lib LibName="base" SimObject="Environment" Name="Space" Gravity="0"/>
+    <Lib LibName="base" SimObject="Body/RigidBody" Name="B" Mass="10" Inertia="1, 2, 3"/>
+  </OBJECTS>
+  <INTERCONNECTIONS>
+    <Connection B.Force="0,0,0" B.Moment="0,0,0"/>
+  </INTERCONNECTIONS>
+  <INITIALIZATION>
+    <InitialCondition B.Pos="0,0,0" B.LinVel="1,0.5,0" B.AngVel="0.01,2,0.01"/>
+  </INITIALIZATION>
+  <SIMULATION>
+    <Timing TStart="0" TEnd="100"/>
+    <Integrator Method="ERK">
+      <Tolerances RelTol="1e-12" AbsTol="1e-15"/>
+    </Integrator>
+  </SIMULATION>
+</Contents>"#;
+
+/// World linear momentum, world angular momentum about the CoG, kinetic energy.
+fn invariants(x: &[f64]) -> (Vector3<f64>, Vector3<f64>, f64) {
+    let q = UnitQuaternion::from_quaternion(Quaternion::new(x[3], x[4], x[5], x[6]));
+    let (v, w) = (Vector3::new(x[7], x[8], x[9]), Vector3::new(x[10], x[11], x[12]));
+    let inertia = Matrix3::from_diagonal(&Vector3::new(1.0, 2.0, 3.0));
+    let energy = 0.5 * 10.0 * v.norm_squared() + 0.5 * w.dot(&(inertia * w));
+    (q * (10.0 * v), q * (inertia * w), energy)
+}
+
+#[test]
+fn torque_free_tumbling_conserves_momentum_energy_and_the_unit_quaternion() {
+    let times: Vec<f64> = (0..=100).map(f64::from).collect();
+    let (_, out) = common::run_recorded(TUMBLING, times);
+    let (p0, l0, e0) = invariants(&out[0].1);
+    let mut flipped = false;
+    for (t, x) in &out {
+        let (p, l, e) = invariants(x);
+        assert!((p - p0).norm() <= 1e-9 * p0.norm(), "t = {t}: linear momentum {p} against {p0}");
+        assert!((l - l0).norm() <= 1e-9 * l0.norm(), "t = {t}: angular momentum {l} against {l0}");
+        assert!((e - e0).abs() <= 1e-9 * e0, "t = {t}: energy {e} against {e0}");
+        let norm = (x[3] * x[3] + x[4] * x[4] + x[5] * x[5] + x[6] * x[6]).sqrt();
+        assert!((norm - 1.0).abs() <= 1e-12, "t = {t}: |q| = {norm}");
+        flipped |= x[11] < -1.0;
+    }
+    // The intermediate-axis instability: the spin about y reverses within the 100 s.
+    assert!(flipped, "the body never flipped");
+}
+
+#[test]
+fn a_floating_body_settles_at_its_hydrostatic_draft() {
+    // A 2 m prism of 4 m³ (waterplane 2 m²) of 1,000 kg: draft m/(ρA) = 0.4878 m, so its
+    // centre floats at z = draft − H/2. Released from z = 0 (the centre at the waterline).
+    let text = r#"<?xml version="1.0" encoding="UTF-8"?>
+<Contents>
+  <OBJECTS>
+    <Lib LibName="base" SimObject="Environment" Name="Sea" WaterDensity="1025"/>
+    <Lib LibName="base" SimObject="Body/RigidBody" Name="B" Mass="1000" Inertia="400, 400, 300" CoG="0,0,0.4"
+         Volume="4" Height="2" LinearDamping="500,500,2000,500,500,500"/>
+  </OBJECTS>
+  <INTERCONNECTIONS>
+    <Connection B.Force="0,0,0" B.Moment="0,0,0"/>
+  </INTERCONNECTIONS>
+  <INITIALIZATION>
+    <InitialCondition B.Pos="0,0,0"/>
+  </INITIALIZATION>
+  <SIMULATION>
+    <Timing TStart="0" TEnd="200"/>
+    <Integrator Method="BDF">
+      <LinearSolver Type="auto"/>
+      <Tolerances RelTol="1e-8" AbsTol="1e-10"/>
+    </Integrator>
+  </SIMULATION>
+</Contents>"#;
+    let (_, out) = common::run_recorded(text, vec![200.0]);
+    let x = &out.last().unwrap().1;
+    let draft = 1000.0 / (1025.0 * 2.0);
+    assert!((x[2] - (draft - 1.0)).abs() < 1e-6, "z = {} against {}", x[2], draft - 1.0);
+    assert!(x[7..13].iter().all(|v| v.abs() < 1e-6), "still moving: {:?}", &x[7..13]);
+    assert!((x[3] - 1.0).abs() < 1e-9, "tilted: {:?}", &x[3..7]);
+}
+
+/// A chain line between the fixed points `a` and `b`, run for 60 s from its default initial
+/// shape (the catenary relaxed onto the discrete line's equilibrium) with the full dynamics:
+/// drag, internal damping and, with `depth`, the seabed.
+fn line_model(segments: usize, length: f64, a: [f64; 3], b: [f64; 3], depth: Option<f64>) -> String {
+    let fmt = |p: [f64; 3]| format!("{},{},{}", p[0], p[1], p[2]);
+    let depth = depth.map_or(String::new(), |d| format!(r#" Depth="{d}""#));
+    format!(
+        r#"<?xml version="1.0" encoding="UTF-8"?>
+<Contents>
+  <OBJECTS>
+    <Lib LibName="base" SimObject="Environment" Name="Sea"{depth}/>
+    <Lib LibName="base" SimObject="Cable" Name="L" Segments="{segments}" Length="{length}" Diameter="0.1"
+         MassPerLength="150" EA="5e8" DampingRatio="0.8" Cdn="2.0" Cdt="0.4" Can="1.0"
+         InitialA="{a}" InitialB="{b}"/>
+  </OBJECTS>
+  <INTERCONNECTIONS>
+    <Connection L.PositionA="{a}" L.VelocityA="0,0,0" L.PositionB="{b}" L.VelocityB="0,0,0"/>
+  </INTERCONNECTIONS>
+  <SIMULATION>
+    <Timing TStart="0" TEnd="60"/>
+    <Integrator Method="BDF">
+      <LinearSolver Type="auto"/>
+      <Tolerances RelTol="1e-6" AbsTol="1e-6"/>
+      <SundialsExtra CVodeSetMaxOrd="2"/>
+    </Integrator>
+  </SIMULATION>
+  <OBSERVERS>
+    <Observer Type="Csv" File="line.csv" TOutput="60" Outputs="L.ForceA, L.ForceB"/>
+  </OBSERVERS>
+</Contents>"#,
+        a = fmt(a),
+        b = fmt(b),
+    )
+}
+
+/// The submerged weight per metre of the lines above.
+fn chain_weight() -> f64 {
+    (150.0 - 1025.0 * std::f64::consts::PI * 0.01 / 4.0) * STANDARD_GRAVITY
+}
+
+/// Runs `text` to its end; returns the final state and the end-force magnitudes, after
+/// checking that the line is at rest there.
+fn settle(text: &str) -> (Vec<f64>, f64, f64) {
+    let mut sim = Simulation::from_xml_str(text).unwrap();
+    let mut rec = fhsim::observe::Recorder::new();
+    let out = sim.run(&mut rec).unwrap();
+    let speed = out.final_state.chunks(6).map(|n| n[3].hypot(n[4]).hypot(n[5])).fold(0.0, f64::max);
+    assert!(speed < 1e-4, "a node still moves at {speed} m/s");
+    let force = |port: &str| {
+        let get = |k: usize| out.final_outputs.iter().find(|(n, _)| *n == format!("L.{port}[{k}]")).unwrap().1;
+        (get(0).powi(2) + get(1).powi(2) + get(2).powi(2)).sqrt()
+    };
+    (out.final_state, force("ForceA"), force("ForceB"))
+}
+
+#[test]
+fn a_hanging_line_settles_to_the_elastic_catenary() {
+    // 100 m of chain between two points 80 m apart at equal depth.
+    let text = line_model(200, 100.0, [0.0, 0.0, 10.0], [80.0, 0.0, 10.0], None);
+    let (x, fa, fb) = settle(&text);
+    let c = Catenary::solve(80.0, 0.0, 100.0, chain_weight(), 5e8, false).unwrap();
+    for (f, want) in [(fa, c.anchor_tension()), (fb, c.fairlead_tension())] {
+        assert!((f - want).abs() <= 5e-3 * want, "end tension {f} against the catenary's {want}");
+    }
+    let sag = x.chunks(6).map(|n| n[2] - 10.0).fold(0.0, f64::max);
+    let want = -c.position(50.0).1;
+    assert!((sag - want).abs() <= 5e-3 * want, "sag {sag} against {want}");
+}
+
+#[test]
+fn a_grounded_mooring_line_settles_to_the_catenary_with_seabed_contact() {
+    // 200 m of chain from an anchor on the seabed at 50 m to a fairlead at 1 m, 180 m away.
+    let (anchor, fairlead) = ([0.0, 0.0, 50.0], [180.0, 0.0, 1.0]);
+    let text = line_model(200, 200.0, anchor, fairlead, Some(50.0));
+    let (x, fa, fb) = settle(&text);
+    let c = Catenary::solve(180.0, 49.0, 200.0, chain_weight(), 5e8, true).unwrap();
+    assert!(c.grounded > 10.0, "the reference line should rest on the seabed: {c:?}");
+    for (f, want) in [(fa, c.anchor_tension()), (fb, c.fairlead_tension())] {
+        assert!((f - want).abs() <= 1e-2 * want, "end tension {f} against the catenary's {want}");
+    }
+    // Touchdown: the first node from the anchor no longer pressed into the seabed.
+    let lifted = x.chunks(6).position(|n| n[2] <= 50.0).unwrap();
+    let touchdown = x[6 * lifted];
+    let want = c.position(c.grounded).0;
+    assert!((touchdown - want).abs() <= 1.0, "touchdown at x = {touchdown} against {want} (segments of 1 m)");
+}
+
+#[test]
+fn every_marine_fixture_runs_with_the_solver_its_comment_names() {
+    let cases = [
+        ("moored_buoy.xml", "component"),
+        ("two_buoys.xml", "component"),
+        ("body_chain10.xml", "block_tridiagonal"),
+        ("mooring_ring6.xml", "component"),
+        ("cable_ring.xml", "near_tridiagonal"),
+        ("mooring_line_1000.xml", "block_tridiagonal"),
+    ];
+    for (file, preconditioner) in cases {
+        let text = common::fixture(&format!("marine/{file}"));
+        let sim = Simulation::from_xml_str(&text).unwrap_or_else(|e| panic!("{file}: {e}"));
+        let info = sim.info();
+        assert_eq!((info.linear_solver.as_str(), info.preconditioner.as_deref()), ("SPGMR", Some(preconditioner)), "{file}");
+        assert!(text.contains(&format!("preconditioned by {preconditioner}")), "{file}'s comment");
+    }
+}
