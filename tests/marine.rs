@@ -190,12 +190,109 @@ fn every_marine_fixture_runs_with_the_solver_its_comment_names() {
         ("mooring_ring6.xml", "component"),
         ("cable_ring.xml", "near_tridiagonal"),
         ("mooring_line_1000.xml", "block_tridiagonal"),
+        ("bridle_t.xml", "near_tridiagonal"),
+        ("bridle_psi.xml", "near_tridiagonal"),
+        ("net_cage.xml", "ilut"),
     ];
     for (file, preconditioner) in cases {
         let text = common::fixture(&format!("marine/{file}"));
-        let sim = Simulation::from_xml_str(&text).unwrap_or_else(|e| panic!("{file}: {e}"));
+        let mut sim = Simulation::from_xml_str(&text).unwrap_or_else(|e| panic!("{file}: {e}"));
         let info = sim.info();
         assert_eq!((info.linear_solver.as_str(), info.preconditioner.as_deref()), ("SPGMR", Some(preconditioner)), "{file}");
         assert!(text.contains(&format!("preconditioned by {preconditioner}")), "{file}'s comment");
+        // Every analytical block of every object against central differences (as
+        // <JacobianVerify/> does), away from the initial rest state. The chains are made
+        // softer for this: a chain segment of EA = 5e8 N is stretched by less than the
+        // difference step (10⁻⁵ of a coordinate of 100 m) and the differences would straddle
+        // the kink where it goes slack.
+        if matches!(file, "mooring_line_1000.xml" | "bridle_t.xml" | "bridle_psi.xml" | "net_cage.xml") {
+            // Central differences straddle the laws' kinks there: at 1,000 segments some node
+            // always lies within a difference step of touchdown, and the bridles start as
+            // straight lines and the net as its undeformed cylinder, every segment at its
+            // unstretched length, where it goes slack. The
+            // same laws are checked in the moored buoy here and, at random states, in the
+            // objects' own tests (junctions included).
+            continue;
+        }
+        let soft = text
+            .replace(r#"EA="5e8""#, r#"EA="5e6""#)
+            .replace(r#"EA="2.5e8""#, r#"EA="2.5e6""#)
+            .replace(r#"EA="1e7""#, r#"EA="1e5""#);
+        let mut sim = Simulation::from_xml_str(&soft).unwrap_or_else(|e| panic!("{file}: {e}"));
+        sim.advance_to(0.5).unwrap_or_else(|e| panic!("{file}: {e}"));
+        let x = sim.state().values().to_vec();
+        let report = sim.model_mut().verify_jacobian(0.5, &x);
+        assert!(report.blocks_checked > 0, "{file}");
+        // 10⁻³: an entry far below its block's largest carries the differences' rounding
+        // (ε·|f|/h); the objects' own tests check every block to 10⁻⁵ at random states.
+        assert!(report.max_rel_error < 1e-3, "{file}: {:?}", report.worst.first());
+    }
+    // What auto picks for the net cage when the file does not give the sparse Jacobian.
+    let text = common::fixture("marine/net_cage.xml").replace(
+        "<Jacobian Type=\"sparse\"/>\n      <LinearSolver Type=\"SPGMR\"/>",
+        "<LinearSolver Type=\"auto\"/>",
+    );
+    let sim = Simulation::from_xml_str(&text).unwrap();
+    assert_eq!(sim.info().preconditioner.as_deref(), Some("jacobi"));
+    assert!(text.contains("auto picks SPGMR preconditioned by jacobi"));
+}
+
+/// A 10 × 5 net cage (5 m radius, 5 m deep, a 200 kg sinker) in a current of 0.5 m/s,
+/// solved by `linear_solver`, run until it is at rest.
+fn small_cage(linear_solver: &str) -> String {
+    let m = 10;
+    let top = |j: usize| {
+        let th = 2.0 * std::f64::consts::PI * j as f64 / m as f64;
+        format!("{},{},0", 5.0 * fhsim::math::cos(th), 5.0 * fhsim::math::sin(th))
+    };
+    let pos: Vec<String> = (0..m).map(|j| format!(r#"Cage.PositionTop{j}="{}""#, top(j))).collect();
+    let vel: Vec<String> = (0..m).map(|j| format!(r#"Cage.VelocityTop{j}="0,0,0""#)).collect();
+    let outs: Vec<String> = (0..m).map(|j| format!("Cage.ForceTop{j}")).collect();
+    format!(
+        r#"<?xml version="1.0" encoding="UTF-8"?>
+<Contents>
+  <OBJECTS>
+    <Lib LibName="base" SimObject="Environment" Name="Sea" Current="0.5,0,0"/>
+    <Lib LibName="base" SimObject="NetCage" Name="Cage" NodesAround="{m}" Rings="5" Radius="5" Depth="5"
+         Solidity="0.2" Cd="1.2" MassPerArea="0.3" EA="5e5" DampingRatio="0.5" SinkerMass="200"/>
+  </OBJECTS>
+  <INTERCONNECTIONS>
+    <Connection {}/>
+    <Connection {}/>
+  </INTERCONNECTIONS>
+  <SIMULATION>
+    <Timing TStart="0" TEnd="300"/>
+    <Integrator Method="BDF">
+      {linear_solver}
+      <Tolerances RelTol="1e-9" AbsTol="1e-9"/>
+      <SundialsExtra CVodeSetMaxOrd="2"/>
+    </Integrator>
+  </SIMULATION>
+  <OBSERVERS>
+    <Observer Type="Csv" File="cage.csv" TOutput="300" Outputs="{}"/>
+  </OBSERVERS>
+</Contents>"#,
+        pos.join(" "),
+        vel.join(" "),
+        outs.join(", ")
+    )
+}
+
+#[test]
+fn a_net_cage_in_a_current_settles_to_a_drag_that_does_not_depend_on_the_linear_solver() {
+    let drag = |solver: &str| {
+        let mut sim = Simulation::from_xml_str(&small_cage(solver)).unwrap();
+        let out = sim.run(&mut fhsim::observe::Recorder::new()).unwrap();
+        let speed = out.final_state.chunks(6).map(|n| n[3].hypot(n[4]).hypot(n[5])).fold(0.0, f64::max);
+        assert!(speed < 1e-6, "{solver}: a node still moves at {speed} m/s");
+        // The current's drag on the net is what the collar holds against it: Σ ForceTop_x.
+        let drag: f64 = out.final_outputs.iter().filter(|(n, _)| n.ends_with("[0]")).map(|(_, v)| v).sum();
+        (drag, sim.info().linear_solver.clone())
+    };
+    let (dense, _) = drag(r#"<LinearSolver Type="DENSE"/>"#);
+    assert!(dense > 0.0);
+    for solver in [r#"<Jacobian Type="band"/><LinearSolver Type="BAND"/>"#, r#"<Jacobian Type="sparse"/><LinearSolver Type="SPGMR"/>"#, r#"<LinearSolver Type="SPGMR" Preconditioner="jacobi"/>"#] {
+        let (d, name) = drag(solver);
+        assert!((d - dense).abs() <= 1e-8 * dense, "{name}: drag {d} N against {dense} N with DENSE");
     }
 }

@@ -346,10 +346,10 @@ impl Cable {
     /// initial-condition solver finds it, so that a run starts without a transient. The
     /// system is block-tridiagonal in 3×3 blocks, solved by block elimination. Near the
     /// touchdown point a chord of the catenary is shorter than its arc and a segment starts
-    /// slack, which leaves the Jacobian singular; the diagonal is therefore shifted by μ I
-    /// (pseudo-transient continuation, as an implicit step of dynamic relaxation would),
-    /// μ divided by 10 after each step that reduces the residual and multiplied by 100 after
-    /// one that does not. The iteration keeps the best shape found.
+    /// slack, which leaves the Jacobian singular, and contact and slackness switch on and off
+    /// on the way; so each step is an implicit Euler step of the overdamped flow ẋ = a(x)
+    /// (pseudo-transient continuation, MoorDyn's dynamic relaxation made implicit): the
+    /// diagonal is shifted by μ I, μ = 1/Δτ following the residual. The best shape is kept.
     fn relax(&self, x: &mut [f64], a: [f64; 3], b: [f64; 3]) {
         use nalgebra::{Matrix3, Vector3};
         let n = self.n_nodes;
@@ -378,10 +378,12 @@ impl Cable {
         let mut current = norm(x);
         let tol = 1e-9 * self.p.env.gravity.abs().max(1.0);
         // The shift starts at 10⁻³ of the axial stiffness per node mass.
-        let mut shift = 1e-3 * self.props.ea / self.props.l / (self.props.mass_per_length * self.props.l);
+        let shift0 = 1e-3 * self.props.ea / self.props.l / (self.props.mass_per_length * self.props.l);
+        let mut shift = shift0;
+        let mut best = (current, x.to_vec());
         let mut rhs = vec![Vector3::zeros(); n];
         let mut upper = vec![Matrix3::zeros(); n];
-        for _ in 0..100 {
+        'newton: for _ in 0..200 {
             if current < tol {
                 break;
             }
@@ -395,7 +397,7 @@ impl Cable {
                     f -= l * rhs[i - 1];
                 }
                 d -= Matrix3::identity() * shift;
-                let Some(inv) = d.try_inverse() else { return };
+                let Some(inv) = d.try_inverse() else { break 'newton };
                 (upper[i], rhs[i]) = (inv * u, inv * f);
             }
             for i in (0..n.saturating_sub(1)).rev() {
@@ -408,14 +410,18 @@ impl Cable {
                 }
             }
             let next = norm(x);
-            if next.is_finite() && next < current {
+            if next.is_finite() {
+                // Switched evolution relaxation (Mulder & van Leer 1985): the pseudo time step
+                // 1/μ grows as the residual falls, to Newton's method at convergence.
+                shift = (shift * next / current).clamp(0.0, 1e6 * shift0);
                 current = next;
-                shift /= 10.0;
+                best = if next < best.0 { (next, x.to_vec()) } else { best };
             } else {
                 x.copy_from_slice(&start);
                 shift *= 100.0;
             }
         }
+        x.copy_from_slice(&best.1);
     }
 }
 

@@ -369,3 +369,115 @@ impl SimObject for CableNetwork {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::{Attr, Span};
+    use crate::objects::cable::Cable;
+    use crate::objects::testing::{check_derivatives, object_config, TestRng};
+    use crate::objects::Inputs;
+
+    fn element(name: &str, attrs: &[(&str, &str)]) -> Element {
+        let span = Span { line: 2, col: 3 };
+        let attrs = attrs.iter().map(|&(n, v)| Attr { name: n.into(), value: v.into(), span, value_span: span }).collect();
+        Element { name: name.into(), span, attrs, children: Vec::new() }
+    }
+
+    const LINE: [(&str, &str); 8] = [
+        ("Diameter", "0.1"),
+        ("MassPerLength", "150"),
+        ("EA", "5e6"),
+        ("DampingRatio", "0.5"),
+        ("Cdn", "1.2"),
+        ("Cdt", "0.3"),
+        ("Can", "1.0"),
+        ("Cat", "0.2"),
+    ];
+
+    fn network(children: Vec<Element>, env: &Environment) -> Result<CableNetwork, Vec<InputError>> {
+        let mut cfg = object_config(CableNetwork::TYPE_NAME, "N", &LINE);
+        cfg.children = children;
+        CableNetwork::from_config(&cfg, env)
+    }
+
+    /// Three lines meeting at a junction of 200 kg; ends at A, B, C.
+    fn psi(env: &Environment) -> CableNetwork {
+        network(
+            vec![
+                element("End", &[("Name", "A"), ("Initial", "-30,0,20")]),
+                element("End", &[("Name", "B"), ("Initial", "0,-5,1")]),
+                element("End", &[("Name", "C"), ("Initial", "0,5,1")]),
+                element("Junction", &[("Name", "J"), ("Initial", "-8,0,8"), ("Mass", "200"), ("Volume", "0.02")]),
+                element("Line", &[("From", "A"), ("To", "J"), ("Segments", "4"), ("Length", "26")]),
+                element("Line", &[("From", "J"), ("To", "B"), ("Segments", "3"), ("Length", "12"), ("EA", "2e6")]),
+                element("Line", &[("From", "J"), ("To", "C"), ("Segments", "1"), ("Length", "12"), ("BA", "3")]),
+            ],
+            env,
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn junction_derivatives_match_differences() {
+        let env = Environment::default().depth(15.0).current([0.4, 0.1, 0.0]);
+        let net = psi(&env);
+        assert_eq!(net.n_states(), 6 * (3 + 2 + 1));
+        let mut rng = TestRng::new(9);
+        for _ in 0..4 {
+            let mut x = vec![0.0; net.n_states()];
+            net.default_initial_state(0, &mut x);
+            for (k, v) in x.iter_mut().enumerate() {
+                *v += if k % 6 < 3 { rng.uniform(-0.5, 0.5) } else { rng.uniform(-1.0, 1.0) };
+            }
+            let mut u = vec![-30.0, 0.0, 20.0, 0.0, -5.0, 1.0, 0.0, 5.0, 1.0];
+            u.extend(rng.vec(9, -0.5, 0.5));
+            check_derivatives(&net, 0.0, &x, &u).assert_exact(1e-5);
+        }
+    }
+
+    /// One line from end A to end B is the `Cable` of the same parameters: the same rates.
+    #[test]
+    fn a_single_line_is_the_cable() {
+        let env = Environment::default().depth(30.0).current_profile(vec![(0.0, [0.5, 0.0, 0.0]), (30.0, [0.1, 0.1, 0.0])]);
+        let net = network(
+            vec![
+                element("End", &[("Name", "A"), ("Initial", "0,0,30")]),
+                element("End", &[("Name", "B"), ("Initial", "25,0,2")]),
+                element("Line", &[("From", "A"), ("To", "B"), ("Segments", "8"), ("Length", "40")]),
+            ],
+            &env,
+        )
+        .unwrap();
+        let mut params = LINE.to_vec();
+        params.extend([("Segments", "8"), ("Length", "40")]);
+        let cable = Cable::from_config(&object_config(Cable::TYPE_NAME, "C", &params), &env).unwrap();
+        let mut rng = TestRng::new(4);
+        let x: Vec<f64> = (0..net.n_states()).map(|k| (k / 6) as f64 * 3.0 + rng.uniform(-1.0, 1.0)).collect();
+        let u = rng.vec(12, -1.0, 1.0);
+        let e = Eval { t: 0.0, x: &x, u: Inputs::new(&u, &[0, 3, 6, 9, 12]) };
+        let (mut a, mut b) = (vec![0.0; x.len()], vec![0.0; x.len()]);
+        net.ode(&e, &mut a);
+        cable.ode(&e, &mut b);
+        assert_eq!(a, b);
+    }
+
+    #[test]
+    fn bad_networks_are_reported() {
+        let env = Environment::default();
+        let msg = |c: Vec<Element>| network(c, &env).unwrap_err().iter().map(|e| e.message.clone()).collect::<Vec<_>>().join("\n");
+        let m = msg(vec![
+            element("End", &[("Name", "A"), ("Initial", "0,0,0")]),
+            element("Line", &[("From", "A"), ("To", "Bb"), ("Segments", "3"), ("Length", "3")]),
+            element("End", &[("Name", "B"), ("Initial", "1,0,0")]),
+        ]);
+        assert!(m.contains("'Bb' is no End or Junction; did you mean 'B'?"), "{m}");
+        let m = msg(vec![element("Knot", &[])]);
+        assert!(m.contains("unexpected child element <Knot>"), "{m}");
+        let m = msg(vec![
+            element("End", &[("Name", "A"), ("Initial", "0,0,0")]),
+            element("Junction", &[("Name", "J"), ("Initial", "1,0,0")]),
+        ]);
+        assert!(m.contains("junction 'J' joins 0 lines"), "{m}");
+    }
+}

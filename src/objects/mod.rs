@@ -18,6 +18,7 @@ mod line_network;
 mod link;
 mod lumped;
 pub mod mass;
+pub mod net_cage;
 pub mod net_panel;
 pub mod params;
 pub mod registry;

@@ -3,7 +3,7 @@
 //! the way FhSim users load theirs, and the same constructor serves the XML input.
 
 use super::environment::Environment;
-use super::{cable, cable_network, equations, mass, net_panel, rigid_body, spring, SimObject};
+use super::{cable, cable_network, equations, mass, net_cage, net_panel, rigid_body, spring, SimObject};
 use crate::config::{InputError, ObjectConfig};
 use std::sync::Arc;
 
@@ -71,6 +71,7 @@ impl Registry {
         r.register(BASE, cable_network::CableNetwork::TYPE_NAME, |c, env| {
             cable_network::CableNetwork::from_config(c, env).map(boxed)
         });
+        r.register(BASE, net_cage::NetCage::TYPE_NAME, |c, env| net_cage::NetCage::from_config(c, env).map(boxed));
         r.register(BASE, net_panel::NetPanel::TYPE_NAME, |c, env| net_panel::NetPanel::from_config(c, env).map(boxed));
         r.register(BASE, equations::Equations::TYPE_NAME, |c, _| equations::Equations::from_config(c).map(boxed));
         r

@@ -1,0 +1,331 @@
+//! `NetCage`: a cylindrical aquaculture net of `NodesAround` nodes around × `Rings` rings,
+//! hung from a top ring given by input ports, with a sinker on the bottom ring.
+//!
+//! ```text
+//!   ring 0 (the top, z = Center z): end points, inputs PositionTop{j}, VelocityTop{j},
+//!   outputs ForceTop{j}; rings 1 … K−1: free nodes (6 states each), node (k, j) at angle
+//!   2πj/M, depth k·Depth/(K−1) below the top.
+//!   bars: around each free ring (chords of length a = 2R sin(π/M)) and down each meridian
+//!   (length h = Depth/(K−1)), tension only, with axial damping (`DampingRatio`)
+//! ```
+//!
+//! Each bar stands for the strip of netting around it and is the `Cable`'s lumped-mass
+//! segment (`objects/line_network.rs`, MoorDyn's law): the net's hydrodynamic load is a
+//! Morison cross-flow drag on the bars, relative to the current. A mesh cell a × h of
+//! solidity Sn (`Solidity`: the projected twine area over the outline area) has the
+//! projected area Sn·a·h; half is given to the cell's horizontal bar and half to its
+//! vertical bar, as the drag diameters d = Sn·h/2 (horizontal) and d = Sn·a/2 (vertical),
+//! with the normal drag coefficient `Cd` (default 1.2, the cross-flow coefficient of a
+//! circular twine at the twine Reynolds numbers of a cage in a current) and no tangential
+//! drag. This is the "Morison model" of net loads (Moe-Føre et al., "Structural response of
+//! high solidity net cage models in uniform flow", J. Fluids Struct. 65, 2016); the screen
+//! model of Kristiansen & Faltinsen (2012), which adds the lift of the panels and the
+//! shielding between the upstream and downstream netting, is not implemented, so the drag on
+//! a cage of high solidity is overestimated (both nets see the free stream).
+//!
+//! Mass: `MassPerArea` (kg/m², in air) split between the bars in the same way, of material
+//! `Density` (default 1140 kg/m³, nylon) for the buoyancy; no added mass. `SinkerMass` (kg, in
+//! air, of `SinkerDensity`, default 7850 kg/m³) is spread evenly over the bottom ring's nodes.
+//! `EA` is the axial stiffness of one bar (N). Initial shape: the undeformed cylinder of
+//! `Radius` around `Center`.
+
+use std::f64::consts::PI;
+
+use super::environment::Environment;
+use super::line_network::{end_states, LineNetwork, LineProps, NodeRef, Segment, NODE};
+use super::params::ParamReader;
+use super::{Analytical, Eval, ParamError, PortSpec, Signature, SimObject};
+use crate::config::{InputError, ObjectConfig};
+use crate::linalg::CsrPattern;
+
+/// The most nodes of one cage.
+pub const MAX_NODES: usize = 100_000;
+
+/// The parameters as given.
+#[derive(Clone, Debug, PartialEq)]
+struct CageParams {
+    around: usize,
+    rings: usize,
+    radius: f64,
+    depth: f64,
+    solidity: f64,
+    cd: f64,
+    mass_per_area: f64,
+    density: f64,
+    ea: f64,
+    damping_ratio: f64,
+    sinker_mass: f64,
+    sinker_density: f64,
+    center: [f64; 3],
+}
+
+/// A cylindrical net cage (see the module documentation).
+#[derive(Clone, Debug)]
+pub struct NetCage {
+    sig: Signature,
+    p: CageParams,
+    network: LineNetwork,
+    positions: Vec<usize>,
+    velocities: Vec<usize>,
+}
+
+impl NetCage {
+    /// The `SimObject` name in the input file.
+    pub const TYPE_NAME: &'static str = "NetCage";
+
+    /// From a `<Lib SimObject="NetCage">` element.
+    pub fn from_config(cfg: &ObjectConfig, env: &Environment) -> Result<Self, Vec<InputError>> {
+        let mut r = ParamReader::new(cfg);
+        let around = r.usize_required("NodesAround", 3);
+        let rings = r.usize_required("Rings", 2);
+        let p = CageParams {
+            around,
+            rings,
+            radius: r.f64_required("Radius"),
+            depth: r.f64_required("Depth"),
+            solidity: r.f64_or("Solidity", 0.2),
+            cd: r.f64_or("Cd", 1.2),
+            mass_per_area: r.f64_required("MassPerArea"),
+            density: r.f64_or("Density", 1140.0),
+            ea: r.f64_required("EA"),
+            damping_ratio: r.f64_or("DampingRatio", 0.5),
+            sinker_mass: r.f64_or("SinkerMass", 0.0),
+            sinker_density: r.f64_or("SinkerDensity", 7850.0),
+            center: {
+                let c = r.vec_or("Center", &[0.0; 3]);
+                [c[0], c[1], c[2]]
+            },
+        };
+        let cage = NetCage::new(&cfg.name, p, env);
+        r.check(&cage);
+        r.finish(false)?;
+        Ok(cage)
+    }
+
+    fn new(name: &str, p: CageParams, env: &Environment) -> Self {
+        let valid = p.around >= 3 && p.rings >= 2 && p.around.saturating_mul(p.rings) <= MAX_NODES;
+        let (m, k) = if valid { (p.around, p.rings) } else { (3, 2) };
+        let free = |ring: usize, j: usize| NodeRef::Free((ring - 1) * m + j % m);
+        let node = |ring: usize, j: usize| if ring == 0 { NodeRef::End(j % m) } else { free(ring, j) };
+        let a = 2.0 * p.radius * (PI / m as f64).sin();
+        let h = p.depth / (k - 1) as f64;
+        let bar = |l: f64, width: f64| {
+            let mass_per_length = p.mass_per_area * width / 2.0;
+            let ba = p.damping_ratio * l * (p.ea * mass_per_length).sqrt();
+            LineProps {
+                cdn: p.cd,
+                volume_per_length: mass_per_length / p.density,
+                ..LineProps::line(l, p.solidity * width / 2.0, mass_per_length, p.ea, ba)
+            }
+        };
+        // Props 0: the horizontal bars (drag width h), 1: the vertical bars (width a).
+        let props = [bar(a, h), bar(h, a)];
+        let mut segments = Vec::new();
+        for ring in 1..k {
+            for j in 0..m {
+                segments.push(Segment { a: free(ring, j), b: free(ring, j + 1), props: 0 });
+            }
+        }
+        for ring in 0..k - 1 {
+            for j in 0..m {
+                segments.push(Segment { a: node(ring, j), b: node(ring + 1, j), props: 1 });
+            }
+        }
+        let sinker = p.sinker_mass / m as f64;
+        let sinker_weight = (sinker - env.water_density * sinker / p.sinker_density) * env.gravity;
+        let sinkers: Vec<(usize, f64, f64)> = (0..m).map(|j| ((k - 2) * m + j, sinker, sinker_weight)).collect();
+        let network = LineNetwork::new((k - 1) * m, m, &segments, &props, &sinkers, env);
+        let mut inputs: Vec<PortSpec> = (0..m).map(|j| PortSpec::new(format!("PositionTop{j}"), 3)).collect();
+        inputs.extend((0..m).map(|j| PortSpec::new(format!("VelocityTop{j}"), 3)));
+        let outputs = (0..m).map(|j| PortSpec::new(format!("ForceTop{j}"), 3)).collect();
+        NetCage {
+            sig: Signature {
+                name: name.into(),
+                states: vec![PortSpec::new("Nodes", NODE * (k - 1) * m)],
+                inputs,
+                outputs,
+            },
+            p,
+            network,
+            positions: (0..m).collect(),
+            velocities: (m..2 * m).collect(),
+        }
+    }
+
+    /// The nodes around.
+    pub fn nodes_around(&self) -> usize {
+        self.positions.len()
+    }
+
+    /// The initial position of node `j` of ring `ring` (ring 0: the top).
+    pub fn initial_position(&self, ring: usize, j: usize) -> [f64; 3] {
+        let (m, k) = (self.nodes_around(), self.sig.states[0].width / NODE / self.nodes_around() + 1);
+        let theta = 2.0 * PI * j as f64 / m as f64;
+        let c = self.p.center;
+        let h = self.p.depth / (k - 1) as f64;
+        [c[0] + self.p.radius * crate::math::cos(theta), c[1] + self.p.radius * crate::math::sin(theta), c[2] + ring as f64 * h]
+    }
+}
+
+impl SimObject for NetCage {
+    fn signature(&self) -> &Signature {
+        &self.sig
+    }
+    fn type_name(&self) -> &'static str {
+        Self::TYPE_NAME
+    }
+
+    fn check(&self) -> Vec<ParamError> {
+        let p = &self.p;
+        let mut e = Vec::new();
+        if p.around < 3 {
+            e.push(ParamError::new("NodesAround", format!("parameter 'NodesAround' must be ≥ 3, got {}", p.around)));
+        }
+        if p.rings < 2 {
+            e.push(ParamError::new("Rings", format!("parameter 'Rings' must be ≥ 2, got {}", p.rings)));
+        }
+        if p.around.saturating_mul(p.rings) > MAX_NODES {
+            e.push(ParamError::new("NodesAround", format!("NodesAround·Rings must be at most {MAX_NODES}")));
+        }
+        for (name, v) in [("Radius", p.radius), ("Depth", p.depth), ("MassPerArea", p.mass_per_area), ("Density", p.density), ("EA", p.ea), ("SinkerDensity", p.sinker_density)] {
+            ParamError::positive(&mut e, name, v);
+        }
+        if !(p.solidity > 0.0 && p.solidity < 1.0) {
+            e.push(ParamError::new("Solidity", format!("parameter 'Solidity' must lie in (0, 1), got {}", p.solidity)));
+        }
+        for (name, v) in [("Cd", p.cd), ("DampingRatio", p.damping_ratio), ("SinkerMass", p.sinker_mass)] {
+            ParamError::non_negative(&mut e, name, v);
+        }
+        e
+    }
+
+    fn default_initial_state(&self, _: usize, x0: &mut [f64]) -> bool {
+        x0.fill(0.0);
+        let m = self.nodes_around();
+        for (i, node) in x0.chunks_exact_mut(NODE).enumerate() {
+            node[..3].copy_from_slice(&self.initial_position(i / m + 1, i % m));
+        }
+        true
+    }
+
+    fn ode(&self, e: &Eval<'_>, dxdt: &mut [f64]) {
+        self.network.rates(e.x, &end_states(e, &self.positions, &self.velocities), dxdt);
+    }
+    fn output(&self, port: usize, e: &Eval<'_>, y: &mut [f64]) {
+        self.network.end_force(port, e.x, &end_states(e, &self.positions, &self.velocities), y);
+    }
+    fn output_feedthrough(&self, _: usize) -> bool {
+        true
+    }
+    fn analytical(&self) -> Analytical {
+        Analytical::ALL
+    }
+    fn jac_x_pattern(&self) -> Option<CsrPattern> {
+        Some(self.network.pattern().clone())
+    }
+    fn jac_x(&self, e: &Eval<'_>, values: &mut [f64]) {
+        self.network.jac_x(e.x, &end_states(e, &self.positions, &self.velocities), values);
+    }
+    fn jac_u_pattern(&self, input: usize) -> Option<CsrPattern> {
+        let m = self.nodes_around();
+        Some(self.network.jac_end_pattern(input % m, input >= m))
+    }
+    fn jac_u(&self, input: usize, e: &Eval<'_>, values: &mut [f64]) {
+        let m = self.nodes_around();
+        let ends = end_states(e, &self.positions, &self.velocities);
+        self.network.jac_end(input % m, input >= m, e.x, &ends, values);
+    }
+    fn out_jac_x_pattern(&self, output: usize) -> Option<CsrPattern> {
+        Some(self.network.end_force_x_pattern(output))
+    }
+    fn out_jac_x(&self, output: usize, e: &Eval<'_>, values: &mut [f64]) {
+        self.network.end_force_jac_x(output, e.x, &end_states(e, &self.positions, &self.velocities), values);
+    }
+    fn out_jac_u_pattern(&self, output: usize, input: usize) -> Option<CsrPattern> {
+        let m = self.nodes_around();
+        Some(self.network.end_force_u_pattern(output, input % m, input >= m))
+    }
+    fn out_jac_u(&self, output: usize, input: usize, e: &Eval<'_>, values: &mut [f64]) {
+        let m = self.nodes_around();
+        if output == input % m {
+            let ends = end_states(e, &self.positions, &self.velocities);
+            self.network.end_force_jac_u(output, input >= m, e.x, &ends, values);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::objects::testing::{check_derivatives, object_config, TestRng};
+    use crate::objects::Inputs;
+
+    fn cage(params: &[(&str, &str)], env: &Environment) -> NetCage {
+        NetCage::from_config(&object_config(NetCage::TYPE_NAME, "Cage", params), env).unwrap()
+    }
+
+    const SMALL: [(&str, &str); 8] = [
+        ("NodesAround", "5"),
+        ("Rings", "4"),
+        ("Radius", "5"),
+        ("Depth", "6"),
+        ("MassPerArea", "0.3"),
+        ("EA", "2e4"),
+        ("SinkerMass", "100"),
+        ("Center", "0,0,1"),
+    ];
+
+    fn top_inputs(c: &NetCage, rng: &mut TestRng) -> Vec<f64> {
+        let m = c.nodes_around();
+        let mut u: Vec<f64> = (0..m).flat_map(|j| c.initial_position(0, j)).collect();
+        u.extend(rng.vec(3 * m, -0.3, 0.3));
+        u
+    }
+
+    #[test]
+    fn derivatives_match_differences() {
+        let env = Environment::default().current([0.5, 0.2, 0.0]);
+        let c = cage(&SMALL, &env);
+        assert_eq!(c.n_states(), 6 * 5 * 3);
+        let mut rng = TestRng::new(21);
+        for _ in 0..3 {
+            let mut x = vec![0.0; c.n_states()];
+            c.default_initial_state(0, &mut x);
+            for (k, v) in x.iter_mut().enumerate() {
+                *v += if k % 6 < 3 { rng.uniform(-0.3, 0.3) } else { rng.uniform(-0.5, 0.5) };
+            }
+            let u = top_inputs(&c, &mut rng);
+            check_derivatives(&c, 0.0, &x, &u).assert_exact(1e-5);
+        }
+    }
+
+    /// One node of an undeformed cage moved at speed V along y through still water: the drag
+    /// on it is the Morison cross-flow drag ½ρ Cd d l |u_n| u_n of its four half-bars, two
+    /// vertical (all of V normal to them) and two horizontal chords at ±36° to y (M = 5), whose
+    /// normal components V sin 36° pull along −y with V² sin³ 36° each, the x parts cancelling.
+    #[test]
+    fn a_towed_net_feels_the_morison_drag() {
+        let env = Environment::default().gravity(0.0);
+        let mut params = SMALL.to_vec();
+        params[6] = ("SinkerMass", "0");
+        params.extend([("Solidity", "0.25"), ("DampingRatio", "0")]);
+        let c = cage(&params, &env);
+        let m = c.nodes_around();
+        let mut x = vec![0.0; c.n_states()];
+        c.default_initial_state(0, &mut x);
+        let v = 2.0;
+        x[4] = v;
+        let mut u: Vec<f64> = (0..m).flat_map(|j| c.initial_position(0, j)).collect();
+        u.extend(std::iter::repeat_n(0.0, 3 * m));
+        let offsets: Vec<usize> = (0..=2 * m).map(|k| 3 * k).collect();
+        let mut dx = vec![0.0; c.n_states()];
+        c.ode(&Eval { t: 0.0, x: &x, u: Inputs::new(&u, &offsets) }, &mut dx);
+        let (a, h, rho, cd, sn) = (2.0 * 5.0 * (PI / 5.0).sin(), 2.0, env.water_density, 1.2, 0.25);
+        let vertical = 2.0 * 0.5 * rho * cd * (sn * a / 2.0) * (h / 2.0) * v * v;
+        let horizontal = 2.0 * 0.5 * rho * cd * (sn * h / 2.0) * (a / 2.0) * v * v * (PI / 5.0).sin().powi(3);
+        // The node carries half of each of its four bars: one mesh cell of netting.
+        let mass = 0.3 * a * h;
+        let fy = -(vertical + horizontal);
+        assert!((dx[4] * mass - fy).abs() < 1e-9 * fy.abs(), "{} against {fy}", dx[4] * mass);
+    }
+}
