@@ -196,9 +196,13 @@ fn every_marine_fixture_runs_with_the_solver_its_comment_names() {
     ];
     for (file, preconditioner) in cases {
         let text = common::fixture(&format!("marine/{file}"));
-        let mut sim = Simulation::from_xml_str(&text).unwrap_or_else(|e| panic!("{file}: {e}"));
+        let sim = Simulation::from_xml_str(&text).unwrap_or_else(|e| panic!("{file}: {e}"));
         let info = sim.info();
-        assert_eq!((info.linear_solver.as_str(), info.preconditioner.as_deref()), ("SPGMR", Some(preconditioner)), "{file}");
+        assert_eq!(
+            (info.linear_solver.as_str(), info.preconditioner.as_deref()),
+            ("SPGMR", Some(preconditioner)),
+            "{file}"
+        );
         assert!(text.contains(&format!("preconditioned by {preconditioner}")), "{file}'s comment");
         // Every analytical block of every object against central differences (as
         // <JacobianVerify/> does), away from the initial rest state. The chains are made
@@ -228,10 +232,8 @@ fn every_marine_fixture_runs_with_the_solver_its_comment_names() {
         assert!(report.max_rel_error < 1e-3, "{file}: {:?}", report.worst.first());
     }
     // What auto picks for the net cage when the file does not give the sparse Jacobian.
-    let text = common::fixture("marine/net_cage.xml").replace(
-        "<Jacobian Type=\"sparse\"/>\n      <LinearSolver Type=\"SPGMR\"/>",
-        "<LinearSolver Type=\"auto\"/>",
-    );
+    let text = common::fixture("marine/net_cage.xml")
+        .replace("<Jacobian Type=\"sparse\"/>\n      <LinearSolver Type=\"SPGMR\"/>", "<LinearSolver Type=\"auto\"/>");
     let sim = Simulation::from_xml_str(&text).unwrap();
     assert_eq!(sim.info().preconditioner.as_deref(), Some("jacobi"));
     assert!(text.contains("auto picks SPGMR preconditioned by jacobi"));
@@ -291,7 +293,11 @@ fn a_net_cage_in_a_current_settles_to_a_drag_that_does_not_depend_on_the_linear_
     };
     let (dense, _) = drag(r#"<LinearSolver Type="DENSE"/>"#);
     assert!(dense > 0.0);
-    for solver in [r#"<Jacobian Type="band"/><LinearSolver Type="BAND"/>"#, r#"<Jacobian Type="sparse"/><LinearSolver Type="SPGMR"/>"#, r#"<LinearSolver Type="SPGMR" Preconditioner="jacobi"/>"#] {
+    for solver in [
+        r#"<Jacobian Type="band"/><LinearSolver Type="BAND"/>"#,
+        r#"<Jacobian Type="sparse"/><LinearSolver Type="SPGMR"/>"#,
+        r#"<LinearSolver Type="SPGMR" Preconditioner="jacobi"/>"#,
+    ] {
         let (d, name) = drag(solver);
         assert!((d - dense).abs() <= 1e-8 * dense, "{name}: drag {d} N against {dense} N with DENSE");
     }

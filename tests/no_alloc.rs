@@ -13,9 +13,9 @@ use fhsim::linalg::{
 };
 use fhsim::objects::cable::Cable;
 use fhsim::objects::environment::Environment;
-use fhsim::objects::rigid_body::RigidBody;
 use fhsim::objects::mass::Mass;
 use fhsim::objects::net_panel::NetPanel;
+use fhsim::objects::rigid_body::RigidBody;
 use fhsim::objects::spring::Spring;
 use fhsim::objects::testing::{object_config, port_offsets, TestRng};
 use fhsim::objects::{Eval, Inputs, SimObject};
@@ -88,42 +88,74 @@ fn evaluation_calls_do_not_allocate() {
         &[("Stiffness", "10"), ("Damping", "1"), ("RestLength", "0.5")],
     ))
     .unwrap();
-    let cable = Cable::from_config(&object_config(
-        "Cable",
-        "C",
-        &[
-            ("Segments", "21"),
-            ("Length", "21"),
-            ("Diameter", "0.1"),
-            ("MassPerLength", "1"),
-            ("EA", "1e4"),
-            ("BA", "1"),
-            ("Cdn", "1.2"),
-            ("Cdt", "0.4"),
-            ("Can", "1"),
-            ("FrictionCoefficient", "0.5"),
-            ("InitialA", "0,0,30"),
-            ("InitialB", "18,0,5"),
-        ],
-    ), &env)
+    let cable = Cable::from_config(
+        &object_config(
+            "Cable",
+            "C",
+            &[
+                ("Segments", "21"),
+                ("Length", "21"),
+                ("Diameter", "0.1"),
+                ("MassPerLength", "1"),
+                ("EA", "1e4"),
+                ("BA", "1"),
+                ("Cdn", "1.2"),
+                ("Cdt", "0.4"),
+                ("Can", "1"),
+                ("FrictionCoefficient", "0.5"),
+                ("InitialA", "0,0,30"),
+                ("InitialB", "18,0,5"),
+            ],
+        ),
+        &env,
+    )
     .unwrap();
-    let ring = Cable::from_config(&object_config(
-        "Cable",
-        "R",
-        &[("Segments", "20"), ("Closed", "true"), ("Length", "20"), ("Diameter", "0.1"), ("MassPerLength", "1"), ("EA", "1e4")],
-    ), &env)
+    let ring = Cable::from_config(
+        &object_config(
+            "Cable",
+            "R",
+            &[
+                ("Segments", "20"),
+                ("Closed", "true"),
+                ("Length", "20"),
+                ("Diameter", "0.1"),
+                ("MassPerLength", "1"),
+                ("EA", "1e4"),
+            ],
+        ),
+        &env,
+    )
     .unwrap();
-    let body = RigidBody::from_config(&object_config(
-        "Body/RigidBody",
-        "B",
-        &[("Mass", "10"), ("Inertia", "1,2,3"), ("Volume", "0.02"), ("Height", "0.5"), ("AttachmentPoints", "1,0,0; 0,1,0")],
-    ), &env)
+    let body = RigidBody::from_config(
+        &object_config(
+            "Body/RigidBody",
+            "B",
+            &[
+                ("Mass", "10"),
+                ("Inertia", "1,2,3"),
+                ("Volume", "0.02"),
+                ("Height", "0.5"),
+                ("AttachmentPoints", "1,0,0; 0,1,0"),
+            ],
+        ),
+        &env,
+    )
     .unwrap();
-    let net = NetPanel::from_config(&object_config(
-        "NetPanel",
-        "N",
-        &[("Rows", "6"), ("Cols", "7"), ("Stiffness", "100"), ("Damping", "1"), ("Spacing", "1"), ("NodeMass", "1")],
-    ), &env)
+    let net = NetPanel::from_config(
+        &object_config(
+            "NetPanel",
+            "N",
+            &[
+                ("Rows", "6"),
+                ("Cols", "7"),
+                ("Stiffness", "100"),
+                ("Damping", "1"),
+                ("Spacing", "1"),
+                ("NodeMass", "1"),
+            ],
+        ),
+        &env,
+    )
     .unwrap();
     for obj in [&mass as &dyn SimObject, &spring, &cable, &ring, &body, &net] {
         assert_no_allocation(obj);

@@ -28,7 +28,14 @@ impl Outcome {
     }
     pub fn from_failure(e: &IntegrationError) -> Self {
         let status = if e.reason == FailReason::Interrupted { "interrupted" } else { "failed" };
-        Outcome { status, t_final: e.t, final_state: None, final_outputs: None, stats: *e.stats, failure: Some(e.reason.to_string()) }
+        Outcome {
+            status,
+            t_final: e.t,
+            final_state: None,
+            final_outputs: None,
+            stats: *e.stats,
+            failure: Some(e.reason.to_string()),
+        }
     }
 }
 

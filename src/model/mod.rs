@@ -77,6 +77,9 @@ pub struct Model {
     explicit: Vec<bool>,
 }
 
+/// Output ports as (object, port), with the column names of their components.
+pub type OutputSelection = (Vec<(usize, usize)>, Vec<String>);
+
 /// Which part of the right-hand side an evaluation computes (an IMEX split; the other
 /// methods use the sum).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -561,7 +564,7 @@ impl Model {
 
     /// The output ports an observer's `Outputs` names, as (object, port), and their column
     /// names `Obj.Port[k]`.
-    pub fn select_outputs(&self, refs: &[PortRef]) -> Result<(Vec<(usize, usize)>, Vec<String>), Vec<InputError>> {
+    pub fn select_outputs(&self, refs: &[PortRef]) -> Result<OutputSelection, Vec<InputError>> {
         let lookup = Lookup::new(&self.objects);
         let mut ports = Vec::new();
         let mut names = Vec::new();

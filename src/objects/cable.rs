@@ -40,7 +40,7 @@
 //! catenary exists (a buoyant line, ends one above the other). A ring starts as a horizontal
 //! circle around `Center` of `Radius` (default: the unstretched ring).
 //!
-//! The node law is one function over [`Real`]: the right-hand side evaluates it on `f64`, the
+//! The node law is one function over [`Real`](super::ad::Real): the right-hand side evaluates it on `f64`, the
 //! Jacobian on dual numbers seeded with the node's and its neighbours' 18 states.
 
 use std::f64::consts::PI;
@@ -48,8 +48,8 @@ use std::f64::consts::PI;
 use super::ad::v3::{self, V3};
 use super::ad::Dual;
 use super::catenary::Catenary;
-use super::line_network::{end_states, LineNetwork, LineProps, Locals, NodeRef, Segment, MAX_DEGREE, NODE};
 use super::environment::Environment;
+use super::line_network::{end_states, LineNetwork, LineProps, Locals, NodeRef, Segment, MAX_DEGREE, NODE};
 use super::params::ParamReader;
 use super::{Analytical, Eval, ParamError, PortSpec, Signature, SimObject};
 use crate::config::{InputError, ObjectConfig};
@@ -373,7 +373,15 @@ impl Cable {
             l[2] = (Dual::vars(&pos(x, i + 1), 6), c);
             self.network.accel(i as usize, &l[..3])
         };
-        let norm = |x: &[f64]| (0..n).map(|i| v3::norm(residual(x, i).map(|d| d.v))).fold(0.0, |m: f64, r| if r.is_nan() { f64::INFINITY } else { m.max(r) });
+        let norm = |x: &[f64]| {
+            (0..n).map(|i| v3::norm(residual(x, i).map(|d| d.v))).fold(0.0, |m: f64, r| {
+                if r.is_nan() {
+                    f64::INFINITY
+                } else {
+                    m.max(r)
+                }
+            })
+        };
         let block = |r: &V3<Dual<9>>, seed: usize| Matrix3::from_fn(|i, j| r[i].d[seed + j]);
         let mut current = norm(x);
         let tol = 1e-9 * self.p.env.gravity.abs().max(1.0);
@@ -459,7 +467,14 @@ impl SimObject for Cable {
             Damping::Absolute(ba) => ParamError::non_negative(&mut e, "BA", ba),
             Damping::Ratio(z) => ParamError::non_negative(&mut e, "DampingRatio", z),
         }
-        for (name, v) in [("Cdn", p.cdn), ("Cdt", p.cdt), ("Can", p.can), ("Cat", p.cat), ("FrictionCoefficient", p.friction), ("FrictionDamping", p.friction_damping)] {
+        for (name, v) in [
+            ("Cdn", p.cdn),
+            ("Cdt", p.cdt),
+            ("Can", p.can),
+            ("Cat", p.cat),
+            ("FrictionCoefficient", p.friction),
+            ("FrictionDamping", p.friction_damping),
+        ] {
             ParamError::non_negative(&mut e, name, v);
         }
         if let (true, Some(radius)) = (p.closed, p.radius) {
@@ -597,7 +612,8 @@ mod tests {
 
     #[test]
     fn derivatives_match_differences_open_and_closed() {
-        let env = Environment::default().depth(20.0).current_profile(vec![(0.0, [0.5, 0.2, 0.0]), (40.0, [0.1, 0.0, 0.0])]);
+        let env =
+            Environment::default().depth(20.0).current_profile(vec![(0.0, [0.5, 0.2, 0.0]), (40.0, [0.1, 0.0, 0.0])]);
         let mut rng = TestRng::new(5);
         let mut params = LINE.to_vec();
         params.extend([("InitialA", "0,0,20.3"), ("InitialB", "27,0,2"), ("FrictionCoefficient", "0.5")]);
@@ -619,7 +635,11 @@ mod tests {
     fn a_slack_segment_carries_nothing() {
         // Two segments of 1 m without damping, the ends 1.2 m apart and the node between
         // them: with the node at 0.5 m the first segment is slack and pulls nothing.
-        let c = Cable::new("C", 2).length(2.0).ea(1e3).mass_per_length(2.0).environment(&Environment::default().gravity(0.0));
+        let c = Cable::new("C", 2)
+            .length(2.0)
+            .ea(1e3)
+            .mass_per_length(2.0)
+            .environment(&Environment::default().gravity(0.0));
         let x = [0.5, 0.0, 0.0, 0.0, 0.0, 0.0];
         let u = [0.0, 0.0, 0.0, 2.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
         let e = Eval { t: 0.0, x: &x, u: crate::objects::Inputs::new(&u, &[0, 3, 6, 9, 12]) };
@@ -631,6 +651,38 @@ mod tests {
         let mut fa = [0.0; 3];
         c.output(0, &e, &mut fa);
         assert_eq!(fa, [0.0; 3]);
+    }
+
+    /// A straight unstretched line towed at speed V through still water, broadside and then
+    /// along its axis: every free node feels the Morison drag of its length l,
+    /// ½ρ Cdn d l V² normal and ½ρ Cdt π d l V² tangential, against its mass with the
+    /// added mass of that direction.
+    #[test]
+    fn a_towed_line_feels_the_morison_drag() {
+        let env = Environment::default().gravity(0.0);
+        let c = cable(&LINE, &env);
+        let (rho, d, l, w, v) = (env.water_density, 0.1, 5.0, 150.0, 1.5);
+        let area = PI * d * d / 4.0;
+        for (direction, drag, added) in [
+            (1, 0.5 * rho * 1.2 * d * l * v * v, rho * area * l * 1.0),
+            (0, 0.5 * rho * 0.3 * PI * d * l * v * v, rho * area * l * 0.2),
+        ] {
+            let mut x = vec![0.0; c.n_states()];
+            c.default_initial_state(0, &mut x);
+            let mut u = vec![0.0, 0.0, 0.0, 30.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+            for node in x.chunks_mut(NODE) {
+                node[3 + direction] = v;
+            }
+            u[6 + direction] = v;
+            u[9 + direction] = v;
+            let e = Eval { t: 0.0, x: &x, u: crate::objects::Inputs::new(&u, &[0, 3, 6, 9, 12]) };
+            let mut dx = vec![0.0; x.len()];
+            c.ode(&e, &mut dx);
+            for node in dx.chunks(NODE) {
+                let want = -drag / (w * l + added);
+                assert!((node[3 + direction] - want).abs() < 1e-12 * want.abs(), "{node:?}, want {want}");
+            }
+        }
     }
 
     #[test]

@@ -69,7 +69,12 @@ struct DampingGiven {
 
 /// The line parameters of the `<Lib>` (`base` None) or of one `<Line>` (defaults `base`).
 fn line_props(r: &mut ParamReader<'_>, base: Option<&LineProps>) -> (LineProps, DampingGiven) {
-    let nan = LineProps { diameter: f64::NAN, mass_per_length: f64::NAN, ea: f64::NAN, ..LineProps::line(1.0, 0.0, 0.0, 0.0, 0.0) };
+    let nan = LineProps {
+        diameter: f64::NAN,
+        mass_per_length: f64::NAN,
+        ea: f64::NAN,
+        ..LineProps::line(1.0, 0.0, 0.0, 0.0, 0.0)
+    };
     let d = base.copied().unwrap_or(nan);
     let mut get = |name: &'static str, default: f64| r.f64_opt(name).unwrap_or(default);
     let p = LineProps {
@@ -79,7 +84,13 @@ fn line_props(r: &mut ParamReader<'_>, base: Option<&LineProps>) -> (LineProps, 
         cat: get("Cat", d.cat),
         friction: get("FrictionCoefficient", d.friction),
         friction_damping: get("FrictionDamping", d.friction_damping),
-        ..LineProps::line(1.0, get("Diameter", d.diameter), get("MassPerLength", d.mass_per_length), get("EA", d.ea), 0.0)
+        ..LineProps::line(
+            1.0,
+            get("Diameter", d.diameter),
+            get("MassPerLength", d.mass_per_length),
+            get("EA", d.ea),
+            0.0,
+        )
     };
     let damping = DampingGiven { ba: r.f64_opt("BA"), ratio: r.f64_opt("DampingRatio") };
     (p, damping)
@@ -111,7 +122,7 @@ impl CableNetwork {
         let mut junction_initial = Vec::new();
         let mut lines = Vec::new();
         let tag = |msg: String| format!("object '{}' ({}): {msg}", cfg.name, Self::TYPE_NAME);
-    
+
         for el in &cfg.children {
             let c = child_config(cfg, el);
             let mut r = ParamReader::new(&c);
@@ -119,7 +130,11 @@ impl CableNetwork {
                 "End" | "Junction" => {
                     let name = r.text("Name").map(|a| (a.value.trim().to_string(), a.value_span));
                     let initial = r.vec_or("Initial", &[f64::NAN; 3]);
-                    let (mass, volume) = if el.name == "Junction" { (r.f64_or("Mass", 0.0), r.f64_or("Volume", 0.0)) } else { (0.0, 0.0) };
+                    let (mass, volume) = if el.name == "Junction" {
+                        (r.f64_or("Mass", 0.0), r.f64_or("Volume", 0.0))
+                    } else {
+                        (0.0, 0.0)
+                    };
                     if let Err(mut e) = r.finish(false) {
                         errors.append(&mut e);
                     }
@@ -128,10 +143,16 @@ impl CableNetwork {
                         continue;
                     };
                     if initial[0].is_nan() {
-                        errors.push(InputError::new(el.span, tag(format!("<{} Name=\"{name}\"> needs Initial=\"x,y,z\"", el.name))));
+                        errors.push(InputError::new(
+                            el.span,
+                            tag(format!("<{} Name=\"{name}\"> needs Initial=\"x,y,z\"", el.name)),
+                        ));
                     }
                     if mass < 0.0 || volume < 0.0 {
-                        errors.push(InputError::new(el.span, tag(format!("junction '{name}': Mass and Volume must be ≥ 0"))));
+                        errors.push(InputError::new(
+                            el.span,
+                            tag(format!("junction '{name}': Mass and Volume must be ≥ 0")),
+                        ));
                     }
                     let node = if el.name == "End" { NodeRef::End(ends.len()) } else { NodeRef::Free(junctions.len()) };
                     if names.insert(name.clone(), node).is_some() {
@@ -147,7 +168,10 @@ impl CableNetwork {
                     }
                 }
                 "Line" => lines.push(el),
-                other => errors.push(InputError::new(el.span, tag(format!("unexpected child element <{other}>; valid: End, Junction, Line")))),
+                other => errors.push(InputError::new(
+                    el.span,
+                    tag(format!("unexpected child element <{other}>; valid: End, Junction, Line")),
+                )),
             }
         }
         let mut specs = Vec::new();
@@ -163,7 +187,10 @@ impl CableNetwork {
                         let mut valid: Vec<&str> = names.keys().map(|s| s.as_str()).collect();
                         valid.sort_unstable();
                         let span = a.value_span;
-                        r.error(span, format!("'{v}' is no End or Junction{}", crate::config::diag::did_you_mean(v, &valid)));
+                        r.error(
+                            span,
+                            format!("'{v}' is no End or Junction{}", crate::config::diag::did_you_mean(v, &valid)),
+                        );
                         None
                     }
                 }
@@ -184,7 +211,9 @@ impl CableNetwork {
             }
             match (from, to) {
                 (Some(from), Some(to)) if from != to => specs.push(LineSpec { from, to, segments, length, props }),
-                (Some(_), Some(_)) => errors.push(InputError::new(el.span, tag("a line must join two different points".into()))),
+                (Some(_), Some(_)) => {
+                    errors.push(InputError::new(el.span, tag("a line must join two different points".into())))
+                }
                 _ => {
                     if !el.attrs.iter().any(|a| a.name == "From") || !el.attrs.iter().any(|a| a.name == "To") {
                         errors.push(InputError::new(el.span, tag("<Line> needs From and To".into())));
@@ -199,7 +228,13 @@ impl CableNetwork {
         if net.errors.is_empty() {
             Ok(net)
         } else {
-            Err(net.errors.iter().map(|e| InputError::new(cfg.span, format!("object '{}' ({}): {}", cfg.name, Self::TYPE_NAME, e.message))).collect())
+            Err(net
+                .errors
+                .iter()
+                .map(|e| {
+                    InputError::new(cfg.span, format!("object '{}' ({}): {}", cfg.name, Self::TYPE_NAME, e.message))
+                })
+                .collect())
         }
     }
 
@@ -217,10 +252,16 @@ impl CableNetwork {
             let p = &l.props;
             let bad = |v: f64| !(v > 0.0 && v.is_finite());
             if bad(p.diameter) || bad(p.mass_per_length) || bad(p.ea) || bad(l.length) {
-                errors.push(ParamError::new("Diameter", format!("line {k}: Length, Diameter, MassPerLength and EA must be > 0")));
+                errors.push(ParamError::new(
+                    "Diameter",
+                    format!("line {k}: Length, Diameter, MassPerLength and EA must be > 0"),
+                ));
             }
             if [p.ba, p.cdn, p.cdt, p.can, p.cat, p.friction].iter().any(|v| *v < 0.0) {
-                errors.push(ParamError::new("Cdn", format!("line {k}: BA, Cdn, Cdt, Can, Cat and FrictionCoefficient must be ≥ 0")));
+                errors.push(ParamError::new(
+                    "Cdn",
+                    format!("line {k}: BA, Cdn, Cdt, Can, Cat and FrictionCoefficient must be ≥ 0"),
+                ));
             }
         }
         let total: usize = lines.iter().map(|l| l.segments).sum();
@@ -270,7 +311,10 @@ impl CableNetwork {
         for (j, (jname, _, _)) in junctions.iter().enumerate() {
             let d = degree[n_interior + j];
             if d == 0 || d > MAX_DEGREE {
-                errors.push(ParamError::new("Line", format!("junction '{jname}' joins {d} lines; 1 to {MAX_DEGREE} may meet there")));
+                errors.push(ParamError::new(
+                    "Line",
+                    format!("junction '{jname}' joins {d} lines; 1 to {MAX_DEGREE} may meet there"),
+                ));
             }
         }
         let props: Vec<LineProps> = lines.iter().map(|l| l.props).collect();
@@ -380,7 +424,8 @@ mod tests {
 
     fn element(name: &str, attrs: &[(&str, &str)]) -> Element {
         let span = Span { line: 2, col: 3 };
-        let attrs = attrs.iter().map(|&(n, v)| Attr { name: n.into(), value: v.into(), span, value_span: span }).collect();
+        let attrs =
+            attrs.iter().map(|&(n, v)| Attr { name: n.into(), value: v.into(), span, value_span: span }).collect();
         Element { name: name.into(), span, attrs, children: Vec::new() }
     }
 
@@ -439,7 +484,8 @@ mod tests {
     /// One line from end A to end B is the `Cable` of the same parameters: the same rates.
     #[test]
     fn a_single_line_is_the_cable() {
-        let env = Environment::default().depth(30.0).current_profile(vec![(0.0, [0.5, 0.0, 0.0]), (30.0, [0.1, 0.1, 0.0])]);
+        let env =
+            Environment::default().depth(30.0).current_profile(vec![(0.0, [0.5, 0.0, 0.0]), (30.0, [0.1, 0.1, 0.0])]);
         let net = network(
             vec![
                 element("End", &[("Name", "A"), ("Initial", "0,0,30")]),
@@ -465,7 +511,9 @@ mod tests {
     #[test]
     fn bad_networks_are_reported() {
         let env = Environment::default();
-        let msg = |c: Vec<Element>| network(c, &env).unwrap_err().iter().map(|e| e.message.clone()).collect::<Vec<_>>().join("\n");
+        let msg = |c: Vec<Element>| {
+            network(c, &env).unwrap_err().iter().map(|e| e.message.clone()).collect::<Vec<_>>().join("\n")
+        };
         let m = msg(vec![
             element("End", &[("Name", "A"), ("Initial", "0,0,0")]),
             element("Line", &[("From", "A"), ("To", "Bb"), ("Segments", "3"), ("Length", "3")]),

@@ -53,14 +53,22 @@ impl Catenary {
     /// The catenary of a line of unstretched `length`, submerged `weight` per metre and
     /// stiffness `ea` spanning `span` horizontally and rising `height` from anchor to
     /// fairlead; `seabed`: the anchor lies on a seabed the line may rest on.
-    pub fn solve(span: f64, height: f64, length: f64, weight: f64, ea: f64, seabed: bool) -> Result<Self, CatenaryError> {
+    pub fn solve(
+        span: f64,
+        height: f64,
+        length: f64,
+        weight: f64,
+        ea: f64,
+        seabed: bool,
+    ) -> Result<Self, CatenaryError> {
         if !(span > 0.0 && length > 0.0 && weight > 0.0 && ea > 0.0) {
             return Err(CatenaryError::Degenerate);
         }
         let mut c = Catenary { horizontal: 0.0, vertical_fairlead: 0.0, grounded: 0.0, length, weight, ea };
         // MAP's initial guess (Peyrot & Goulois 1979).
         let chord = sqrt(span * span + height * height);
-        let lambda = if length <= chord { 0.2 } else { sqrt(3.0 * ((length * length - height * height) / (span * span) - 1.0)) };
+        let lambda =
+            if length <= chord { 0.2 } else { sqrt(3.0 * ((length * length - height * height) / (span * span) - 1.0)) };
         let mut h = (weight * span / (2.0 * lambda)).abs().max(1e-3 * weight * length);
         let mut v = 0.5 * weight * (height / tanh(lambda) + length);
         let residual = |h: f64, v: f64| -> [f64; 2] {
@@ -122,7 +130,8 @@ impl Catenary {
         } else {
             let va = v - w * l;
             let x = h / w * (asinh(v / h) - asinh(va / h)) + h * l / ea;
-            let z = h / w * (sqrt(1.0 + (v / h) * (v / h)) - sqrt(1.0 + (va / h) * (va / h))) + (v * l - w * l * l / 2.0) / ea;
+            let z = h / w * (sqrt(1.0 + (v / h) * (v / h)) - sqrt(1.0 + (va / h) * (va / h)))
+                + (v * l - w * l * l / 2.0) / ea;
             (x, z)
         }
     }
@@ -138,7 +147,8 @@ impl Catenary {
         let (x0, va, s1) = if lb > 0.0 { (lb * (1.0 + h / ea), 0.0, s - lb) } else { (0.0, self.vertical_anchor(), s) };
         let v = va + w * s1;
         let x = x0 + h / w * (asinh(v / h) - asinh(va / h)) + h * s1 / ea;
-        let z = h / w * (sqrt(1.0 + (v / h) * (v / h)) - sqrt(1.0 + (va / h) * (va / h))) + (va * s1 + w * s1 * s1 / 2.0) / ea;
+        let z = h / w * (sqrt(1.0 + (v / h) * (v / h)) - sqrt(1.0 + (va / h) * (va / h)))
+            + (va * s1 + w * s1 * s1 / 2.0) / ea;
         (x, z)
     }
 

@@ -136,7 +136,7 @@ impl Environment {
         }
         ParamError::non_negative(&mut e, "SeabedStiffness", self.seabed_stiffness);
         ParamError::non_negative(&mut e, "SeabedDamping", self.seabed_damping);
-        if self.current.windows(2).any(|w| !(w[1].0 > w[0].0)) {
+        if self.current.windows(2).any(|w| w[1].0 <= w[0].0 || w[1].0.is_nan()) {
             e.push(ParamError::new("Current", "the depths of a 'Current' profile must increase strictly"));
         }
         e
@@ -187,9 +187,7 @@ fn parse_current(text: &str) -> Result<Vec<(f64, Vec3)>, String> {
     text.split(';')
         .filter(|s| !s.trim().is_empty())
         .map(|entry| {
-            let (z, v) = entry
-                .split_once(':')
-                .ok_or_else(|| format!("'{}' is not 'depth: vx,vy,vz'", entry.trim()))?;
+            let (z, v) = entry.split_once(':').ok_or_else(|| format!("'{}' is not 'depth: vx,vy,vz'", entry.trim()))?;
             let z = z.trim().parse::<f64>().ok().filter(|z| z.is_finite());
             let z = z.ok_or_else(|| format!("'{}' does not start with a depth", entry.trim()))?;
             Ok((z, vector(v)?))

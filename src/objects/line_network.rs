@@ -175,7 +175,13 @@ impl LineNetwork {
             }
         };
         let mut nodes: Vec<FreeNode> = (0..n_free)
-            .map(|_| FreeNode { others: Vec::new(), halves: Vec::new(), point_mass: 0.0, point_weight: 0.0, interior: false })
+            .map(|_| FreeNode {
+                others: Vec::new(),
+                halves: Vec::new(),
+                point_mass: 0.0,
+                point_weight: 0.0,
+                interior: false,
+            })
             .collect();
         let mut end_segments = vec![Vec::new(); n_ends];
         let mut props_of: Vec<Vec<usize>> = vec![Vec::new(); n_free];
@@ -223,10 +229,6 @@ impl LineNetwork {
         };
         net.build_pattern();
         net
-    }
-
-    pub fn n_free(&self) -> usize {
-        self.nodes.len()
     }
 
     pub fn pattern(&self) -> &CsrPattern {
@@ -454,11 +456,22 @@ impl LineNetwork {
         let mut rows: Vec<usize> = self.end_users[end].iter().map(|&(i, _)| i).collect();
         rows.sort_unstable();
         rows.dedup();
-        CsrPattern::from_entries(n, 3, rows.into_iter().flat_map(|i| (0..9).map(move |e| (NODE * i + 3 + e / 3, e % 3))))
+        CsrPattern::from_entries(
+            n,
+            3,
+            rows.into_iter().flat_map(|i| (0..9).map(move |e| (NODE * i + 3 + e / 3, e % 3))),
+        )
     }
 
     /// ∂f/∂(end position or velocity) in [`LineNetwork::jac_end_pattern`]'s order.
-    pub fn jac_end(&self, end: usize, velocity: bool, x: &[f64], ends: &dyn Fn(usize) -> (V3<f64>, V3<f64>), values: &mut [f64]) {
+    pub fn jac_end(
+        &self,
+        end: usize,
+        velocity: bool,
+        x: &[f64],
+        ends: &dyn Fn(usize) -> (V3<f64>, V3<f64>),
+        values: &mut [f64],
+    ) {
         if values.is_empty() {
             return;
         }
@@ -471,9 +484,11 @@ impl LineNetwork {
             for a in 0..3 {
                 for b in 0..3 {
                     // One end may meet a node through several segments: their seeds add.
-                    values[k] = users[idx..].iter().take_while(|u| u.0 == i).map(|&(_, slot)| {
-                        acc.d(a, NODE * slot + if velocity { 3 } else { 0 } + b)
-                    }).sum();
+                    values[k] = users[idx..]
+                        .iter()
+                        .take_while(|u| u.0 == i)
+                        .map(|&(_, slot)| acc.d(a, NODE * slot + if velocity { 3 } else { 0 } + b))
+                        .sum();
                     k += 1;
                 }
             }
@@ -485,7 +500,12 @@ impl LineNetwork {
 
     /// The force the network exerts on end `end`, with derivatives by the end's state (seeds
     /// 0..6) and its neighbours' (6s..6s+6).
-    fn end_force_dual(&self, end: usize, x: &[f64], ends: &dyn Fn(usize) -> (V3<f64>, V3<f64>)) -> V3<Dual<JUNCTION_SEEDS>> {
+    fn end_force_dual(
+        &self,
+        end: usize,
+        x: &[f64],
+        ends: &dyn Fn(usize) -> (V3<f64>, V3<f64>),
+    ) -> V3<Dual<JUNCTION_SEEDS>> {
         let (r, v) = ends(end);
         let (r, v) = (Dual::vars(&r, 0), Dual::vars(&v, 3));
         let mut f = [Dual::cst(0.0); 3];
@@ -511,12 +531,22 @@ impl LineNetwork {
     pub fn end_force_x_pattern(&self, end: usize) -> CsrPattern {
         let cols = &self.end_columns[end];
         let n = NODE * self.nodes.len();
-        CsrPattern::from_entries(3, n, (0..3).flat_map(|a| cols.iter().flat_map(move |&(c, _)| (0..3).map(move |b| (a, c + b)))))
+        CsrPattern::from_entries(
+            3,
+            n,
+            (0..3).flat_map(|a| cols.iter().flat_map(move |&(c, _)| (0..3).map(move |b| (a, c + b)))),
+        )
     }
 
     /// ∂(force on end)/∂x; the columns of one free node met twice add up (never the case
     /// for the objects here: a node meets an end through one segment).
-    pub fn end_force_jac_x(&self, end: usize, x: &[f64], ends: &dyn Fn(usize) -> (V3<f64>, V3<f64>), values: &mut [f64]) {
+    pub fn end_force_jac_x(
+        &self,
+        end: usize,
+        x: &[f64],
+        ends: &dyn Fn(usize) -> (V3<f64>, V3<f64>),
+        values: &mut [f64],
+    ) {
         let f = self.end_force_dual(end, x, ends);
         let mut k = 0;
         for fa in &f {
@@ -538,7 +568,14 @@ impl LineNetwork {
         }
     }
 
-    pub fn end_force_jac_u(&self, end: usize, velocity: bool, x: &[f64], ends: &dyn Fn(usize) -> (V3<f64>, V3<f64>), values: &mut [f64]) {
+    pub fn end_force_jac_u(
+        &self,
+        end: usize,
+        velocity: bool,
+        x: &[f64],
+        ends: &dyn Fn(usize) -> (V3<f64>, V3<f64>),
+        values: &mut [f64],
+    ) {
         if values.is_empty() {
             return;
         }
@@ -578,7 +615,9 @@ fn seed_pair<const N: usize>(l: &Locals<f64>, s: usize) -> (V3<Dual<N>>, V3<Dual
     }
 }
 
-/// A node's acceleration as dual numbers of either size.
+/// A node's acceleration as dual numbers of either size (on the stack: it lives for one
+/// node's Jacobian rows, and boxing the large one would allocate inside a step).
+#[allow(clippy::large_enum_variant)]
 enum DualAccel {
     Small(V3<Dual<18>>),
     Large(V3<Dual<JUNCTION_SEEDS>>),

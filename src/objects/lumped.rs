@@ -1,18 +1,16 @@
-//! Lumped-mass networks: the state, rates and derivatives shared by `Cable` and `NetPanel`.
+//! The spring–dashpot lumped-mass network of `NetPanel`.
 //!
 //! Nodes of equal mass carry 6 states each, laid out node-major in one state group:
 //!
 //! ```text
 //!   x[6i .. 6i+3] = p_i (position),   x[6i+3 .. 6i+6] = v_i (velocity)
 //!   dp_i/dt = v_i
-//!   dv_i/dt = (Σ_links F_i + Σ_anchors F_i)/m + (0, 0, g)       (NED: gravity along +z)
+//!   dv_i/dt = Σ_links F_i / m + (0, 0, g)       (NED: gravity along +z)
 //!   pinned node: dp_i/dt = dv_i/dt = 0 (its rows of ∂f/∂x are empty)
 //! ```
 //!
-//! A *link* joins two nodes with a [`SpringLaw`]; an *anchor* joins a node to a point given by
-//! an input port (a spring without dashpot, since the point's velocity is not an input).
-//! Anchor `i` reads input port `i` and produces output port `i`, the force the network exerts
-//! on that point. The pattern of ∂f/∂x is built once from the links' structure, together with
+//! A *link* joins two nodes with a [`SpringLaw`]. The pattern of ∂f/∂x is built once from
+//! the links' structure, together with
 //! the value slot of every contribution, so `jac_x` only accumulates into fixed positions.
 
 use super::link::{sub, SpringLaw, Vec3};
@@ -29,13 +27,6 @@ pub(crate) struct Link {
     pub law: SpringLaw,
 }
 
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct Anchor {
-    pub node: usize,
-    /// Spring only: its damping is ignored.
-    pub law: SpringLaw,
-}
-
 /// Value slots of one 3×3 block (`None`: structurally zero).
 type BlockSlots = [[Option<usize>; 3]; 3];
 
@@ -48,35 +39,21 @@ struct LinkSlots {
 
 #[derive(Clone, Debug)]
 pub(crate) struct Network {
-    n_nodes: usize,
     node_mass: f64,
     gravity: f64,
     pinned: Vec<bool>,
     links: Vec<Link>,
-    anchors: Vec<Anchor>,
     pattern: CsrPattern,
     /// Slots of the dp/dt = v identities.
     identity_slots: Vec<usize>,
     link_slots: Vec<LinkSlots>,
-    /// Slot of row v_node, column p_node for each anchor.
-    anchor_slots: Vec<BlockSlots>,
 }
 
 impl Network {
-    /// Links must join distinct nodes below `n_nodes`; anchors must name such nodes.
-    pub fn new(
-        n_nodes: usize,
-        node_mass: f64,
-        gravity: f64,
-        pinned: Vec<bool>,
-        links: Vec<Link>,
-        anchors: Vec<Anchor>,
-    ) -> Self {
+    /// Links must join distinct nodes below `n_nodes`.
+    pub fn new(n_nodes: usize, node_mass: f64, gravity: f64, pinned: Vec<bool>, links: Vec<Link>) -> Self {
         assert_eq!(pinned.len(), n_nodes);
         assert!(links.iter().all(|l| l.a != l.b && l.a < n_nodes && l.b < n_nodes));
-        assert!(anchors.iter().all(|a| a.node < n_nodes));
-        let anchors: Vec<Anchor> =
-            anchors.into_iter().map(|a| Anchor { law: SpringLaw { damping: 0.0, ..a.law }, ..a }).collect();
         let n = NODE_STATES * n_nodes;
         let pos = |node: usize, a: usize| NODE_STATES * node + a;
         let vel = |node: usize, a: usize| NODE_STATES * node + 3 + a;
@@ -94,9 +71,6 @@ impl Network {
                     }
                 }
             }
-        }
-        for an in anchors.iter().filter(|an| !pinned[an.node]) {
-            entries.extend(an.law.stiffness_entries().map(|(i, j)| (vel(an.node, i), pos(an.node, j))));
         }
         let pattern = CsrPattern::from_entries(n, n, entries);
 
@@ -137,34 +111,11 @@ impl Network {
                 slots
             })
             .collect();
-        let anchor_slots = anchors.iter().map(|an| block(an.node, an.node, &an.law)).collect();
-        Network {
-            n_nodes,
-            node_mass,
-            gravity,
-            pinned,
-            links,
-            anchors,
-            pattern,
-            identity_slots,
-            link_slots,
-            anchor_slots,
-        }
-    }
-
-    pub fn n_states(&self) -> usize {
-        NODE_STATES * self.n_nodes
+        Network { node_mass, gravity, pinned, links, pattern, identity_slots, link_slots }
     }
 
     pub fn pattern(&self) -> &CsrPattern {
         &self.pattern
-    }
-
-    /// The anchor point of anchor `i` (input port `i`) and its node's position.
-    #[inline]
-    fn anchor_d(&self, i: usize, e: &Eval<'_>) -> Vec3 {
-        let node = self.anchors[i].node;
-        sub(e.u.port(i), &e.x[NODE_STATES * node..NODE_STATES * node + 3])
     }
 
     #[inline]
@@ -197,15 +148,6 @@ impl Network {
                 }
             }
         }
-        for (i, an) in self.anchors.iter().enumerate() {
-            if !self.pinned[an.node] {
-                let f = an.law.force(&self.anchor_d(i, e), &[0.0; 3]);
-                let r = NODE_STATES * an.node + 3;
-                for a in 0..3 {
-                    dxdt[r + a] += inv_m * f[a];
-                }
-            }
-        }
     }
 
     pub fn jac_x(&self, e: &Eval<'_>, values: &mut [f64]) {
@@ -227,64 +169,6 @@ impl Network {
                     }
                 }
             }
-        }
-        // Anchor force on the node s(P − p): ∂/∂p = −K.
-        for (i, (an, slots)) in self.anchors.iter().zip(&self.anchor_slots).enumerate() {
-            let k = an.law.stiffness_matrix(&self.anchor_d(i, e));
-            add_block(values, slots, &k, -inv_m);
-        }
-    }
-
-    /// Pattern of ∂f/∂(input `i`): rows v_node, the anchor's stiffness structure.
-    pub fn jac_u_pattern(&self, i: usize) -> CsrPattern {
-        let an = &self.anchors[i];
-        let rows = if self.pinned[an.node] { None } else { Some(NODE_STATES * an.node + 3) };
-        let entries = rows.into_iter().flat_map(|r| an.law.stiffness_entries().map(move |(a, b)| (r + a, b)));
-        CsrPattern::from_entries(self.n_states(), 3, entries)
-    }
-
-    /// ∂f/∂P = K/m on the node's velocity rows (CSR order = row-major order of K's entries).
-    pub fn jac_u(&self, i: usize, e: &Eval<'_>, values: &mut [f64]) {
-        let an = &self.anchors[i];
-        if self.pinned[an.node] {
-            return;
-        }
-        let k = an.law.stiffness_matrix(&self.anchor_d(i, e));
-        for ((a, b), v) in an.law.stiffness_entries().zip(values.iter_mut()) {
-            *v = k[a][b] / self.node_mass;
-        }
-    }
-
-    /// Output `i`: the force on anchor point `i`, `−s(P − p_node)`.
-    pub fn anchor_force(&self, i: usize, e: &Eval<'_>, y: &mut [f64]) {
-        let f = self.anchors[i].law.force(&self.anchor_d(i, e), &[0.0; 3]);
-        for a in 0..3 {
-            y[a] = -f[a];
-        }
-    }
-
-    /// ∂(output `i`)/∂x: `K` on the node's position columns.
-    pub fn anchor_force_x_pattern(&self, i: usize) -> CsrPattern {
-        let an = &self.anchors[i];
-        let c = NODE_STATES * an.node;
-        CsrPattern::from_entries(3, self.n_states(), an.law.stiffness_entries().map(|(a, b)| (a, c + b)))
-    }
-
-    /// ∂(output `i`)/∂(input `i`) = −K; the other inputs do not enter.
-    pub fn anchor_force_u_pattern(&self, output: usize, input: usize) -> CsrPattern {
-        if output == input {
-            CsrPattern::from_entries(3, 3, self.anchors[output].law.stiffness_entries())
-        } else {
-            CsrPattern::empty(3, 3)
-        }
-    }
-
-    /// Values of ∂(output `i`)/∂x (`sign` = 1) or ∂(output `i`)/∂(input `i`) (`sign` = −1).
-    pub fn anchor_force_jac(&self, i: usize, sign: f64, e: &Eval<'_>, values: &mut [f64]) {
-        let an = &self.anchors[i];
-        let k = an.law.stiffness_matrix(&self.anchor_d(i, e));
-        for ((a, b), v) in an.law.stiffness_entries().zip(values.iter_mut()) {
-            *v = sign * k[a][b];
         }
     }
 }

@@ -15,8 +15,8 @@ use super::{Analytical, Eval, ParamError, PortSpec, Signature, SimObject};
 use crate::config::{InputError, ObjectConfig};
 use crate::linalg::CsrPattern;
 
-pub use super::environment::STANDARD_GRAVITY;
 use super::environment::Environment;
+pub use super::environment::STANDARD_GRAVITY;
 
 /// A point mass (see the module documentation).
 ///
@@ -204,7 +204,9 @@ mod tests {
 
     #[test]
     fn bad_parameters_are_reported() {
-        let errs = |p: &[(&str, &str)]| Mass::from_config(&object_config(Mass::TYPE_NAME, "M1", p), &Environment::default()).unwrap_err();
+        let errs = |p: &[(&str, &str)]| {
+            Mass::from_config(&object_config(Mass::TYPE_NAME, "M1", p), &Environment::default()).unwrap_err()
+        };
         assert!(errs(&[])[0].message.contains("missing required parameter 'Mass'"));
         assert!(errs(&[("Mass", "-1")])[0].message.contains("must be > 0"));
         assert!(errs(&[("Mass", "x")])[0].message.contains("not a finite number"));

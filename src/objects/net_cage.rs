@@ -163,7 +163,11 @@ impl NetCage {
         let theta = 2.0 * PI * j as f64 / m as f64;
         let c = self.p.center;
         let h = self.p.depth / (k - 1) as f64;
-        [c[0] + self.p.radius * crate::math::cos(theta), c[1] + self.p.radius * crate::math::sin(theta), c[2] + ring as f64 * h]
+        [
+            c[0] + self.p.radius * crate::math::cos(theta),
+            c[1] + self.p.radius * crate::math::sin(theta),
+            c[2] + ring as f64 * h,
+        ]
     }
 }
 
@@ -187,7 +191,14 @@ impl SimObject for NetCage {
         if p.around.saturating_mul(p.rings) > MAX_NODES {
             e.push(ParamError::new("NodesAround", format!("NodesAround·Rings must be at most {MAX_NODES}")));
         }
-        for (name, v) in [("Radius", p.radius), ("Depth", p.depth), ("MassPerArea", p.mass_per_area), ("Density", p.density), ("EA", p.ea), ("SinkerDensity", p.sinker_density)] {
+        for (name, v) in [
+            ("Radius", p.radius),
+            ("Depth", p.depth),
+            ("MassPerArea", p.mass_per_area),
+            ("Density", p.density),
+            ("EA", p.ea),
+            ("SinkerDensity", p.sinker_density),
+        ] {
             ParamError::positive(&mut e, name, v);
         }
         if !(p.solidity > 0.0 && p.solidity < 1.0) {

@@ -19,9 +19,9 @@
 
 use std::f64::consts::SQRT_2;
 
+use super::environment::{Environment, STANDARD_GRAVITY};
 use super::link::SpringLaw;
 use super::lumped::{rebuilding_setters, Link, Network, MAX_NODES, NODE_STATES};
-use super::environment::{Environment, STANDARD_GRAVITY};
 use super::params::ParamReader;
 use super::{Analytical, Eval, ParamError, PortSpec, Signature, SimObject};
 use crate::config::{InputError, ObjectConfig};
@@ -69,7 +69,7 @@ impl NetPanel {
             node_mass: 1.0,
             gravity: STANDARD_GRAVITY,
         };
-        let network = Network::new(0, 1.0, 0.0, Vec::new(), Vec::new(), Vec::new());
+        let network = Network::new(0, 1.0, 0.0, Vec::new(), Vec::new());
         let sig = Signature { name: name.into(), ..Signature::default() };
         NetPanel { sig, rows, cols, spacing: 1.0, origin: [0.0; 3], p, network }.rebuild()
     }
@@ -135,7 +135,7 @@ impl NetPanel {
         for (r, c) in [(0, 0), (0, cols - 1), (rows - 1, 0), (rows - 1, cols - 1)] {
             pinned[node(r, c)] = true;
         }
-        self.network = Network::new(n_nodes, p.node_mass, p.gravity, pinned, links, Vec::new());
+        self.network = Network::new(n_nodes, p.node_mass, p.gravity, pinned, links);
         self.sig.states = vec![PortSpec::new("Nodes", NODE_STATES * n_nodes)];
         self
     }

@@ -9,8 +9,7 @@ use std::sync::Arc;
 
 /// Builds an object from its `<Lib>` element and the model's [`Environment`] (read its
 /// parameters with [`super::params::ParamReader`], which locates every error).
-pub type Constructor =
-    dyn Fn(&ObjectConfig, &Environment) -> Result<Box<dyn SimObject>, Vec<InputError>> + Send + Sync;
+pub type Constructor = dyn Fn(&ObjectConfig, &Environment) -> Result<Box<dyn SimObject>, Vec<InputError>> + Send + Sync;
 
 #[derive(Clone)]
 struct Entry {

@@ -211,10 +211,8 @@ impl RigidBody {
         self.inv_mass = std::array::from_fn(|i| std::array::from_fn(|j| inv[(i, j)]));
         self.inertia_origin = std::array::from_fn(|i| std::array::from_fn(|j| i_o[(i, j)]));
         let mut inputs = vec![PortSpec::new("Force", 3), PortSpec::new("Moment", 3)];
-        let mut outputs: Vec<PortSpec> = [("Pos", 3), ("Quat", 4), ("LinVel", 3), ("AngVel", 3)]
-            .iter()
-            .map(|&(n, w)| PortSpec::new(n, w))
-            .collect();
+        let mut outputs: Vec<PortSpec> =
+            [("Pos", 3), ("Quat", 4), ("LinVel", 3), ("AngVel", 3)].iter().map(|&(n, w)| PortSpec::new(n, w)).collect();
         for k in 0..p.points.len() {
             inputs.push(PortSpec::new(format!("PointForce{k}"), 3));
         }
@@ -222,10 +220,8 @@ impl RigidBody {
             outputs.push(PortSpec::new(format!("PointPos{k}"), 3));
             outputs.push(PortSpec::new(format!("PointVel{k}"), 3));
         }
-        self.sig.states = [("Pos", 3), ("Quat", 4), ("LinVel", 3), ("AngVel", 3)]
-            .iter()
-            .map(|&(n, w)| PortSpec::new(n, w))
-            .collect();
+        self.sig.states =
+            [("Pos", 3), ("Quat", 4), ("LinVel", 3), ("AngVel", 3)].iter().map(|&(n, w)| PortSpec::new(n, w)).collect();
         (self.sig.inputs, self.sig.outputs) = (inputs, outputs);
         self.jac_x_entries = self.jac_x_structure();
         self.out_x_entries = (0..self.sig.outputs.len()).map(|o| self.out_x_structure(o).1).collect();
@@ -300,9 +296,10 @@ impl RigidBody {
             2 => (3, (0..3).map(|a| (a, LIN + a)).collect()),
             3 => (3, (0..3).map(|a| (a, ANG + a)).collect()),
             // Point position: Pos and Quat; point velocity: Quat and both velocities.
-            _ if (output - STATE_OUTPUTS) % 2 == 0 => {
-                (3, (0..3).flat_map(|a| std::iter::once((a, POS + a)).chain((QUAT..LIN).map(move |j| (a, j)))).collect())
-            }
+            _ if (output - STATE_OUTPUTS) % 2 == 0 => (
+                3,
+                (0..3).flat_map(|a| std::iter::once((a, POS + a)).chain((QUAT..LIN).map(move |j| (a, j)))).collect(),
+            ),
             _ => (3, (0..3).flat_map(|a| (QUAT..BODY_STATES).map(move |j| (a, j))).collect()),
         };
         entries.sort_unstable();
@@ -452,7 +449,10 @@ fn list_param(r: &mut ParamReader<'_>, name: &'static str, lens: &[usize]) -> Op
         _ => {
             let counts: Vec<String> = lens.iter().map(|l| l.to_string()).collect();
             let span = a.value_span;
-            r.error(span, format!("parameter '{name}': '{}' is not a list of {} numbers", a.value, counts.join(" or ")));
+            r.error(
+                span,
+                format!("parameter '{name}': '{}' is not a list of {} numbers", a.value, counts.join(" or ")),
+            );
             r.mark_unreadable(name);
             None
         }
@@ -573,7 +573,6 @@ impl SimObject for RigidBody {
             *v = out[i].d[j];
         }
     }
-
 
     /// Every input drives the accelerations (rows LinVel, AngVel).
     fn jac_u_pattern(&self, _: usize) -> Option<CsrPattern> {
@@ -717,7 +716,9 @@ mod tests {
         assert!(msg(&[("Mass", "1"), ("Inertia", "1,1")]).contains("'1,1' is not a list of 3 or 6 numbers"));
         assert!(msg(&[("Mass", "1"), ("Inertia", "1,1,1,5,0,0")]).contains("not positive definite"));
         assert!(msg(&[("Mass", "1")]).contains("missing required parameter 'Inertia'"));
-        assert!(msg(&[("Mass", "1"), ("Inertia", "1,1,1"), ("AttachmentPoints", "1,2")]).contains("'1,2' is not a point"));
+        assert!(
+            msg(&[("Mass", "1"), ("Inertia", "1,1,1"), ("AttachmentPoints", "1,2")]).contains("'1,2' is not a point")
+        );
         assert!(msg(&[("Mass", "1"), ("Inertia", "1,1,1"), ("Volum", "1")]).contains("did you mean 'Volume'?"));
     }
 }

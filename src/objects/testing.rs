@@ -419,14 +419,24 @@ mod tests {
             &[("Segments", "3"), ("Length", "3"), ("Diameter", "0.1"), ("MassPerLength", "1"), ("EA", "1e3")],
             // CableNetwork takes its lines as child elements: with none it is empty.
             &[],
-            &[("NodesAround", "4"), ("Rings", "3"), ("Radius", "2"), ("Depth", "2"), ("MassPerArea", "0.3"), ("EA", "1e4")],
+            &[
+                ("NodesAround", "4"),
+                ("Rings", "3"),
+                ("Radius", "2"),
+                ("Depth", "2"),
+                ("MassPerArea", "0.3"),
+                ("EA", "1e4"),
+            ],
             &[("Rows", "3"), ("Cols", "3"), ("Stiffness", "1"), ("Spacing", "1"), ("NodeMass", "1")],
             // Equations takes child elements, not attributes: with none it is an empty object.
             &[],
         ];
         let registry = crate::objects::Registry::builtin();
         let types: Vec<&str> = registry.types("base").collect();
-        assert_eq!(types, ["Body/Mass", "Body/RigidBody", "Spring", "Cable", "CableNetwork", "NetCage", "NetPanel", "Equations"]);
+        assert_eq!(
+            types,
+            ["Body/Mass", "Body/RigidBody", "Spring", "Cable", "CableNetwork", "NetCage", "NetPanel", "Equations"]
+        );
         assert_eq!(types.len(), params.len());
         for (ty, p) in types.iter().zip(params) {
             let obj = registry.build(&object_config(ty, "X", p), &Default::default()).unwrap();

@@ -3,6 +3,7 @@
 //! configuration terms onto the layers below (which never see XML).
 
 use super::{sundials, RunInfo, DEFAULT_MAX_STEPS};
+use crate::config::ObjectConfig;
 use crate::config::{
     Backend, InputError, JacobianPolicy, LinearSolverType, Method, NonlinearSolverKind, Ordering, SimConfig, Span,
     Warning,
@@ -11,7 +12,6 @@ use crate::integrate::backward_euler::{BackwardEuler, BackwardEulerOptions};
 use crate::integrate::Integrator;
 use crate::linalg::factory::{build_engine_solver, BuildError, SolverChoice, SparseOrderingChoice};
 use crate::model::{Model, ModelSpec};
-use crate::config::ObjectConfig;
 use crate::objects::environment::Environment;
 use crate::objects::registry::BASE;
 use crate::objects::{Registry, SimObject};
