@@ -6,7 +6,6 @@ mod common;
 
 use common::{bench_problem, fixture};
 use criterion::{criterion_group, criterion_main, Criterion};
-use std::time::Duration;
 
 fn reference_problems(c: &mut Criterion) {
     for name in ["robertson", "robertson_classic", "vdp1000", "brusselator1d", "chain200"] {
@@ -23,11 +22,7 @@ fn reference_problems(c: &mut Criterion) {
 }
 
 fn config() -> Criterion {
-    Criterion::default()
-        .sample_size(10)
-        .warm_up_time(Duration::from_millis(500))
-        .measurement_time(Duration::from_secs(3))
-        .without_plots()
+    common::criterion_config(10, 500, 3)
 }
 
 criterion_group! { name = benches; config = config(); targets = reference_problems }

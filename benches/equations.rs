@@ -13,7 +13,6 @@ use fhsim::integrate::problems::{Brusselator, Robertson};
 use fhsim::integrate::{JacobianStorage, OdeSystem};
 use fhsim::simulation::Simulation;
 use std::hint::black_box;
-use std::time::Duration;
 
 fn bench_pair(c: &mut Criterion, name: &str, hand: &mut dyn OdeSystem, xml: &str, x: &[f64]) {
     let mut sim = Simulation::from_xml_str(xml).expect("fixture builds");
@@ -52,11 +51,7 @@ fn equations(c: &mut Criterion) {
 }
 
 fn config() -> Criterion {
-    Criterion::default()
-        .sample_size(30)
-        .warm_up_time(Duration::from_millis(300))
-        .measurement_time(Duration::from_secs(1))
-        .without_plots()
+    common::criterion_config(30, 300, 1)
 }
 
 criterion_group! { name = benches; config = config(); targets = equations }

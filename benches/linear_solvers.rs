@@ -6,6 +6,8 @@
 //! `tools/bench_summary.py` turns criterion's estimates into the README table and the
 //! target ratios.
 
+mod common;
+
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion};
 use fhsim::linalg::band::{BandParams, BandSolver};
 use fhsim::linalg::blocktri::{BlockTriParams, BlockTriSolver};
@@ -144,11 +146,7 @@ fn memory(c: &mut Criterion) {
 }
 
 fn config() -> Criterion {
-    Criterion::default()
-        .sample_size(10)
-        .warm_up_time(Duration::from_millis(300))
-        .measurement_time(Duration::from_secs(1))
-        .without_plots()
+    common::criterion_config(10, 300, 1)
 }
 
 criterion_group! { name = benches; config = config(); targets = chains, ring, meshes, memory }

@@ -14,7 +14,6 @@ use fhsim::integrate::rk::table::{dirk_table, erk_table};
 use fhsim::integrate::rk::{Rk, RkMethod, RkOptions};
 use fhsim::integrate::{AbsTol, Integrator, OdeSystem};
 use fhsim::linalg::band::{BandParams, BandSolver};
-use std::time::Duration;
 
 /// ark_robertson.c's "tuned" settings, as keys.
 const TUNED: &str = r#"ARKodeSetMaxErrTestFails="20" ARKodeSetMaxNonlinIters="8" ARKodeSetNonlinConvCoef="1e-7" ARKodeSetPredictorMethod="1""#;
@@ -101,11 +100,7 @@ fn hand_written(c: &mut Criterion) {
 }
 
 fn config() -> Criterion {
-    Criterion::default()
-        .sample_size(10)
-        .warm_up_time(Duration::from_millis(500))
-        .measurement_time(Duration::from_secs(3))
-        .without_plots()
+    common::criterion_config(10, 500, 3)
 }
 
 criterion_group! { name = benches; config = config(); targets = reference_problems, hand_written }

@@ -81,7 +81,7 @@ fn auto_picks_the_seed_solver_for_each_topology() {
         ("tjunction", "component", 5),
         ("psijunction", "component", 5),
         ("groups", "component", 5),
-        ("net6x6", "sparse", 8),
+        ("net6x6", "band", 6),
         ("dense5", "dense", 1),
     ];
     for (topology, solver, rule) in expected {

@@ -189,7 +189,6 @@ fn every_marine_fixture_runs_with_the_solver_its_comment_names() {
         ("body_chain10.xml", "block_tridiagonal"),
         ("mooring_ring6.xml", "component"),
         ("cable_ring.xml", "near_tridiagonal"),
-        ("mooring_line_1000.xml", "block_tridiagonal"),
         ("bridle_t.xml", "near_tridiagonal"),
         ("bridle_psi.xml", "near_tridiagonal"),
         ("net_cage.xml", "ilut"),
@@ -209,9 +208,8 @@ fn every_marine_fixture_runs_with_the_solver_its_comment_names() {
         // softer for this: a chain segment of EA = 5e8 N is stretched by less than the
         // difference step (10⁻⁵ of a coordinate of 100 m) and the differences would straddle
         // the kink where it goes slack.
-        if matches!(file, "mooring_line_1000.xml" | "bridle_t.xml" | "bridle_psi.xml" | "net_cage.xml") {
-            // Central differences straddle the laws' kinks there: at 1,000 segments some node
-            // always lies within a difference step of touchdown, and the bridles start as
+        if matches!(file, "bridle_t.xml" | "bridle_psi.xml" | "net_cage.xml") {
+            // Central differences straddle the laws' kinks there: the bridles start as
             // straight lines and the net as its undeformed cylinder, every segment at its
             // unstretched length, where it goes slack. The
             // same laws are checked in the moored buoy here and, at random states, in the

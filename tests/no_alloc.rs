@@ -145,14 +145,7 @@ fn evaluation_calls_do_not_allocate() {
         &object_config(
             "NetPanel",
             "N",
-            &[
-                ("Rows", "6"),
-                ("Cols", "7"),
-                ("Stiffness", "100"),
-                ("Damping", "1"),
-                ("Spacing", "1"),
-                ("NodeMass", "1"),
-            ],
+            &[("Rows", "6"), ("Cols", "7"), ("Spacing", "1"), ("MassPerArea", "0.3"), ("EA", "100")],
         ),
         &env,
     )

@@ -6,6 +6,7 @@ use criterion::{BatchSize, Criterion};
 use fhsim::config;
 use fhsim::observe::ObserverSet;
 use fhsim::simulation::Simulation;
+use std::time::Duration;
 
 pub fn fixture(name: &str) -> String {
     std::fs::read_to_string(format!("{}/fixtures/{name}", env!("CARGO_MANIFEST_DIR"))).unwrap()
@@ -23,4 +24,14 @@ pub fn bench_problem(c: &mut Criterion, name: &str, text: &str) {
             BatchSize::PerIteration,
         )
     });
+}
+
+/// The benches' criterion settings: `samples` samples after `warm_up_ms` of warm-up, measured
+/// for `measure_s` seconds, no plots.
+pub fn criterion_config(samples: usize, warm_up_ms: u64, measure_s: u64) -> Criterion {
+    Criterion::default()
+        .sample_size(samples)
+        .warm_up_time(Duration::from_millis(warm_up_ms))
+        .measurement_time(Duration::from_secs(measure_s))
+        .without_plots()
 }

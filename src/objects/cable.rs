@@ -55,8 +55,8 @@ use super::{Analytical, Eval, ParamError, PortSpec, Signature, SimObject};
 use crate::config::{InputError, ObjectConfig};
 use crate::linalg::CsrPattern;
 
-/// The most segments one cable may have (6·10⁵ states).
-pub const MAX_SEGMENTS: usize = 100_000;
+/// The most segments one cable may have.
+pub use super::line_network::MAX_NODES as MAX_SEGMENTS;
 /// Input ports of an open cable: PositionA, PositionB, VelocityA, VelocityB; end 0 is A.
 const VELOCITY_A: usize = 2;
 const END_POSITIONS: [usize; 2] = [0, 1];

@@ -36,8 +36,8 @@ use super::{Analytical, Eval, ParamError, PortSpec, Signature, SimObject};
 use crate::config::{Element, InputError, ObjectConfig};
 use crate::linalg::CsrPattern;
 
-/// The most segments of one network (6·10⁵ states).
-pub const MAX_SEGMENTS: usize = 100_000;
+/// The most segments of one network.
+pub use super::line_network::MAX_NODES as MAX_SEGMENTS;
 
 /// One `<Line>` as resolved.
 #[derive(Clone, Debug)]
@@ -264,9 +264,20 @@ impl CableNetwork {
                 ));
             }
         }
-        let total: usize = lines.iter().map(|l| l.segments).sum();
+        let total = lines.iter().fold(0usize, |t, l| t.saturating_add(l.segments));
         if total > MAX_SEGMENTS {
+            // Reported before anything of that size is allocated.
             errors.push(ParamError::new("Segments", format!("at most {MAX_SEGMENTS} segments in all, got {total}")));
+            let network = LineNetwork::new(0, 0, &[], &[], &[], env);
+            let sig = Signature { name: name.into(), states: vec![PortSpec::new("Nodes", 0)], ..Signature::default() };
+            return CableNetwork {
+                sig,
+                network,
+                initial: Vec::new(),
+                positions: Vec::new(),
+                velocities: Vec::new(),
+                errors,
+            };
         }
         // Free nodes: each line's interior nodes, then the junctions.
         let n_interior: usize = lines.iter().map(|l| l.segments - 1).sum();

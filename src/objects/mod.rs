@@ -16,7 +16,6 @@ pub mod environment;
 pub mod equations;
 mod line_network;
 mod link;
-mod lumped;
 pub mod mass;
 pub mod net_cage;
 pub mod net_panel;

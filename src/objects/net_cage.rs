@@ -39,7 +39,72 @@ use crate::config::{InputError, ObjectConfig};
 use crate::linalg::CsrPattern;
 
 /// The most nodes of one cage.
-pub const MAX_NODES: usize = 100_000;
+pub use super::line_network::MAX_NODES;
+
+/// The netting, shared with `NetPanel`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct NetMaterial {
+    /// `Solidity` Sn: projected twine area over outline area.
+    pub solidity: f64,
+    /// `Cd`: the bars' cross-flow drag coefficient.
+    pub cd: f64,
+    /// `MassPerArea`, kg/m² in air.
+    pub mass_per_area: f64,
+    /// `Density` of the twine material, kg/m³.
+    pub density: f64,
+    /// `EA` of one bar, N.
+    pub ea: f64,
+    /// `DampingRatio` of the bars' axial damping.
+    pub damping_ratio: f64,
+}
+
+impl Default for NetMaterial {
+    fn default() -> Self {
+        NetMaterial { solidity: 0.2, cd: 1.2, mass_per_area: 0.0, density: 1140.0, ea: 0.0, damping_ratio: 0.5 }
+    }
+}
+
+impl NetMaterial {
+    /// The netting's parameters from a `<Lib>` (`MassPerArea` and `EA` required).
+    pub fn read(r: &mut ParamReader<'_>) -> Self {
+        let d = NetMaterial::default();
+        NetMaterial {
+            solidity: r.f64_or("Solidity", d.solidity),
+            cd: r.f64_or("Cd", d.cd),
+            mass_per_area: r.f64_required("MassPerArea"),
+            density: r.f64_or("Density", d.density),
+            ea: r.f64_required("EA"),
+            damping_ratio: r.f64_or("DampingRatio", d.damping_ratio),
+        }
+    }
+
+    /// The netting's parameter errors.
+    pub fn check(&self, e: &mut Vec<ParamError>) {
+        for (name, v) in [("MassPerArea", self.mass_per_area), ("Density", self.density), ("EA", self.ea)] {
+            ParamError::positive(e, name, v);
+        }
+        if !(self.solidity > 0.0 && self.solidity < 1.0) {
+            e.push(ParamError::new(
+                "Solidity",
+                format!("parameter 'Solidity' must lie in (0, 1), got {}", self.solidity),
+            ));
+        }
+        ParamError::non_negative(e, "Cd", self.cd);
+        ParamError::non_negative(e, "DampingRatio", self.damping_ratio);
+    }
+}
+
+/// A bar of length `l` standing for a strip of netting `width` wide: half of the mass and of
+/// the projected twine area of the mesh cells it borders (see the module documentation).
+pub(crate) fn net_bar(m: &NetMaterial, l: f64, width: f64) -> LineProps {
+    let mass_per_length = m.mass_per_area * width / 2.0;
+    let ba = m.damping_ratio * l * (m.ea * mass_per_length).sqrt();
+    LineProps {
+        cdn: m.cd,
+        volume_per_length: mass_per_length / m.density,
+        ..LineProps::line(l, m.solidity * width / 2.0, mass_per_length, m.ea, ba)
+    }
+}
 
 /// The parameters as given.
 #[derive(Clone, Debug, PartialEq)]
@@ -48,12 +113,7 @@ struct CageParams {
     rings: usize,
     radius: f64,
     depth: f64,
-    solidity: f64,
-    cd: f64,
-    mass_per_area: f64,
-    density: f64,
-    ea: f64,
-    damping_ratio: f64,
+    material: NetMaterial,
     sinker_mass: f64,
     sinker_density: f64,
     center: [f64; 3],
@@ -83,12 +143,7 @@ impl NetCage {
             rings,
             radius: r.f64_required("Radius"),
             depth: r.f64_required("Depth"),
-            solidity: r.f64_or("Solidity", 0.2),
-            cd: r.f64_or("Cd", 1.2),
-            mass_per_area: r.f64_required("MassPerArea"),
-            density: r.f64_or("Density", 1140.0),
-            ea: r.f64_required("EA"),
-            damping_ratio: r.f64_or("DampingRatio", 0.5),
+            material: NetMaterial::read(&mut r),
             sinker_mass: r.f64_or("SinkerMass", 0.0),
             sinker_density: r.f64_or("SinkerDensity", 7850.0),
             center: {
@@ -109,17 +164,8 @@ impl NetCage {
         let node = |ring: usize, j: usize| if ring == 0 { NodeRef::End(j % m) } else { free(ring, j) };
         let a = 2.0 * p.radius * (PI / m as f64).sin();
         let h = p.depth / (k - 1) as f64;
-        let bar = |l: f64, width: f64| {
-            let mass_per_length = p.mass_per_area * width / 2.0;
-            let ba = p.damping_ratio * l * (p.ea * mass_per_length).sqrt();
-            LineProps {
-                cdn: p.cd,
-                volume_per_length: mass_per_length / p.density,
-                ..LineProps::line(l, p.solidity * width / 2.0, mass_per_length, p.ea, ba)
-            }
-        };
         // Props 0: the horizontal bars (drag width h), 1: the vertical bars (width a).
-        let props = [bar(a, h), bar(h, a)];
+        let props = [net_bar(&p.material, a, h), net_bar(&p.material, h, a)];
         let mut segments = Vec::new();
         for ring in 1..k {
             for j in 0..m {
@@ -191,22 +237,11 @@ impl SimObject for NetCage {
         if p.around.saturating_mul(p.rings) > MAX_NODES {
             e.push(ParamError::new("NodesAround", format!("NodesAround·Rings must be at most {MAX_NODES}")));
         }
-        for (name, v) in [
-            ("Radius", p.radius),
-            ("Depth", p.depth),
-            ("MassPerArea", p.mass_per_area),
-            ("Density", p.density),
-            ("EA", p.ea),
-            ("SinkerDensity", p.sinker_density),
-        ] {
+        for (name, v) in [("Radius", p.radius), ("Depth", p.depth), ("SinkerDensity", p.sinker_density)] {
             ParamError::positive(&mut e, name, v);
         }
-        if !(p.solidity > 0.0 && p.solidity < 1.0) {
-            e.push(ParamError::new("Solidity", format!("parameter 'Solidity' must lie in (0, 1), got {}", p.solidity)));
-        }
-        for (name, v) in [("Cd", p.cd), ("DampingRatio", p.damping_ratio), ("SinkerMass", p.sinker_mass)] {
-            ParamError::non_negative(&mut e, name, v);
-        }
+        p.material.check(&mut e);
+        ParamError::non_negative(&mut e, "SinkerMass", p.sinker_mass);
         e
     }
 

@@ -427,7 +427,7 @@ mod tests {
                 ("MassPerArea", "0.3"),
                 ("EA", "1e4"),
             ],
-            &[("Rows", "3"), ("Cols", "3"), ("Stiffness", "1"), ("Spacing", "1"), ("NodeMass", "1")],
+            &[("Rows", "3"), ("Cols", "3"), ("Spacing", "1"), ("MassPerArea", "1"), ("EA", "1")],
             // Equations takes child elements, not attributes: with none it is an empty object.
             &[],
         ];

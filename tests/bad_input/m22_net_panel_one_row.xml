@@ -3,7 +3,7 @@
     <Lib LibName="base" SimObject="Body/Mass" Name="M1" Mass="1"/>
     <Lib LibName="base" SimObject="Body/Mass" Name="M2" Mass="1"/>
     <Lib LibName="base" SimObject="Spring" Name="S" Stiffness="10" Damping="0.1" RestLength="1"/>
-    <Lib LibName="base" SimObject="NetPanel" Name="N" Rows="1" Cols="3" Stiffness="1" Spacing="1" NodeMass="1"/>
+    <Lib LibName="base" SimObject="NetPanel" Name="N" Rows="1" Cols="3" Spacing="1" MassPerArea="1" EA="1"/>
   </OBJECTS>
   <INTERCONNECTIONS>
     <Connection S.PosA="M1.Pos" S.PosB="M2.Pos" S.VelA="M1.Vel" S.VelB="M2.Vel"/>
