@@ -49,19 +49,19 @@ use super::ad::v3::{self, V3};
 use super::ad::Dual;
 use super::catenary::Catenary;
 use super::environment::Environment;
-use super::line_network::{end_states, LineNetwork, LineProps, Locals, NodeRef, Segment, MAX_DEGREE, NODE};
+use super::line_network::{
+    port_ends, ported_network_methods, LineNetwork, LineProps, Locals, NodeRef, Segment, MAX_DEGREE, NODE,
+};
 use super::params::ParamReader;
 use super::{Analytical, Eval, ParamError, PortSpec, Signature, SimObject};
 use crate::config::{InputError, ObjectConfig};
 use crate::linalg::CsrPattern;
 
+/// Input ports of an open cable: PositionA, PositionB, VelocityA, VelocityB (end 0 is A),
+/// the layout of `line_network::port_ends`.
+use super::line_network::FRICTION_DAMPING;
 /// The most segments one cable may have.
 pub use super::line_network::MAX_NODES as MAX_SEGMENTS;
-/// Input ports of an open cable: PositionA, PositionB, VelocityA, VelocityB; end 0 is A.
-const VELOCITY_A: usize = 2;
-const END_POSITIONS: [usize; 2] = [0, 1];
-const END_VELOCITIES: [usize; 2] = [2, 3];
-use super::line_network::FRICTION_DAMPING;
 
 /// How internal damping is given.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -526,54 +526,7 @@ impl SimObject for Cable {
         true
     }
 
-    fn ode(&self, e: &Eval<'_>, dxdt: &mut [f64]) {
-        self.network.rates(e.x, &end_states(e, &END_POSITIONS, &END_VELOCITIES), dxdt);
-    }
-
-    fn output(&self, port: usize, e: &Eval<'_>, y: &mut [f64]) {
-        self.network.end_force(port, e.x, &end_states(e, &END_POSITIONS, &END_VELOCITIES), y);
-    }
-
-    fn output_feedthrough(&self, _: usize) -> bool {
-        true
-    }
-
-    fn analytical(&self) -> Analytical {
-        Analytical::ALL
-    }
-
-    fn jac_x_pattern(&self) -> Option<CsrPattern> {
-        Some(self.network.pattern().clone())
-    }
-    fn jac_x(&self, e: &Eval<'_>, values: &mut [f64]) {
-        self.network.jac_x(e.x, &end_states(e, &END_POSITIONS, &END_VELOCITIES), values);
-    }
-
-    /// Inputs PositionA, PositionB, VelocityA, VelocityB: end `input % 2`.
-    fn jac_u_pattern(&self, input: usize) -> Option<CsrPattern> {
-        Some(self.network.jac_end_pattern(input % 2, input >= VELOCITY_A))
-    }
-    fn jac_u(&self, input: usize, e: &Eval<'_>, values: &mut [f64]) {
-        let ends = end_states(e, &END_POSITIONS, &END_VELOCITIES);
-        self.network.jac_end(input % 2, input >= VELOCITY_A, e.x, &ends, values);
-    }
-
-    fn out_jac_x_pattern(&self, output: usize) -> Option<CsrPattern> {
-        Some(self.network.end_force_x_pattern(output))
-    }
-    fn out_jac_x(&self, output: usize, e: &Eval<'_>, values: &mut [f64]) {
-        self.network.end_force_jac_x(output, e.x, &end_states(e, &END_POSITIONS, &END_VELOCITIES), values);
-    }
-
-    fn out_jac_u_pattern(&self, output: usize, input: usize) -> Option<CsrPattern> {
-        Some(self.network.end_force_u_pattern(output, input % 2, input >= VELOCITY_A))
-    }
-    fn out_jac_u(&self, output: usize, input: usize, e: &Eval<'_>, values: &mut [f64]) {
-        if output == input % 2 {
-            let ends = end_states(e, &END_POSITIONS, &END_VELOCITIES);
-            self.network.end_force_jac_u(output, input >= VELOCITY_A, e.x, &ends, values);
-        }
-    }
+    ported_network_methods!();
 }
 
 #[cfg(test)]

@@ -30,7 +30,9 @@
 use std::collections::HashMap;
 
 use super::environment::Environment;
-use super::line_network::{end_states, LineNetwork, LineProps, NodeRef, Segment, MAX_DEGREE, NODE};
+use super::line_network::{
+    port_ends, ported_network_methods, LineNetwork, LineProps, NodeRef, Segment, MAX_DEGREE, NODE,
+};
 use super::params::ParamReader;
 use super::{Analytical, Eval, ParamError, PortSpec, Signature, SimObject};
 use crate::config::{Element, InputError, ObjectConfig};
@@ -55,8 +57,6 @@ pub struct CableNetwork {
     sig: Signature,
     network: LineNetwork,
     initial: Vec<[f64; 3]>,
-    positions: Vec<usize>,
-    velocities: Vec<usize>,
     errors: Vec<ParamError>,
 }
 
@@ -270,14 +270,7 @@ impl CableNetwork {
             errors.push(ParamError::new("Segments", format!("at most {MAX_SEGMENTS} segments in all, got {total}")));
             let network = LineNetwork::new(0, 0, &[], &[], &[], env);
             let sig = Signature { name: name.into(), states: vec![PortSpec::new("Nodes", 0)], ..Signature::default() };
-            return CableNetwork {
-                sig,
-                network,
-                initial: Vec::new(),
-                positions: Vec::new(),
-                velocities: Vec::new(),
-                errors,
-            };
+            return CableNetwork { sig, network, initial: Vec::new(), errors };
         }
         // Free nodes: each line's interior nodes, then the junctions.
         let n_interior: usize = lines.iter().map(|l| l.segments - 1).sum();
@@ -339,7 +332,6 @@ impl CableNetwork {
         } else {
             LineNetwork::new(0, 0, &[], &[], &[], env)
         };
-        let n_ends = ends.len();
         let mut inputs: Vec<PortSpec> = ends.iter().map(|e| PortSpec::new(format!("Position{e}"), 3)).collect();
         inputs.extend(ends.iter().map(|e| PortSpec::new(format!("Velocity{e}"), 3)));
         let outputs = ends.iter().map(|e| PortSpec::new(format!("Force{e}"), 3)).collect();
@@ -348,14 +340,8 @@ impl CableNetwork {
             sig: Signature { name: name.into(), states: vec![PortSpec::new("Nodes", n_states)], inputs, outputs },
             network,
             initial,
-            positions: (0..n_ends).collect(),
-            velocities: (n_ends..2 * n_ends).collect(),
             errors,
         }
-    }
-
-    fn n_ends(&self) -> usize {
-        self.positions.len()
     }
 }
 
@@ -378,51 +364,7 @@ impl SimObject for CableNetwork {
         true
     }
 
-    fn ode(&self, e: &Eval<'_>, dxdt: &mut [f64]) {
-        self.network.rates(e.x, &end_states(e, &self.positions, &self.velocities), dxdt);
-    }
-    fn output(&self, port: usize, e: &Eval<'_>, y: &mut [f64]) {
-        self.network.end_force(port, e.x, &end_states(e, &self.positions, &self.velocities), y);
-    }
-    fn output_feedthrough(&self, _: usize) -> bool {
-        true
-    }
-    fn analytical(&self) -> Analytical {
-        Analytical::ALL
-    }
-
-    fn jac_x_pattern(&self) -> Option<CsrPattern> {
-        Some(self.network.pattern().clone())
-    }
-    fn jac_x(&self, e: &Eval<'_>, values: &mut [f64]) {
-        self.network.jac_x(e.x, &end_states(e, &self.positions, &self.velocities), values);
-    }
-    fn jac_u_pattern(&self, input: usize) -> Option<CsrPattern> {
-        let n = self.n_ends();
-        Some(self.network.jac_end_pattern(input % n, input >= n))
-    }
-    fn jac_u(&self, input: usize, e: &Eval<'_>, values: &mut [f64]) {
-        let n = self.n_ends();
-        let ends = end_states(e, &self.positions, &self.velocities);
-        self.network.jac_end(input % n, input >= n, e.x, &ends, values);
-    }
-    fn out_jac_x_pattern(&self, output: usize) -> Option<CsrPattern> {
-        Some(self.network.end_force_x_pattern(output))
-    }
-    fn out_jac_x(&self, output: usize, e: &Eval<'_>, values: &mut [f64]) {
-        self.network.end_force_jac_x(output, e.x, &end_states(e, &self.positions, &self.velocities), values);
-    }
-    fn out_jac_u_pattern(&self, output: usize, input: usize) -> Option<CsrPattern> {
-        let n = self.n_ends();
-        Some(self.network.end_force_u_pattern(output, input % n, input >= n))
-    }
-    fn out_jac_u(&self, output: usize, input: usize, e: &Eval<'_>, values: &mut [f64]) {
-        let n = self.n_ends();
-        if output == input % n {
-            let ends = end_states(e, &self.positions, &self.velocities);
-            self.network.end_force_jac_u(output, input >= n, e.x, &ends, values);
-        }
-    }
+    ported_network_methods!();
 }
 
 #[cfg(test)]

@@ -237,6 +237,11 @@ impl LineNetwork {
         net
     }
 
+    /// The number of end points.
+    pub fn n_ends(&self) -> usize {
+        self.end_segments.len()
+    }
+
     pub fn pattern(&self) -> &CsrPattern {
         &self.pattern
     }
@@ -661,15 +666,66 @@ fn solve3<S: Real>(m: &[[S; 3]; 3], f: V3<S>) -> V3<S> {
     })
 }
 
-/// The end states of a network, as read from the input ports: `positions[k]` and
-/// `velocities[k]` are the port indices of end k.
-pub(crate) fn end_states<'a>(
-    e: &'a Eval<'a>,
-    positions: &'a [usize],
-    velocities: &'a [usize],
-) -> impl Fn(usize) -> (V3<f64>, V3<f64>) + 'a {
+/// The end states of a network whose `n` ends are input ports: `Position` of end k is
+/// input k, its `Velocity` input n + k (`Cable`, `CableNetwork`, `NetCage`).
+pub(crate) fn port_ends<'a>(e: &'a Eval<'a>, n: usize) -> impl Fn(usize) -> (V3<f64>, V3<f64>) + 'a {
     move |k| {
-        let (p, v) = (e.u.port(positions[k]), e.u.port(velocities[k]));
+        let (p, v) = (e.u.port(k), e.u.port(n + k));
         ([p[0], p[1], p[2]], [v[0], v[1], v[2]])
     }
 }
+
+/// The [`crate::objects::SimObject`] methods of an object that is its `self.network` with the
+/// ends on input ports as [`port_ends`] lays them out and the outputs `Force<End>`, the
+/// forces on the ends (which feed through from the inputs).
+macro_rules! ported_network_methods {
+    () => {
+        fn ode(&self, e: &Eval<'_>, dxdt: &mut [f64]) {
+            let n = self.network.n_ends();
+            self.network.rates(e.x, &port_ends(e, n), dxdt);
+        }
+        fn output(&self, port: usize, e: &Eval<'_>, y: &mut [f64]) {
+            let n = self.network.n_ends();
+            self.network.end_force(port, e.x, &port_ends(e, n), y);
+        }
+        fn output_feedthrough(&self, _: usize) -> bool {
+            true
+        }
+        fn analytical(&self) -> Analytical {
+            Analytical::ALL
+        }
+        fn jac_x_pattern(&self) -> Option<CsrPattern> {
+            Some(self.network.pattern().clone())
+        }
+        fn jac_x(&self, e: &Eval<'_>, values: &mut [f64]) {
+            let n = self.network.n_ends();
+            self.network.jac_x(e.x, &port_ends(e, n), values);
+        }
+        fn jac_u_pattern(&self, input: usize) -> Option<CsrPattern> {
+            let n = self.network.n_ends();
+            Some(self.network.jac_end_pattern(input % n, input >= n))
+        }
+        fn jac_u(&self, input: usize, e: &Eval<'_>, values: &mut [f64]) {
+            let n = self.network.n_ends();
+            self.network.jac_end(input % n, input >= n, e.x, &port_ends(e, n), values);
+        }
+        fn out_jac_x_pattern(&self, output: usize) -> Option<CsrPattern> {
+            Some(self.network.end_force_x_pattern(output))
+        }
+        fn out_jac_x(&self, output: usize, e: &Eval<'_>, values: &mut [f64]) {
+            let n = self.network.n_ends();
+            self.network.end_force_jac_x(output, e.x, &port_ends(e, n), values);
+        }
+        fn out_jac_u_pattern(&self, output: usize, input: usize) -> Option<CsrPattern> {
+            let n = self.network.n_ends();
+            Some(self.network.end_force_u_pattern(output, input % n, input >= n))
+        }
+        fn out_jac_u(&self, output: usize, input: usize, e: &Eval<'_>, values: &mut [f64]) {
+            let n = self.network.n_ends();
+            if output == input % n {
+                self.network.end_force_jac_u(output, input >= n, e.x, &port_ends(e, n), values);
+            }
+        }
+    };
+}
+pub(crate) use ported_network_methods;

@@ -32,7 +32,7 @@
 use std::f64::consts::PI;
 
 use super::environment::Environment;
-use super::line_network::{end_states, LineNetwork, LineProps, NodeRef, Segment, NODE};
+use super::line_network::{port_ends, ported_network_methods, LineNetwork, LineProps, NodeRef, Segment, NODE};
 use super::params::ParamReader;
 use super::{Analytical, Eval, ParamError, PortSpec, Signature, SimObject};
 use crate::config::{InputError, ObjectConfig};
@@ -125,8 +125,6 @@ pub struct NetCage {
     sig: Signature,
     p: CageParams,
     network: LineNetwork,
-    positions: Vec<usize>,
-    velocities: Vec<usize>,
 }
 
 impl NetCage {
@@ -193,14 +191,12 @@ impl NetCage {
             },
             p,
             network,
-            positions: (0..m).collect(),
-            velocities: (m..2 * m).collect(),
         }
     }
 
     /// The nodes around.
     pub fn nodes_around(&self) -> usize {
-        self.positions.len()
+        self.network.n_ends()
     }
 
     /// The initial position of node `j` of ring `ring` (ring 0: the top).
@@ -254,50 +250,7 @@ impl SimObject for NetCage {
         true
     }
 
-    fn ode(&self, e: &Eval<'_>, dxdt: &mut [f64]) {
-        self.network.rates(e.x, &end_states(e, &self.positions, &self.velocities), dxdt);
-    }
-    fn output(&self, port: usize, e: &Eval<'_>, y: &mut [f64]) {
-        self.network.end_force(port, e.x, &end_states(e, &self.positions, &self.velocities), y);
-    }
-    fn output_feedthrough(&self, _: usize) -> bool {
-        true
-    }
-    fn analytical(&self) -> Analytical {
-        Analytical::ALL
-    }
-    fn jac_x_pattern(&self) -> Option<CsrPattern> {
-        Some(self.network.pattern().clone())
-    }
-    fn jac_x(&self, e: &Eval<'_>, values: &mut [f64]) {
-        self.network.jac_x(e.x, &end_states(e, &self.positions, &self.velocities), values);
-    }
-    fn jac_u_pattern(&self, input: usize) -> Option<CsrPattern> {
-        let m = self.nodes_around();
-        Some(self.network.jac_end_pattern(input % m, input >= m))
-    }
-    fn jac_u(&self, input: usize, e: &Eval<'_>, values: &mut [f64]) {
-        let m = self.nodes_around();
-        let ends = end_states(e, &self.positions, &self.velocities);
-        self.network.jac_end(input % m, input >= m, e.x, &ends, values);
-    }
-    fn out_jac_x_pattern(&self, output: usize) -> Option<CsrPattern> {
-        Some(self.network.end_force_x_pattern(output))
-    }
-    fn out_jac_x(&self, output: usize, e: &Eval<'_>, values: &mut [f64]) {
-        self.network.end_force_jac_x(output, e.x, &end_states(e, &self.positions, &self.velocities), values);
-    }
-    fn out_jac_u_pattern(&self, output: usize, input: usize) -> Option<CsrPattern> {
-        let m = self.nodes_around();
-        Some(self.network.end_force_u_pattern(output, input % m, input >= m))
-    }
-    fn out_jac_u(&self, output: usize, input: usize, e: &Eval<'_>, values: &mut [f64]) {
-        let m = self.nodes_around();
-        if output == input % m {
-            let ends = end_states(e, &self.positions, &self.velocities);
-            self.network.end_force_jac_u(output, input >= m, e.x, &ends, values);
-        }
-    }
+    ported_network_methods!();
 }
 
 #[cfg(test)]
