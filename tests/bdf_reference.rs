@@ -14,6 +14,8 @@ struct Run {
     newton_iters: u64,
     x: Vec<f64>,
     preconditioner: Option<String>,
+    jac_evals: u64,
+    lin_setups: u64,
 }
 
 fn run(text: &str) -> Run {
@@ -28,6 +30,8 @@ fn run(text: &str) -> Run {
         newton_iters: s.newton_iters,
         x: out.last().unwrap().1.clone(),
         preconditioner: sim.info().preconditioner.clone(),
+        jac_evals: s.jac_evals,
+        lin_setups: s.lin_setups,
     }
 }
 
@@ -246,6 +250,14 @@ fn structured_preconditioner_makes_spgmr_converge_in_about_one_iteration() {
         "{} Krylov iterations for {} Newton",
         r.lin_iters,
         r.newton_iters
+    );
+    // When only γ changed (CVODE's jok), the preconditioner refactorizes the Jacobian kept
+    // from its last evaluation: most setups ask the model for nothing.
+    assert!(
+        r.jac_evals >= 1 && 2 * r.jac_evals < r.lin_setups,
+        "{} Jacobian evaluations for {} preconditioner setups",
+        r.jac_evals,
+        r.lin_setups
     );
     let rv = reference("chain");
     let (s, _) = digits(&r.x, &rv, &vec![1e-10; rv.len()], 1e-6);

@@ -72,7 +72,7 @@ fn every_solver_reproduces_the_dense_trajectory() {
 }
 
 #[test]
-fn auto_picks_the_seed_solver_for_each_topology() {
+fn auto_picks_the_page_solver_unless_the_cost_model_departs() {
     let expected = [
         ("chain12", "block_tridiagonal", 2),
         ("cable", "block_tridiagonal", 2),
@@ -80,7 +80,8 @@ fn auto_picks_the_seed_solver_for_each_topology() {
         ("ring12", "component", 5),
         ("tjunction", "component", 5),
         ("psijunction", "component", 5),
-        ("groups", "component", 5),
+        // Two chains of bodies: one near-tridiagonal solve beats a dense LU per component.
+        ("groups", "near_tridiagonal", 10),
         ("net6x6", "band", 6),
         ("dense5", "dense", 1),
     ];

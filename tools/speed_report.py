@@ -13,7 +13,14 @@ What it runs (all from the repository; CVODE only when the system has SUNDIALS 6
 - `fhsim run` and the reference runs' C harness (fixtures/reference_runs/harness/, CVODE 6.4.1,
   `--reps 5`) on the same problems, alternately, best of each;
 - a 2,000-body chain (12,000 states, written by tools/gen_bdf_fixtures.py's generator) under
-  BDF + BAND and BDF + SPGMR + block_tridiagonal with `<Jacobian Type="none">`.
+  BDF + BAND and BDF + SPGMR + block_tridiagonal with `<Jacobian Type="none">`;
+- `cargo bench --bench auto_selection`: one Engine Newton iteration (factorize and solve)
+  under every Engine solver and under `auto`, on generated topologies and every fixture;
+  the README gets the whole table after the ratios.
+
+    python3 tools/speed_report.py --auto-table # only the auto table, from the last bench run
+    python3 tools/speed_report.py --readme --auto-from-last-bench
+        # everything but the auto bench, whose last run's estimates are read instead
 """
 
 import importlib.util
@@ -112,7 +119,62 @@ def gather_share(tmp):
     return (what, f"{share:.1f} % of the samples (the run is its Newton iterations)", "< 5 %", share < 5.0)
 
 
+def auto_table():
+    """The auto table from criterion's estimates of `benches/auto_selection.rs` (group
+    `auto_table`): per case, the time of auto's pick, the fastest solver and their ratio.
+    Returns the summary row and the table's lines."""
+    base = os.path.join(ROOT, "target", "criterion", "auto_table")
+    cases = {}  # label -> {solver: seconds}, auto's entry as "auto:<pick>"
+    order = []
+    for dirpath, _, files in os.walk(base):
+        if not dirpath.endswith(os.sep + "new") or "benchmark.json" not in files:
+            continue
+        with open(os.path.join(dirpath, "benchmark.json")) as f:
+            meta = json.load(f)
+        with open(os.path.join(dirpath, "estimates.json")) as f:
+            mean = json.load(f)["mean"]["point_estimate"] * 1e-9
+        solver = meta["function_id"].split("/", 1)[1]
+        label = meta["value_str"]
+        if label not in cases:
+            cases[label] = {}
+        cases[label][solver] = mean
+    lines = ["| case | auto picks | auto | fastest | fastest solver | ratio |", "|---|---|---|---|---|---|"]
+    worst, worst_case = 0.0, None
+
+    def key(label):
+        return (label.startswith("fixture"), label)
+
+    for label in sorted(cases, key=key):
+        times = cases[label]
+        autos = [k for k in times if k.startswith("auto:")]
+        if len(autos) != 1:
+            sys.exit(f"auto table: case '{label}' has {len(autos)} auto entries; rerun the bench alone")
+        pick, t_auto = autos[0].split(":", 1)[1], times[autos[0]]
+        best = min((k for k in times if not k.startswith("auto:")), key=lambda k: times[k])
+        # auto is one of the solvers: the fastest is never slower than auto's own solver.
+        t_best = min(times[best], t_auto)
+        ratio = t_auto / t_best
+        if ratio > worst:
+            worst, worst_case = ratio, label
+        lines.append(f"| {label} | {pick} | {fmt_s(t_auto)} | {fmt_s(times[best])} | {best} | {ratio:.2f} |")
+    what = f"`auto`'s pick / the fastest Engine solver, one Newton iteration (factorize + solve), worst of {len(cases)} cases"
+    row = (what, f"{worst:.2f} ({worst_case})", "≤ 1.25", worst <= 1.25)
+    return row, lines
+
+
+def fmt_s(s):
+    for unit, f in (("s", 1), ("ms", 1e3), ("µs", 1e6)):
+        if s * f >= 1:
+            return f"{s * f:.3g} {unit}"
+    return f"{s * 1e9:.3g} ns"
+
+
 def main():
+    if "--auto-table" in sys.argv:
+        row, lines = auto_table()
+        print("\n".join(lines))
+        print(row)
+        return
     rows = []  # (what, measured, target, met)
     run(["cargo", "build", "--release"])
     run(["cargo", "bench", "--bench", "equations"])
@@ -165,6 +227,12 @@ def main():
 
         rows.append(gather_share(tmp))
 
+    if "--auto-from-last-bench" not in sys.argv:
+        shutil.rmtree(os.path.join(ROOT, "target", "criterion", "auto_table"), ignore_errors=True)
+        run(["cargo", "bench", "--bench", "auto_selection"])
+    auto_row, auto_lines = auto_table()
+    rows.append(auto_row)
+
     cpu = platform.processor() or platform.machine()
     try:
         with open("/proc/cpuinfo") as f:
@@ -172,10 +240,13 @@ def main():
     except (OSError, StopIteration):
         pass
     lines = [BEGIN, "",
-             f"Measured by `python3 tools/speed_report.py --readme` on {cpu} ({os.cpu_count()} cores), "
+             f"Measured by `python3 tools/speed_report.py {' '.join(sys.argv[1:])}` on {cpu} ({os.cpu_count()} cores), "
              f"rustc {run(['rustc', '--version']).stdout.split()[1]}.", "",
              "| ratio | measured | target | met |", "|---|---|---|---|"]
     lines += [f"| {w} | {m} | {t} | {'yes' if ok else 'no'} |" for w, m, t, ok in rows]
+    lines += ["", "The `auto` table (`benches/auto_selection.rs`; γ = 0.05, generated cases with random "
+              "diagonally dominant values, fixtures with their Jacobian at the initial state):", ""]
+    lines += auto_lines
     lines += ["", END]
     table = "\n".join(lines)
     print(table)

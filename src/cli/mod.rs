@@ -8,7 +8,7 @@ mod stats;
 use anyhow::Context;
 use clap::{Parser, Subcommand};
 use fhsim::config::{self, InputError, ObserverKind};
-use fhsim::observe::{CsvObserver, FnObserver, ObserverSet};
+use fhsim::observe::{CsvObserver, FnObserver, ObserverSet, Threaded};
 use fhsim::simulation::{default_output_times, RunError, Simulation};
 use std::io::{BufWriter, IsTerminal};
 use std::path::{Path, PathBuf};
@@ -283,7 +283,9 @@ fn run(file: &Path, paths: &OutputPaths, quiet: bool) -> Result<(), Failure> {
     let mut observers = ObserverSet::new();
     let create = |path: &Path, columns: Option<Vec<usize>>| {
         let f = std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
-        Ok::<_, anyhow::Error>(CsvObserver::new(path.display().to_string(), BufWriter::new(f), columns))
+        let name = path.display().to_string();
+        // Formatting and writing run beside the integration (see `observe::Threaded`).
+        Ok::<_, anyhow::Error>(Threaded::new(name.clone(), CsvObserver::new(name, BufWriter::new(f), columns)))
     };
     if sim.outputs().is_empty() {
         let stem = file.file_stem().map_or("out".into(), |s| s.to_string_lossy().into_owned());

@@ -115,11 +115,23 @@ pub(crate) fn write_newton_matrix(gamma: f64, jac: &Jacobian<'_>, n: usize, mut 
     }
 }
 
+/// Orders up to this one are factorized by the unblocked loop of [`DenseLu`] rather than by
+/// faer: at n = 2–5 faer's call costs about 150 ns, three times the whole factorization and
+/// solve of a band or a single fixed-size block (`benches/auto_selection.rs`, the Robertson,
+/// van der Pol and Arenstorf fixtures).
+pub const SMALL_DENSE_MAX: usize = 8;
+
 /// A partial-pivoting LU factorization `P A = L U` of a square matrix, with its scratch
-/// allocated once: refactorizing and solving allocate nothing.
+/// allocated once: refactorizing and solving allocate nothing. Orders up to
+/// [`SMALL_DENSE_MAX`] run LAPACK's unblocked `dgetf2` loop (the largest entry of each
+/// column as pivot, rows swapped as it goes) instead of faer's blocked kernel.
 pub struct DenseLu {
     n: usize,
     lu: Mat<f64>,
+    /// Small orders: the factors, column-major with leading dimension n, and the row
+    /// swapped with row k at step k (LAPACK's `ipiv`).
+    small: [f64; SMALL_DENSE_MAX * SMALL_DENSE_MAX],
+    ipiv: [usize; SMALL_DENSE_MAX],
     perm: Vec<usize>,
     perm_inv: Vec<usize>,
     factor_mem: MemBuffer,
@@ -134,6 +146,8 @@ impl DenseLu {
         DenseLu {
             n,
             lu: Mat::zeros(n, n),
+            small: [0.0; SMALL_DENSE_MAX * SMALL_DENSE_MAX],
+            ipiv: [0; SMALL_DENSE_MAX],
             perm: vec![0; n],
             perm_inv: vec![0; n],
             factor_mem: MemBuffer::new(factor_req),
@@ -165,6 +179,10 @@ impl DenseLu {
                 scale = scale.max(v.abs());
             }
         }
+        let tiny = scale * f64::EPSILON * n as f64;
+        if n <= SMALL_DENSE_MAX {
+            return self.factorize_small(tiny, solver);
+        }
         factor::lu_in_place(
             self.lu.as_mut(),
             &mut self.perm,
@@ -173,7 +191,6 @@ impl DenseLu {
             MemStack::new(&mut self.factor_mem),
             Default::default(),
         );
-        let tiny = scale * f64::EPSILON * n as f64;
         for i in 0..n {
             let p = self.lu[(i, i)];
             if p.is_nan() || p.abs() <= tiny {
@@ -183,9 +200,70 @@ impl DenseLu {
         Ok(())
     }
 
+    /// `dgetf2`: at step k the largest |a_ik|, i ≥ k, is the pivot; one not above `tiny` is
+    /// singular at row k (the first diagonal entry of U the blocked path would reject).
+    fn factorize_small(&mut self, tiny: f64, solver: &'static str) -> Result<(), LinearSolverError> {
+        let n = self.n;
+        let a = &mut self.small;
+        for j in 0..n {
+            for i in 0..n {
+                a[i + j * n] = self.lu[(i, j)];
+            }
+        }
+        for k in 0..n {
+            let mut p = k;
+            for i in k + 1..n {
+                if a[i + k * n].abs() > a[p + k * n].abs() {
+                    p = i;
+                }
+            }
+            self.ipiv[k] = p;
+            if p != k {
+                for j in 0..n {
+                    a.swap(k + j * n, p + j * n);
+                }
+            }
+            let pivot = a[k + k * n];
+            if pivot.is_nan() || pivot.abs() <= tiny {
+                return Err(LinearSolverError::Singular { solver, row: k, pivot });
+            }
+            let inv = 1.0 / pivot;
+            for i in k + 1..n {
+                a[i + k * n] *= inv;
+            }
+            for j in k + 1..n {
+                let akj = a[k + j * n];
+                for i in k + 1..n {
+                    a[i + j * n] -= a[i + k * n] * akj;
+                }
+            }
+        }
+        Ok(())
+    }
+
     /// Solve `A x = b` in place with the last factorization (`b` on entry, `x` on return).
     pub fn solve_in_place(&mut self, b: &mut [f64]) {
         let n = self.n;
+        if n <= SMALL_DENSE_MAX {
+            let (a, b) = (&self.small, &mut b[..n]);
+            for k in 0..n {
+                b.swap(k, self.ipiv[k]);
+            }
+            for k in 0..n {
+                let bk = b[k];
+                for i in k + 1..n {
+                    b[i] -= a[i + k * n] * bk;
+                }
+            }
+            for k in (0..n).rev() {
+                b[k] /= a[k + k * n];
+                let bk = b[k];
+                for i in 0..k {
+                    b[i] -= a[i + k * n] * bk;
+                }
+            }
+            return;
+        }
         let lu = self.lu.as_ref();
         // SAFETY-free: faer's permutation type is checked on construction.
         let perm = faer::perm::PermRef::new_checked(&self.perm, &self.perm_inv, n);
@@ -265,6 +343,30 @@ mod tests {
             s.solve_in_place(&mut y).unwrap();
             for i in 0..n {
                 assert!((y[i] - x[i]).abs() < 1e-12 * x[i].abs().max(1.0));
+            }
+        }
+    }
+
+    #[test]
+    fn small_and_blocked_paths_solve_alike() {
+        // Orders on both sides of SMALL_DENSE_MAX, with pivoting needed (zero diagonal).
+        for n in [1, 2, 3, 5, SMALL_DENSE_MAX, SMALL_DENSE_MAX + 1, 12] {
+            let a = DenseMat::from_fn(n, n, |i, k| if i == k { 0.0 } else { ((i * 5 + k * 3) % 7) as f64 - 2.5 });
+            let a = if n == 1 { DenseMat::from_fn(1, 1, |_, _| 2.0) } else { a };
+            let x: Vec<f64> = (0..n).map(|i| (i as f64 * 0.7).cos()).collect();
+            let mut b = vec![0.0; n];
+            a.mul_vec(&x, &mut b);
+            let mut lu = DenseLu::new(n);
+            let mut m = lu.matrix_mut();
+            for j in 0..n {
+                for i in 0..n {
+                    m[(i, j)] = a.get(i, j);
+                }
+            }
+            lu.factorize_in_place("dense").unwrap();
+            lu.solve_in_place(&mut b);
+            for i in 0..n {
+                assert!((b[i] - x[i]).abs() < 1e-12, "n = {n}: x[{i}] = {} against {}", b[i], x[i]);
             }
         }
     }

@@ -5,6 +5,7 @@ use super::band::{BandParams, BandSolver};
 use super::blocktri::BlockTriSolver;
 use super::component::ComponentSolver;
 use super::dense::DenseSolver;
+use super::fallback::{IterativeWithFallback, FALLBACK_MAX_ITER};
 use super::iterative::{IterativeMethod, IterativeParams, IterativeSolver};
 use super::neartri::NearTriSolver;
 use super::select::{select, EngineSolverKind};
@@ -115,28 +116,34 @@ impl std::fmt::Debug for BuiltSolver {
 pub fn build_engine_solver(choice: &SolverChoice, structure: &SystemStructure) -> Result<BuiltSolver, BuildError> {
     if *choice == SolverChoice::Auto {
         let sel = select(structure);
-        let resolved = match sel.solver {
-            EngineSolverKind::Dense => SolverChoice::Dense,
-            EngineSolverKind::Band => SolverChoice::Band { lower: None, upper: None },
-            EngineSolverKind::Sparse => SolverChoice::Sparse { ordering: SparseOrderingChoice::default() },
-            EngineSolverKind::Iterative => {
-                SolverChoice::Iterative { max_iter: None, tol: None, fill_factor: None, drop_tol: None }
+        let solver = match sel.fallback {
+            Some(direct) => {
+                let direct = build(&choice_of(direct), structure)?;
+                Box::new(IterativeWithFallback::analyse(structure, direct, FALLBACK_MAX_ITER)?)
             }
-            EngineSolverKind::IterativeGmres => SolverChoice::IterativeGmres {
-                max_iter: None,
-                tol: None,
-                restart: None,
-                fill_factor: None,
-                drop_tol: None,
-            },
-            EngineSolverKind::BlockTridiagonal => SolverChoice::BlockTridiagonal,
-            EngineSolverKind::NearTridiagonal => SolverChoice::NearTridiagonal,
-            EngineSolverKind::Component => SolverChoice::Component,
+            None => build(&choice_of(sel.solver), structure)?,
         };
-        let solver = build(&resolved, structure)?;
         return Ok(BuiltSolver { solver, auto_rule: Some(sel.rule), auto_reason: Some(sel.reason) });
     }
     Ok(BuiltSolver { solver: build(choice, structure)?, auto_rule: None, auto_reason: None })
+}
+
+/// The choice that builds the solver of an automatic selection, with default parameters.
+fn choice_of(kind: EngineSolverKind) -> SolverChoice {
+    match kind {
+        EngineSolverKind::Dense => SolverChoice::Dense,
+        EngineSolverKind::Band => SolverChoice::Band { lower: None, upper: None },
+        EngineSolverKind::Sparse => SolverChoice::Sparse { ordering: SparseOrderingChoice::default() },
+        EngineSolverKind::Iterative => {
+            SolverChoice::Iterative { max_iter: None, tol: None, fill_factor: None, drop_tol: None }
+        }
+        EngineSolverKind::IterativeGmres => {
+            SolverChoice::IterativeGmres { max_iter: None, tol: None, restart: None, fill_factor: None, drop_tol: None }
+        }
+        EngineSolverKind::BlockTridiagonal => SolverChoice::BlockTridiagonal,
+        EngineSolverKind::NearTridiagonal => SolverChoice::NearTridiagonal,
+        EngineSolverKind::Component => SolverChoice::Component,
+    }
 }
 
 fn build(choice: &SolverChoice, structure: &SystemStructure) -> Result<Box<dyn LinearSolver>, BuildError> {

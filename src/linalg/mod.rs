@@ -18,8 +18,10 @@
 pub mod band;
 pub mod blocktri;
 pub mod component;
+pub mod cost;
 pub mod dense;
 pub mod factory;
+pub mod fallback;
 pub mod ilut;
 pub mod iterative;
 pub mod krylov;

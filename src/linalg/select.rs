@@ -16,8 +16,26 @@
 //! "Bandwidth" in rule 6 is the larger half-bandwidth of the pattern after RCM reordering,
 //! i.e. what the `band` solver would factorize with. Rule 4 never selects: when it applies,
 //! the reason of the rule that does select records it.
+//!
+//! fhsim adds a tenth rule after the page's: where rule 3, 5, 6, 8 or 9 applied, the cost
+//! model of [`crate::linalg::cost`] estimates one factorization and solve under each direct
+//! solver the structure allows (dense, band, sparse, and near_tridiagonal and component
+//! where they apply) and, when another is cheaper than the rule's solver by more than
+//! [`MARGIN`], rule 10 picks it and its reason says which rule it departed from and why.
+//! Measured (`benches/auto_selection.rs`): on 2D meshes of one SimObject nested-dissection
+//! sparse LU rather than band (1.3× faster at 10×10 nodes, 3.1× at 60×60), on random sparse
+//! patterns whose fill is near dense the dense LU, and on several small components of chains
+//! the near-tridiagonal block Thomas rather than one dense LU per component. Rules 1 and 2
+//! stand (their solvers are within 1.15× of the fastest measured), and so does rule 7: an
+//! iterative solver's cost is a property of the values, not of the structure.
 
 use super::blocktri::detect_block_tridiagonal;
+use super::component::ComponentSolver;
+use super::cost::{
+    band_seconds, dense_seconds, iterative_seconds, woodbury_seconds, SparseFill, ITERATIVE_MARGIN, MARGIN,
+    SPARSE_PIVOT_RISK,
+};
+use super::fallback::FALLBACK_MAX_ITER;
 use super::neartri::detect_near_tridiagonal;
 use super::ordering::rcm;
 use super::{CsrPattern, StructureError, SystemStructure};
@@ -64,7 +82,9 @@ impl EngineSolverKind {
 pub struct Selection {
     /// The solver chosen.
     pub solver: EngineSolverKind,
-    /// The priority (1–9) that selected it.
+    /// For `Iterative` chosen by the cost model: the direct solver it falls back to.
+    pub fallback: Option<EngineSolverKind>,
+    /// The priority (1–9) that selected it, or 10 when the cost model departed from it.
     pub rule: u8,
     /// One line for `fhsim check` and the run statistics, e.g.
     /// "rule 2: chain of 10 blocks of size 13".
@@ -81,11 +101,93 @@ pub fn rcm_bandwidth(pattern: &CsrPattern) -> usize {
     pattern.entries().map(|(i, j)| new_of[i].abs_diff(new_of[j])).max().unwrap_or(0)
 }
 
+/// The page's nine rules, then the cost model (rule 10) where rule 3, 5, 6, 8 or 9 applied.
+pub fn select(structure: &SystemStructure) -> Selection {
+    let page = page_rules(structure);
+    match page.rule {
+        1 | 2 | 7 => page,
+        _ => weigh_costs(structure, page),
+    }
+}
+
+/// Rule 10: the estimated time of a factorization and a solve under each direct solver the
+/// structure allows; the page's choice stands unless another is cheaper by more than
+/// [`MARGIN`]. The iterative solver (with the cheapest direct one as its fallback) is taken
+/// when even that one is estimated at [`ITERATIVE_MARGIN`] times the iterative estimate.
+fn weigh_costs(structure: &SystemStructure, page: Selection) -> Selection {
+    let n = structure.n();
+    let bw = rcm_bandwidth(&structure.pattern);
+    let mut costs =
+        vec![(EngineSolverKind::Dense, dense_seconds(n)), (EngineSolverKind::Band, band_seconds(n, bw, bw))];
+    if structure.density() < 0.25 {
+        let fill = SparseFill::nested_dissection(&structure.pattern);
+        costs.push((EngineSolverKind::Sparse, SPARSE_PIVOT_RISK * fill.seconds()));
+    }
+    if let Ok(s) = detect_near_tridiagonal(structure) {
+        costs.push((EngineSolverKind::NearTridiagonal, woodbury_seconds(s.n_blocks, s.block_size, s.rank)));
+    }
+    if structure.objects.len() >= 2 {
+        if let Ok(c) = ComponentSolver::analyse(structure, Default::default()) {
+            costs.push((EngineSolverKind::Component, c.estimated_seconds()));
+        }
+    }
+    let estimate = |k: EngineSolverKind| costs.iter().find(|c| c.0 == k).map(|c| c.1);
+    let (best, best_s) = costs.iter().copied().fold((page.solver, f64::INFINITY), |b, c| if c.1 < b.1 { c } else { b });
+    let listed = costs.iter().map(|(k, s)| format!("{} {}", k.keyword(), seconds(*s))).collect::<Vec<_>>().join(", ");
+    let iterative_s = iterative_seconds(structure.pattern.nnz());
+    // The page's choice when it is within the margin of the cheapest direct solver.
+    let (direct, direct_s) = match estimate(page.solver) {
+        Some(page_s) if page_s <= MARGIN * best_s => (page.solver, page_s),
+        _ => (best, best_s),
+    };
+    if direct_s > ITERATIVE_MARGIN * iterative_s {
+        return Selection {
+            solver: EngineSolverKind::Iterative,
+            fallback: Some(direct),
+            rule: 10,
+            reason: format!(
+                "rule 10: cost model: iterative ≈ {} per factorization and solve at the iteration counts of \
+                 diagonally dominant values, under 1/{ITERATIVE_MARGIN} of the cheapest direct solver, {} ≈ {}, \
+                 which takes over if a solve needs more than {FALLBACK_MAX_ITER} iterations; not {} ({listed})",
+                seconds(iterative_s),
+                direct.keyword(),
+                seconds(direct_s),
+                page.reason
+            ),
+        };
+    }
+    if direct == page.solver {
+        return Selection { reason: format!("{}; cost model agrees ({listed})", page.reason), ..page };
+    }
+    Selection {
+        solver: direct,
+        fallback: None,
+        rule: 10,
+        reason: format!(
+            "rule 10: cost model: {} ≈ {} per factorization and solve against {}'s ≈ {}, so not {} ({listed})",
+            direct.keyword(),
+            seconds(direct_s),
+            page.solver.keyword(),
+            estimate(page.solver).map_or_else(|| "?".into(), seconds),
+            page.reason
+        ),
+    }
+}
+
+/// A duration for a reason line.
+fn seconds(s: f64) -> String {
+    match s {
+        s if s >= 1.0 => format!("{s:.3} s"),
+        s if s >= 1e-3 => format!("{:.3} ms", s * 1e3),
+        s => format!("{:.3} µs", s * 1e6),
+    }
+}
+
 /// Runs the nine rules in priority order on `structure` and returns the first that applies (rule 9,
 /// `dense`, always does).
-pub fn select(structure: &SystemStructure) -> Selection {
+pub fn page_rules(structure: &SystemStructure) -> Selection {
     let n = structure.n();
-    let pick = |solver, rule, reason: String| Selection { solver, rule, reason };
+    let pick = |solver, rule, reason: String| Selection { solver, fallback: None, rule, reason };
     if n < 30 {
         return pick(EngineSolverKind::Dense, 1, format!("rule 1: n = {n} < 30"));
     }
@@ -175,6 +277,12 @@ mod tests {
         (sel.solver, sel.rule, sel.reason)
     }
 
+    /// The page's nine rules alone, before the cost model.
+    fn page(s: &SystemStructure) -> (EngineSolverKind, u8, String) {
+        let sel = page_rules(s);
+        (sel.solver, sel.rule, sel.reason)
+    }
+
     #[test]
     fn rule_1_small_systems() {
         for s in [testing::chain(4, 6, true), testing::ring(4, 6, false), testing::small_dense(29)] {
@@ -222,14 +330,14 @@ mod tests {
     #[test]
     fn rules_4_and_6_single_object_mesh_falls_to_band() {
         for (rows, cols) in [(10, 10), (30, 30), (5, 40)] {
-            let (k, r, reason) = rule(&testing::mesh(rows, cols, 6, false));
+            let (k, r, reason) = page(&testing::mesh(rows, cols, 6, false));
             assert_eq!((k, r), (EngineSolverKind::Band, 6), "{rows}×{cols}: {reason}");
         }
-        let (_, _, reason) = rule(&testing::mesh(10, 10, 6, false));
+        let (_, _, reason) = page(&testing::mesh(10, 10, 6, false));
         assert!(reason.contains("rule 4: single SimObject, near-tridiagonal not viable"), "{reason}");
         assert!(reason.contains("after RCM"), "{reason}");
         // A short ring: not viable for Woodbury, and too dense for band or sparse.
-        let (k, r, reason) = rule(&testing::ring(7, 6, false));
+        let (k, r, reason) = page(&testing::ring(7, 6, false));
         assert_eq!((k, r), (EngineSolverKind::Dense, 9), "{reason}");
         assert!(reason.contains("rule 4"), "{reason}");
     }
@@ -245,17 +353,17 @@ mod tests {
             testing::groups(&[40, 1, 7], 13),
             testing::mesh(8, 8, 6, true),
         ] {
-            let (k, r, reason) = rule(&s);
+            let (k, r, reason) = page(&s);
             assert_eq!((k, r), (EngineSolverKind::Component, 5), "{reason}");
         }
     }
 
     #[test]
     fn rules_7_and_8_irregular_sparse() {
-        let (k, r, reason) = rule(&testing::random_sparse(6000, 1, 1));
+        let (k, r, reason) = page(&testing::random_sparse(6000, 1, 1));
         assert_eq!((k, r), (EngineSolverKind::Iterative, 7), "{reason}");
         assert!(reason.contains("rule 4"), "{reason}");
-        let (k, r, reason) = rule(&testing::random_sparse(1200, 1, 2));
+        let (k, r, reason) = page(&testing::random_sparse(1200, 1, 2));
         assert_eq!((k, r), (EngineSolverKind::Sparse, 8), "{reason}");
     }
 
@@ -271,5 +379,42 @@ mod tests {
         s.couplings = vec![(0, 1)];
         let (k, r, reason) = rule(&s);
         assert_eq!((k, r), (EngineSolverKind::Dense, 9), "{reason}");
+    }
+
+    #[test]
+    fn rule_10_meshes_iterate_with_a_direct_fallback() {
+        for (rows, page_rule) in [(10, 6), (20, 6), (30, 6)] {
+            let s = testing::mesh(rows, rows, 6, false);
+            let sel = select(&s);
+            assert_eq!((sel.solver, sel.rule), (EngineSolverKind::Iterative, 10), "{}", sel.reason);
+            assert!(sel.fallback.is_some(), "{}", sel.reason);
+            assert!(sel.reason.contains(&format!("not rule {page_rule}:")), "{}", sel.reason);
+        }
+        // Random sparse patterns fill in nearly completely: dense is the fallback.
+        let sel = select(&testing::random_sparse(1200, 1, 2));
+        assert_eq!(
+            (sel.solver, sel.fallback, sel.rule),
+            (EngineSolverKind::Iterative, Some(EngineSolverKind::Dense), 10)
+        );
+    }
+
+    #[test]
+    fn rule_10_small_chains_as_components_take_the_near_tridiagonal_solver() {
+        for s in [testing::groups(&[5, 5, 5], 6), testing::groups(&[40, 1, 7], 13)] {
+            let (k, r, reason) = rule(&s);
+            assert_eq!((k, r), (EngineSolverKind::NearTridiagonal, 10), "{reason}");
+            assert!(reason.contains("so not rule 5:"), "{reason}");
+        }
+    }
+
+    #[test]
+    fn the_cost_model_keeps_the_page_rule_where_it_agrees() {
+        for s in [testing::ring(20, 6, true), testing::t_junction(10, 4, 13, true), testing::mesh(8, 8, 6, true)] {
+            let (k, r, reason) = rule(&s);
+            assert_eq!((k, r), (EngineSolverKind::Component, 5), "{reason}");
+            assert!(reason.contains("; cost model agrees ("), "{reason}");
+        }
+        let (k, r, reason) = rule(&testing::ring(200, 6, false));
+        assert_eq!((k, r), (EngineSolverKind::NearTridiagonal, 3), "{reason}");
     }
 }

@@ -8,9 +8,13 @@
 
 mod csv;
 mod recorder;
+#[cfg(not(target_arch = "wasm32"))]
+mod threaded;
 
 pub use csv::{format_f64, write_f64, CsvObserver};
 pub use recorder::Recorder;
+#[cfg(not(target_arch = "wasm32"))]
+pub use threaded::Threaded;
 
 use std::io;
 use thiserror::Error;

@@ -17,7 +17,7 @@ use crate::integrate::{AbsTol, OdeSystem};
 use crate::linalg::band::{BandParams, BandSolver};
 use crate::linalg::factory::{build_engine_solver, BuildError, SolverChoice};
 use crate::linalg::krylov::PrecSide;
-use crate::linalg::select::{select, EngineSolverKind};
+use crate::linalg::select::{page_rules, EngineSolverKind};
 use crate::linalg::sundials_dense::SundialsDenseSolver;
 use crate::model::Model;
 
@@ -253,8 +253,10 @@ fn sundials_linear(
                     ),
                     Preconditioner::Auto => {
                         // As the FhSim 3.1 manual says: the structural preconditioner of the resolved solver type
-                        // when it has one, otherwise the Jacobi diagonal.
-                        let sel = select(&structure);
+                        // when it has one, otherwise the Jacobi diagonal. The type is the page's rules'
+                        // (`page_rules`): the cost model of rule 10 weighs direct Engine solves, not how well a
+                        // solver preconditions SPGMR.
+                        let sel = page_rules(&structure);
                         let structural = match sel.solver {
                             EngineSolverKind::BlockTridiagonal => Some(SolverChoice::BlockTridiagonal),
                             EngineSolverKind::NearTridiagonal => Some(SolverChoice::NearTridiagonal),

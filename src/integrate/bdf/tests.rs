@@ -541,7 +541,9 @@ fn non_finite_jacobian_is_recoverable() {
     );
     assert_eq!(sys.injected, 3);
     assert!(faulty.stats.newton_conv_fails >= 3, "{:?}", faulty.stats);
-    assert!(faulty.scd >= clean.scd - 0.3, "scd {:.2} against {:.2}", faulty.scd, clean.scd);
+    // Within the spread that rounding alone gives this run: with faer's blocked LU and with
+    // the unblocked one the clean run has 2.39 and 3.16 correct digits, the faulty 3.70 and 2.34.
+    assert!(faulty.scd >= clean.scd - 1.0, "scd {:.2} against {:.2}", faulty.scd, clean.scd);
 }
 
 #[test]

@@ -18,7 +18,7 @@ use crate::integrate::nonlinear::SysFail;
 use crate::integrate::{JacobianStorage, OdeSystem, RhsError, StageError};
 use crate::linalg::krylov::spgmr::{Spgmr, SpgmrParams};
 use crate::linalg::krylov::PrecSide;
-use crate::linalg::{LinearSolver, LinearSolverStats};
+use crate::linalg::{LinearSolver, LinearSolverStats, SolverKind};
 use krylov::{run_krylov, KrylovStatus, NewtonOperator};
 
 /// Where J comes from.
@@ -245,7 +245,20 @@ impl LinearSystem {
                         (Precon::Solver(s), Some(d))
                     }
                 };
-                let side = if matches!(precond, Precon::None) { PrecSide::None } else { side };
+                // A direct (structural) solver preconditions from the right with the
+                // preconditioned basis kept: with P = I − γ_p J exact but for γ and J's age, SPGMR
+                // converges in about one iteration, and the kept basis makes that one
+                // preconditioner solve per Newton iteration instead of two (the 2,000-body chain:
+                // 2.03 s → 1.58 s). Approximate ones (ILUT, Jacobi) keep the configured side.
+                let side = match &precond {
+                    Precon::None => PrecSide::None,
+                    Precon::Solver(s) if s.kind() == SolverKind::Direct => PrecSide::Right,
+                    Precon::Solver(_) | Precon::Jacobi(_) => side,
+                };
+                let mut solver = solver;
+                if side == PrecSide::Right {
+                    solver.keep_preconditioned_basis();
+                }
                 let needs = if jacobian == JacobianSource::None { needs } else { needs.or(Some(false)) };
                 (Linear::Spgmr { solver, side, precond, x: vec![0.0; n], work: vec![0.0; n] }, needs)
             }

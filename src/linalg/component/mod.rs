@@ -27,6 +27,7 @@
 use super::blocktri::{
     dense_flops, smallest_tridiagonal_block_size, thomas_flops, BlockPartition, BlockTriParams, BlockTriSolver,
 };
+use super::cost::{dense_seconds, thomas_seconds, woodbury_seconds};
 use super::dense::DenseSolver;
 use super::neartri::{detect_near_tridiagonal, woodbury_flops, NearTriParams, NearTriSolver, NearTriStructure};
 use super::ordering::rcm::cuthill_mckee_components;
@@ -36,6 +37,9 @@ use super::{
 };
 
 const SOLVER: &str = "component";
+
+/// The cost model's time to gather one value into a component's local CSR array (s).
+const GATHER_S: f64 = 1e-9;
 
 /// Analysis options of [`ComponentSolver`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -66,6 +70,8 @@ struct Component {
     values: Vec<f64>,
     rhs: Vec<f64>,
     solver: Box<dyn LinearSolver>,
+    /// The cost model's estimate of its local factorization and solve (seconds).
+    seconds: f64,
 }
 
 /// The `component` solver.
@@ -137,6 +143,17 @@ impl ComponentSolver {
             components.push(choose_local_solver(bfs, natural, params)?);
         }
         Ok(ComponentSolver { components, stats: LinearSolverStats::default() })
+    }
+
+    /// The cost model's estimate of a factorization and a solve: the local solvers' estimates
+    /// ([`crate::linalg::cost`]) and a gather of each component's values.
+    pub fn estimated_seconds(&self) -> f64 {
+        self.components.iter().map(|c| c.seconds + GATHER_S * c.csr.len() as f64).sum()
+    }
+
+    /// The number of components.
+    pub fn n_components(&self) -> usize {
+        self.components.len()
     }
 
     /// The local solvers' descriptions, in component order.
@@ -249,6 +266,11 @@ fn choose_local_solver(
             }
         }
     }
+    let seconds = match &best.1 {
+        Choice::Dense => dense_seconds(nc),
+        Choice::BlockTri(bs) => thomas_seconds(nc.div_ceil(*bs), *bs),
+        Choice::NearTri(l, _) => woodbury_seconds(l.n_blocks, l.block_size, l.rank),
+    };
     let (system, solver): (LocalSystem, Box<dyn LinearSolver>) = match best.1 {
         Choice::Dense => (bfs, Box::new(DenseSolver::new(nc))),
         Choice::BlockTri(bs) => {
@@ -275,6 +297,7 @@ fn choose_local_solver(
         states,
         csr,
         solver,
+        seconds,
     })
 }
 

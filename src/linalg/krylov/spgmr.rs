@@ -81,6 +81,9 @@ pub struct Spgmr {
     gs_dots: Vec<f64>,
     xcor: Vec<f64>,
     vtemp: Vec<f64>,
+    /// Z[0..maxl] = P⁻¹ s2⁻¹ V[l] under right preconditioning, when kept (see
+    /// [`Spgmr::keep_preconditioned_basis`]); empty otherwise.
+    z: Vec<f64>,
     zero_guess: bool,
 }
 
@@ -100,8 +103,18 @@ impl Spgmr {
             gs_dots: vec![0.0; maxl + 1],
             xcor: vec![0.0; n],
             vtemp: vec![0.0; n],
+            z: Vec::new(),
             zero_guess: false,
         }
+    }
+
+    /// Keep the right-preconditioned basis `Z = P⁻¹ s2⁻¹ V` as it is computed (the storage
+    /// of flexible GMRES, Saad 1993), so that the correction `x += Z y` needs no
+    /// preconditioner solve of its own: one solve fewer per call, the same result up to
+    /// rounding for a fixed preconditioner. Costs `maxl · n` more storage, allocated here.
+    /// Only right preconditioning uses it.
+    pub fn keep_preconditioned_basis(&mut self) {
+        self.z = vec![0.0; self.params.maxl * self.n];
     }
 
     /// The system size n the workspace was sized for.
@@ -179,8 +192,9 @@ impl Spgmr {
         let pre_left = matches!(side, PrecSide::Left | PrecSide::Both);
         let pre_right = matches!(side, PrecSide::Right | PrecSide::Both);
         let classical = self.params.classical_gs;
+        let keep_z = pre_right && !pre_left && !self.z.is_empty();
 
-        let Spgmr { v, hes, givens, yg, gs_dots, xcor, vtemp, .. } = self;
+        let Spgmr { v, hes, givens, yg, gs_dots, xcor, vtemp, z, .. } = self;
 
         // vtemp = r₀ = b − A x₀.
         if zero_guess {
@@ -239,6 +253,9 @@ impl Spgmr {
                     if let Some(p) = prec.as_deref_mut().filter(|_| pre_right) {
                         vl1.copy_from_slice(vtemp);
                         p.apply(vl1, vtemp)?;
+                        if keep_z {
+                            z[l * n..(l + 1) * n].copy_from_slice(vtemp);
+                        }
                     }
                     // V[l+1] = s1 P1⁻¹ A P2⁻¹ s2⁻¹ V[l]
                     a.apply(vtemp, vl1)?;
@@ -272,19 +289,24 @@ impl Spgmr {
                 scale(1.0 / h_next, &mut v[(l + 1) * n..(l + 2) * n]);
             }
 
-            // Least squares: y = argmin ‖r_norm e₁ − H y‖, then xcor += V y.
+            // Least squares: y = argmin ‖r_norm e₁ − H y‖, then xcor += V y (or Z y).
             yg[0] = r_norm;
             yg[1..=krydim].fill(0.0);
             if let Some(row) = qr_solve(krydim, hes, maxl, givens, yg) {
                 return Err(LinearSolverError::Singular { solver: SOLVER, row, pivot: 0.0 });
             }
+            let basis: &[f64] = if keep_z { z } else { v };
             for k in 0..krydim {
-                axpy(yg[k], &v[k * n..(k + 1) * n], xcor);
+                axpy(yg[k], &basis[k * n..(k + 1) * n], xcor);
             }
 
             if converged {
                 info.converged = true;
-                apply_correction(prec, pre_right, s2, xcor, vtemp, x)?;
+                if keep_z {
+                    axpy(1.0, xcor, x);
+                } else {
+                    apply_correction(prec, pre_right, s2, xcor, vtemp, x)?;
+                }
                 return Ok(info);
             }
             if ntries == self.params.max_restarts {
@@ -313,7 +335,11 @@ impl Spgmr {
         // Not converged: keep the iterate if the residual norm went down.
         if rho < beta {
             info.residual_reduced = true;
-            apply_correction(prec, pre_right, s2, xcor, vtemp, x)?;
+            if keep_z {
+                axpy(1.0, xcor, x);
+            } else {
+                apply_correction(prec, pre_right, s2, xcor, vtemp, x)?;
+            }
         }
         Ok(info)
     }
@@ -528,6 +554,46 @@ mod tests {
                 assert!(info.res_norm <= 1e-13);
                 assert!(true_res < 1e-11, "true residual {true_res}");
             }
+        }
+    }
+
+    /// The diagonal of `a` as preconditioner, counting its applications.
+    struct DiagonalCounting<'a> {
+        a: &'a DenseMat,
+        applied: usize,
+    }
+
+    impl Precond for DiagonalCounting<'_> {
+        fn apply(&mut self, r: &[f64], z: &mut [f64]) -> Result<(), LinearSolverError> {
+            self.applied += 1;
+            for (i, (zi, ri)) in z.iter_mut().zip(r).enumerate() {
+                *zi = ri / self.a.get(i, i);
+            }
+            Ok(())
+        }
+    }
+
+    #[test]
+    fn the_kept_right_preconditioned_basis_saves_one_solve_and_gives_the_same_answer() {
+        let mut rng = Rng::new(9);
+        let n = 40;
+        let a = random_dense(n, 3.0, &mut rng);
+        let b = rng.vector(n);
+        let w: Vec<f64> = (0..n).map(|i| 1.0 + 0.1 * i as f64).collect();
+        // Restarted (maxl 4, 5 restarts) and scaled, so that Z spans several cycles.
+        for keep in [false, true] {
+            let mut s = Spgmr::new(n, params(4, 5, PrecSide::Right, false));
+            if keep {
+                s.keep_preconditioned_basis();
+            }
+            let mut p = DiagonalCounting { a: &a, applied: 0 };
+            let mut x = vec![0.0; n];
+            s.set_zero_guess(true);
+            let info = s.solve(&mut DenseOp(&a), Some(&mut p), &mut x, &b, Some(&w), Some(&w), 1e-11).unwrap();
+            assert!(info.converged, "{info:?}");
+            assert!(rel_err(&x, &dense_solve(&a, &b)) < 1e-9, "keep {keep}");
+            // One application per iteration, and one more for the correction unless kept.
+            assert_eq!(p.applied, info.iterations + usize::from(!keep), "keep {keep}");
         }
     }
 

@@ -20,11 +20,17 @@ const NONE: usize = usize::MAX;
 /// Number of entries (diagonal included) of the Cholesky factor `L` of the symmetrized
 /// pattern `P (A + Aᵀ) Pᵀ`, with `perm[new] = old`: the fill an LU factorization with
 /// diagonal pivots produces in each of `L` and `U`.
+pub fn symmetric_factor_nnz(pattern: &CsrPattern, perm: &[usize]) -> usize {
+    symmetric_factor_column_counts(pattern, perm).iter().sum()
+}
+
+/// The column counts (diagonal included) of that Cholesky factor `L`, in the permuted
+/// numbering: what a factorization's flop count is computed from.
 ///
 /// Elimination tree by Liu's path-compressed ancestor walk, then the row subtrees
 /// (Liu, "The role of elimination trees in sparse factorization", SIAM J. Matrix Anal.
 /// Appl. 11, 1990); time O(nnz(L)).
-pub fn symmetric_factor_nnz(pattern: &CsrPattern, perm: &[usize]) -> usize {
+pub fn symmetric_factor_column_counts(pattern: &CsrPattern, perm: &[usize]) -> Vec<usize> {
     let n = pattern.nrows();
     assert_eq!(perm.len(), n, "permutation length");
     let b = pattern.symmetrized().permuted(perm);
@@ -49,7 +55,7 @@ pub fn symmetric_factor_nnz(pattern: &CsrPattern, perm: &[usize]) -> usize {
     }
     // Row i of L is the union of the etree paths from each j < i in row i of B up to i.
     let mut mark = vec![NONE; n];
-    let mut nnz = n;
+    let mut counts = vec![1; n];
     for i in 0..n {
         mark[i] = i;
         for &j in b.row(i) {
@@ -59,12 +65,12 @@ pub fn symmetric_factor_nnz(pattern: &CsrPattern, perm: &[usize]) -> usize {
             let mut r = j;
             while mark[r] != i {
                 mark[r] = i;
-                nnz += 1;
+                counts[r] += 1;
                 r = parent[r];
             }
         }
     }
-    nnz
+    counts
 }
 
 /// True when `perm` holds each of `0..n` exactly once.
