@@ -82,7 +82,8 @@ fn auto_picks_the_page_solver_unless_the_cost_model_departs() {
         ("psijunction", "component", 5),
         // Two chains of bodies: one near-tridiagonal solve beats a dense LU per component.
         ("groups", "near_tridiagonal", 10),
-        ("net6x6", "band", 6),
+        // A mesh: ILUT + BiCGSTAB, with band (the page's rule 6) as the fallback.
+        ("net6x6", "iterative", 10),
         ("dense5", "dense", 1),
     ];
     for (topology, solver, rule) in expected {

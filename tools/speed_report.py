@@ -132,7 +132,9 @@ def auto_table():
         with open(os.path.join(dirpath, "benchmark.json")) as f:
             meta = json.load(f)
         with open(os.path.join(dirpath, "estimates.json")) as f:
-            mean = json.load(f)["mean"]["point_estimate"] * 1e-9
+            est = json.load(f)
+            # Criterion's own figure: the slope of its linear sampling where it has one.
+            mean = (est.get("slope") or est["mean"])["point_estimate"] * 1e-9
         solver = meta["function_id"].split("/", 1)[1]
         label = meta["value_str"]
         if label not in cases:

@@ -15,7 +15,7 @@
 //! | band (after RCM) | 2 n m_l (m_l + m_u) | 4.4 Gflop/s | 40 ns per row |
 //! | sparse (simplicial, nested dissection) | Σ (c + 2c²) over the columns c of L | 1 Gflop/s | 10 ns per entry of L + U |
 //! | block Thomas, Woodbury | 14/3 N b³, + 8 k N b² | 7 Gflop/s (b ≤ 16), 25 Gflop/s (b > 16) | 0.31 µs per block |
-//! | iterative (ILUT + BiCGSTAB) | – | – | 80 ns per entry of J |
+//! | iterative (ILUT + BiCGSTAB) | – | – | 60 ns per entry of J (the median of 20–150 measured on diagonally dominant values is about 40) |
 //!
 //! Two estimates are less certain than the others, and the rule that uses them asks for a
 //! margin ([`SPARSE_PIVOT_RISK`], [`ITERATIVE_MARGIN`]):
@@ -59,7 +59,7 @@ pub const THOMAS_HEAP_RATE: f64 = 25e9;
 /// Block Thomas: per block row (s).
 pub const THOMAS_BLOCK_S: f64 = 0.31e-6;
 /// ILUT + BiCGSTAB: per entry of J, for a factorization and a solve of a few iterations (s).
-pub const ITERATIVE_ENTRY_S: f64 = 80e-9;
+pub const ITERATIVE_ENTRY_S: f64 = 60e-9;
 /// The iterative solver is chosen only when the best direct estimate is this many times its own.
 pub const ITERATIVE_MARGIN: f64 = 2.0;
 /// Estimates closer than this factor are a tie.

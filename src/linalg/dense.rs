@@ -132,6 +132,8 @@ pub struct DenseLu {
     /// swapped with row k at step k (LAPACK's `ipiv`).
     small: [f64; SMALL_DENSE_MAX * SMALL_DENSE_MAX],
     ipiv: [usize; SMALL_DENSE_MAX],
+    /// `small` was written through [`DenseLu::small_matrix_mut`] since the last factorization.
+    small_filled: bool,
     perm: Vec<usize>,
     perm_inv: Vec<usize>,
     factor_mem: MemBuffer,
@@ -148,6 +150,7 @@ impl DenseLu {
             lu: Mat::zeros(n, n),
             small: [0.0; SMALL_DENSE_MAX * SMALL_DENSE_MAX],
             ipiv: [0; SMALL_DENSE_MAX],
+            small_filled: false,
             perm: vec![0; n],
             perm_inv: vec![0; n],
             factor_mem: MemBuffer::new(factor_req),
@@ -162,13 +165,28 @@ impl DenseLu {
 
     /// The matrix to factorize; fill it, then call [`DenseLu::factorize_in_place`].
     pub fn matrix_mut(&mut self) -> MatMut<'_, f64> {
+        self.small_filled = false;
         self.lu.as_mut()
+    }
+
+    /// For orders up to [`SMALL_DENSE_MAX`]: the matrix to factorize as a column-major
+    /// slice (entry (i, j) at `i + j·n`), written directly where the unblocked LU works;
+    /// `None` for larger orders, which use [`DenseLu::matrix_mut`].
+    pub fn small_matrix_mut(&mut self) -> Option<&mut [f64]> {
+        let n = self.n;
+        (n <= SMALL_DENSE_MAX).then(|| {
+            self.small_filled = true;
+            &mut self.small[..n * n]
+        })
     }
 
     /// Factorize the matrix previously written through [`DenseLu::matrix_mut`]. A pivot
     /// that is zero, non-finite or below `n·ε·max|U|` is reported as singular.
     pub fn factorize_in_place(&mut self, solver: &'static str) -> Result<(), LinearSolverError> {
         let n = self.n;
+        if n <= SMALL_DENSE_MAX {
+            return self.factorize_small(solver);
+        }
         let mut scale = 0.0f64;
         for j in 0..n {
             for i in 0..n {
@@ -180,9 +198,6 @@ impl DenseLu {
             }
         }
         let tiny = scale * f64::EPSILON * n as f64;
-        if n <= SMALL_DENSE_MAX {
-            return self.factorize_small(tiny, solver);
-        }
         factor::lu_in_place(
             self.lu.as_mut(),
             &mut self.perm,
@@ -202,14 +217,24 @@ impl DenseLu {
 
     /// `dgetf2`: at step k the largest |a_ik|, i ≥ k, is the pivot; one not above `tiny` is
     /// singular at row k (the first diagonal entry of U the blocked path would reject).
-    fn factorize_small(&mut self, tiny: f64, solver: &'static str) -> Result<(), LinearSolverError> {
+    fn factorize_small(&mut self, solver: &'static str) -> Result<(), LinearSolverError> {
         let n = self.n;
-        let a = &mut self.small;
-        for j in 0..n {
-            for i in 0..n {
-                a[i + j * n] = self.lu[(i, j)];
+        if !std::mem::take(&mut self.small_filled) {
+            for j in 0..n {
+                for i in 0..n {
+                    self.small[i + j * n] = self.lu[(i, j)];
+                }
             }
         }
+        let a = &mut self.small[..n * n];
+        let mut scale = 0.0f64;
+        for &v in a.iter() {
+            if !v.is_finite() {
+                return Err(LinearSolverError::NotFinite { solver });
+            }
+            scale = scale.max(v.abs());
+        }
+        let tiny = scale * f64::EPSILON * n as f64;
         for k in 0..n {
             let mut p = k;
             for i in k + 1..n {
@@ -302,8 +327,12 @@ impl LinearSolver for DenseSolver {
 
     fn factorize(&mut self, gamma: f64, jac: &Jacobian<'_>) -> Result<(), LinearSolverError> {
         let n = self.lu.n();
-        let mut m = self.lu.matrix_mut();
-        write_newton_matrix(gamma, jac, n, |i, j, v| m[(i, j)] = v);
+        if let Some(a) = self.lu.small_matrix_mut() {
+            write_newton_matrix(gamma, jac, n, |i, j, v| a[i + j * n] = v);
+        } else {
+            let mut m = self.lu.matrix_mut();
+            write_newton_matrix(gamma, jac, n, |i, j, v| m[(i, j)] = v);
+        }
         self.stats.factorizations += 1;
         self.lu.factorize_in_place("dense")
     }
