@@ -233,7 +233,6 @@ impl LinearSystem {
                 (Linear::Direct(s), Some(dense))
             }
             LinearMethod::Spgmr { maxl, max_restarts, side, precond } => {
-                let solver = Spgmr::new(n, SpgmrParams { maxl, max_restarts, side, classical_gs: false });
                 // A matrix is kept when J·v comes from it or a preconditioner reads it.
                 let (precond, needs) = match precond {
                     Preconditioner::None => (Precon::None, None),
@@ -255,7 +254,7 @@ impl LinearSystem {
                     Precon::Solver(s) if s.kind() == SolverKind::Direct => PrecSide::Right,
                     Precon::Solver(_) | Precon::Jacobi(_) => side,
                 };
-                let mut solver = solver;
+                let mut solver = Spgmr::new(n, SpgmrParams { maxl, max_restarts, side, classical_gs: false });
                 if side == PrecSide::Right {
                     solver.keep_preconditioned_basis();
                 }

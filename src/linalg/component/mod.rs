@@ -151,11 +151,6 @@ impl ComponentSolver {
         self.components.iter().map(|c| c.seconds + GATHER_S * c.csr.len() as f64).sum()
     }
 
-    /// The number of components.
-    pub fn n_components(&self) -> usize {
-        self.components.len()
-    }
-
     /// The local solvers' descriptions, in component order.
     pub fn local_solvers(&self) -> Vec<SolverDescription> {
         self.components.iter().map(|c| c.solver.describe()).collect()

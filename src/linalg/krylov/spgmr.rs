@@ -302,11 +302,7 @@ impl Spgmr {
 
             if converged {
                 info.converged = true;
-                if keep_z {
-                    axpy(1.0, xcor, x);
-                } else {
-                    apply_correction(prec, pre_right, s2, xcor, vtemp, x)?;
-                }
+                apply_correction(prec, pre_right && !keep_z, s2.filter(|_| !keep_z), xcor, vtemp, x)?;
                 return Ok(info);
             }
             if ntries == self.params.max_restarts {
@@ -335,17 +331,14 @@ impl Spgmr {
         // Not converged: keep the iterate if the residual norm went down.
         if rho < beta {
             info.residual_reduced = true;
-            if keep_z {
-                axpy(1.0, xcor, x);
-            } else {
-                apply_correction(prec, pre_right, s2, xcor, vtemp, x)?;
-            }
+            apply_correction(prec, pre_right && !keep_z, s2.filter(|_| !keep_z), xcor, vtemp, x)?;
         }
         Ok(info)
     }
 }
 
-/// `x ← x + P2⁻¹ s2⁻¹ xcor` (xcor is overwritten).
+/// `x ← x + P2⁻¹ s2⁻¹ xcor` (xcor is overwritten); with the kept basis `xcor` is already
+/// `Z y` and the caller passes neither the preconditioner nor `s2`.
 fn apply_correction(
     prec: Option<&mut dyn Precond>,
     pre_right: bool,
