@@ -281,7 +281,7 @@ fn errors_in_events_are_located() {
         (r#"    <Event Name="a" When="Ball.z + 1" Action="log"/>"#, "expected a comparison"),
         (r#"    <Event Name="a" When="Ball.z > 1" Action="explode"/>"#, "unknown action 'explode'"),
         (r#"    <Event Name="a" When="Ball.z > 1" Action="set Ball.Height = 1"/>"#, "`set` changes a state"),
-        (r#"    <Event Name="a" When="Ball.z > 1" Action="release Ball.A"/>"#, "not supported yet"),
+        (r#"    <Event Name="a" When="Ball.z > 1" Action="release Ball.A"/>"#, "has no end that can part"),
         (r#"    <Event Name="a" When="Ball.z > @" Action="log"/>"#, "unexpected character '@'"),
     ];
     for (events, expected) in cases {
@@ -333,4 +333,137 @@ fn observers_at_events_get_a_row_before_and_after_each_reset() {
     );
     let e = Simulation::from_xml_str(&bad).expect_err("a bad value").to_string();
     assert!(e.contains("AtEvents") && e.contains("true"), "{e}");
+}
+
+/// `fixtures/events/line_failure.xml` with its `BreakingLoad` replaced by `load` (none when
+/// empty) and `events` added.
+fn line_failure(load: &str, events: &str) -> String {
+    let xml = fixture("events/line_failure.xml");
+    let breaking = if load.is_empty() { String::new() } else { format!(r#" BreakingLoad="{load}""#) };
+    xml.replace(r#" BreakingLoad="6200""#, &breaking)
+        .replace("</Contents>", &format!("<EVENTS>{events}</EVENTS></Contents>"))
+}
+
+/// A buoy on one line in a current, the line's `BreakingLoad` (6200 N) below its steady
+/// tension (about 6700 N): the line parts at the buoy where the tension first crosses the
+/// load in the same run without failure, and the buoy then drifts at the current's speed.
+#[test]
+fn a_line_parts_at_its_breaking_load_and_the_buoy_drifts_with_the_current() {
+    const CROSSING: &str = r#"<Event Name="crossing" When="norm(Line.ForceB) > 6200" Action="log"/>"#;
+    let run = |xml: &str| {
+        let mut sim = Simulation::from_xml_str(xml).expect("builds");
+        let mut rec = Recorder::with_columns(
+            ["Buoy.Pos[0]", "Buoy.Pos[1]", "Buoy.Pos[2]"]
+                .iter()
+                .map(|n| sim.info().state_names.iter().position(|s| s == n).expect("a state"))
+                .collect(),
+        );
+        sim.set_output_times((0..=600).map(|k| k as f64 / 10.0).collect());
+        let out = sim.run(&mut rec).expect("runs");
+        (out, rec)
+    };
+    let (failed, rec) = run(&line_failure("6200", ""));
+    assert_eq!(failed.events.len(), 1, "{:?}", failed.events);
+    let failure = &failed.events[0];
+    assert_eq!(
+        (failure.name.as_str(), failure.actions.as_slice()),
+        ("Line.B breaks", &["release Line.B".to_string()][..])
+    );
+    // The same run where the line cannot part (the same states, so the same steps): its
+    // crossing is the failure time to the last bit.
+    let (intact, _) = run(&line_failure("1e12", CROSSING));
+    let crossing = intact.events.iter().find(|e| e.name == "crossing").expect("the tension crosses 6200 N");
+    assert_eq!(intact.events.len(), 1, "{:?}", intact.events);
+    assert_eq!(failure.t.to_bits(), crossing.t.to_bits(), "{} against {}", failure.t, crossing.t);
+    // Without any BreakingLoad (no end nodes, so other steps) the crossing agrees to the
+    // integration's accuracy: at RelTol 1e-10 to 1e-7 (they differ by 5e-4 at 1e-6, where
+    // a tension 3e-5 off moves a crossing of a tension rising 40 N/s by 8 ms).
+    let tight = |xml: String| xml.replace(r#"RelTol="1e-6" AbsTol="1e-6""#, r#"RelTol="1e-10" AbsTol="1e-10""#);
+    let (plain, _) = run(&tight(line_failure("", CROSSING)));
+    let (tight_failure, _) = run(&tight(line_failure("6200", "")));
+    let (t_plain, t_failure) = (plain.events[0].t, tight_failure.events[0].t);
+    assert!((t_failure - t_plain).abs() < 1e-7 * t_plain, "{t_failure} against {t_plain}");
+    assert!(failure.t > 10.0 && failure.t < 20.0 && (failure.t - t_failure).abs() < 1e-3, "{}", failure.t);
+    // Afterwards: the current's 0.5 m/s, downstream, at a constant draft.
+    let at = |t: f64| rec.row(rec.times().iter().position(|&s| s == t).expect("an output time")).to_vec();
+    let (p40, p60) = (at(40.0), at(60.0));
+    let v: Vec<f64> = p40.iter().zip(&p60).map(|(a, b)| (b - a) / 20.0).collect();
+    assert!((v[0] - 0.5).abs() < 1e-6 && v[1].abs() < 1e-9 && v[2].abs() < 1e-6, "{v:?}");
+}
+
+/// `release Line.A` from an event gives the line's end a node of its own: the anchor end
+/// parts at t = 5 and the buoy, line in tow, drifts downstream.
+#[test]
+fn an_event_releases_a_line_end() {
+    let xml = line_failure("", r#"<Event Name="cut" When="t > 5" Action="release Line.A"/>"#);
+    let mut sim = Simulation::from_xml_str(&xml).expect("builds");
+    assert!(sim.info().state_names.iter().any(|s| s == "Line.EndA[0]"), "the end's states exist");
+    let mut rec = Recorder::new();
+    let out = sim.run(&mut rec).expect("runs");
+    assert_eq!(out.events.len(), 1);
+    assert_eq!((out.events[0].t, out.events[0].actions.as_slice()), (5.0, &["release Line.A".to_string()][..]));
+    let x = rec.column("Line.EndA[0]").expect("recorded");
+    let times = rec.times();
+    let first_after = times.iter().position(|&t| t > 5.0).unwrap();
+    assert_eq!(x[first_after - 1], -45.0, "anchored until it parts");
+    assert!(*x.last().unwrap() > -44.0, "the freed end moves downstream: {}", x.last().unwrap());
+}
+
+/// `set Obj.Param`: a winch pays out a spring's rest length under a hanging mass. Before,
+/// the mass rests at L₁ + m g/k; after the change at t = 1 it oscillates about L₂ + m g/k,
+/// z(t) = z₂ + (z₁ − z₂) cos(ω (t − 1)), ω = √(k/m).
+#[test]
+fn a_winch_changes_a_rest_length_by_an_event() {
+    let (m, k, g) = (2.0, 200.0, fhsim::objects::mass::STANDARD_GRAVITY);
+    let (z1, z2) = (1.0 + m * g / k, 1.5 + m * g / k);
+    let xml = |action: &str| {
+        format!(
+            r#"<Contents>
+  <OBJECTS>
+    <Lib LibName="base" SimObject="Body/Mass" Name="M" Mass="{m}"/>
+    <Lib LibName="base" SimObject="Spring" Name="Winch" Stiffness="{k}" RestLength="1"/>
+  </OBJECTS>
+  <INTERCONNECTIONS>
+    <Connection Winch.PosA="0,0,0" Winch.VelA="0,0,0" Winch.PosB="M.Pos" Winch.VelB="M.Vel"/>
+    <Connection M.Force="Winch.ForceB"/>
+  </INTERCONNECTIONS>
+  <INITIALIZATION><InitialCondition M.Pos="0,0,{z1}"/></INITIALIZATION>
+  <SIMULATION>
+    <Timing TStart="0" TEnd="3"/>
+    <Integrator Method="BDF"><Tolerances RelTol="1e-11" AbsTol="1e-11"/></Integrator>
+  </SIMULATION>
+  <EVENTS>
+    <Event Name="payout" When="t > 1" Action="{action}"/>
+  </EVENTS>
+</Contents>"#
+        )
+    };
+    let mut sim = Simulation::from_xml_str(&xml("set Winch.RestLength = 1.5")).expect("builds");
+    let mut rec = Recorder::new();
+    sim.set_output_times((0..=30).map(|k| k as f64 / 10.0).collect());
+    let out = sim.run(&mut rec).expect("runs");
+    assert_eq!(out.events[0].actions, ["set Winch.RestLength"]);
+    let z = rec.column("M.Pos[2]").unwrap();
+    let omega = (k / m).sqrt();
+    for (t, z) in rec.times().iter().zip(&z) {
+        let exact = if *t <= 1.0 { z1 } else { z2 + (z1 - z2) * (omega * (t - 1.0)).cos() };
+        assert!((z - exact).abs() < 1e-7, "t = {t}: {z} against {exact}");
+    }
+    // A parameter that cannot change, and an end that cannot part, are located errors.
+    for (action, expected) in [
+        ("set Winch.Damping = 1", "parameters of 'Winch' that can change: RestLength, Stiffness"),
+        ("set Winch.Stiffness = 0", ""),
+        ("release Winch.A", "has no end that can part"),
+        ("release Wench.A", "did you mean 'Winch'?"),
+    ] {
+        let result = Simulation::from_xml_str(&xml(action));
+        if expected.is_empty() {
+            // Stiffness may change, but not to 0 (its pattern): refused when the event acts.
+            let e = result.expect("builds").run(&mut Recorder::new()).expect_err("refused").to_string();
+            assert!(e.contains("cannot change to or from 0") && e.contains("payout"), "{e}");
+            continue;
+        }
+        let e = result.expect_err(action).to_string();
+        assert!(e.contains(expected) && e.contains("16:"), "{action}: {e}");
+    }
 }

@@ -33,6 +33,30 @@ impl Model {
         }
     }
 
+    /// The index of the object named `name`.
+    pub fn object_index(&self, name: &str) -> Option<usize> {
+        self.objects.iter().position(|o| o.name() == name)
+    }
+
+    /// Part end `end` of object `obj` at (t, x), an event's action between steps
+    /// ([`SimObject::release`]): the freed node's states are written into `x`. False when
+    /// the end had parted already.
+    pub fn release_end(&mut self, obj: usize, end: &str, t: f64, x: &mut [f64]) -> bool {
+        self.evaluate_ports(t, x);
+        let range = self.state_range[obj].clone();
+        // The values just before, as the object reads them; its states are written after.
+        let before = x[range.clone()].to_vec();
+        let base = self.input_base[obj];
+        let len = *self.input_offsets[obj].last().unwrap();
+        let e = Eval { t, x: &before, u: Inputs::new(&self.input_buf[base..base + len], &self.input_offsets[obj]) };
+        self.objects[obj].release(end, &e, &mut x[range])
+    }
+
+    /// Set changeable parameter `name` of object `obj` ([`SimObject::set_param`]).
+    pub fn set_param(&mut self, obj: usize, name: &str, value: f64) -> Result<(), String> {
+        self.objects[obj].set_param(name, value)
+    }
+
     fn gather_inputs(&mut self, obj: usize) {
         let ops = &self.gather_ops[self.gather_range[obj].clone()];
         gather(ops, &self.output_buf, &mut self.input_buf);

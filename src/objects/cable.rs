@@ -40,6 +40,13 @@
 //! catenary exists (a buoyant line, ends one above the other). A ring starts as a horizontal
 //! circle around `Center` of `Radius` (default: the unstretched ring).
 //!
+//! Line failure: with `BreakingLoad` (N) an end parts when |ForceA| or |ForceB| first exceeds
+//! it (an event the simulation adds, located by root finding); `release C.A` in an event does
+//! the same. Each end that can part has a state group, `EndA` or `EndB` (6 states), dormant
+//! until it parts; from then on the end's segment ends at that node, which moves under the
+//! node law with the end's half segment, and the end's force is zero
+//! (`LineNetwork::with_releasable`).
+//!
 //! The node law is one function over [`Real`](super::ad::Real): the right-hand side evaluates it on `f64`, the
 //! Jacobian on dual numbers seeded with the node's and its neighbours' 18 states.
 
@@ -53,7 +60,7 @@ use super::line_network::{
     port_ends, ported_network_methods, LineNetwork, LineProps, Locals, NodeRef, Segment, MAX_DEGREE, NODE,
 };
 use super::params::ParamReader;
-use super::{Analytical, Eval, ParamError, PortSpec, Signature, SimObject};
+use super::{Analytical, BreakingLoad, Eval, ParamError, PortSpec, Signature, SimObject};
 use crate::config::{InputError, ObjectConfig};
 use crate::linalg::CsrPattern;
 
@@ -93,7 +100,14 @@ struct CableParams {
     center: [f64; 3],
     radius: Option<f64>,
     env: Environment,
+    /// `BreakingLoad`, N: either end parts when the force on it first exceeds it.
+    breaking_load: Option<f64>,
+    /// The ends that can part (0 = A, 1 = B), sorted: each has a state group.
+    releasable: Vec<usize>,
 }
+
+/// The ends' names, in end order.
+const END_NAMES: [&str; 2] = ["A", "B"];
 
 /// A hydrodynamic lumped-mass line (see the module documentation).
 ///
@@ -137,6 +151,8 @@ impl Cable {
             center: [0.0; 3],
             radius: None,
             env: Environment::default(),
+            breaking_load: None,
+            releasable: Vec::new(),
         };
         let sig = Signature { name: name.into(), ..Signature::default() };
         let env = Environment::default();
@@ -211,6 +227,23 @@ impl Cable {
         self
     }
 
+    /// `BreakingLoad`, N: an end parts when the force on it first exceeds `load` (an event
+    /// the simulation adds, located by root finding); both ends can then part.
+    pub fn breaking_load(mut self, load: f64) -> Self {
+        self.p.breaking_load = Some(load);
+        self.p.releasable = vec![0, 1];
+        self.rebuild()
+    }
+
+    /// End `end` (0 = A, 1 = B) can part, by an event's `release` or a breaking load.
+    fn releasable(mut self, end: usize) -> Self {
+        if !self.p.releasable.contains(&end) {
+            self.p.releasable.push(end);
+            self.p.releasable.sort_unstable();
+        }
+        self.rebuild()
+    }
+
     /// The node law and the signature from the parameters.
     fn rebuild(mut self) -> Self {
         let p = &self.p;
@@ -245,9 +278,12 @@ impl Cable {
             (0..=m).map(|k| Segment { a: node(k), b: node(k + 1), props: 0 }).collect()
         };
         let n_ends = if p.closed { 0 } else { 2 };
-        self.network = LineNetwork::new(m, n_ends, &segments, &[props], &[], &p.env);
+        let releasable: &[usize] = if p.closed { &[] } else { &p.releasable };
+        self.network = LineNetwork::with_releasable(m, n_ends, &segments, &[props], &[], &p.env, releasable);
         self.props = props;
         self.sig.states = vec![PortSpec::new("Nodes", NODE * self.n_nodes)];
+        // A parted end's node: dormant until it parts (`LineNetwork::with_releasable`).
+        self.sig.states.extend(releasable.iter().map(|&k| PortSpec::new(format!("End{}", END_NAMES[k]), NODE)));
         (self.sig.inputs, self.sig.outputs) = if p.closed {
             (Vec::new(), Vec::new())
         } else {
@@ -283,6 +319,9 @@ impl Cable {
             .drag(r.f64_or("Cdn", 0.0), r.f64_or("Cdt", 0.0))
             .added_mass(r.f64_or("Can", 0.0), r.f64_or("Cat", 0.0))
             .friction(r.f64_or("FrictionCoefficient", 0.0), r.f64_or("FrictionDamping", FRICTION_DAMPING));
+        if let Some(load) = r.f64_opt("BreakingLoad") {
+            c = c.breaking_load(load);
+        }
         if closed {
             c.p.center = to3(&r.vec_or("Center", &[0.0; 3]));
             c.p.radius = r.f64_opt("Radius");
@@ -480,11 +519,51 @@ impl SimObject for Cable {
         if let (true, Some(radius)) = (p.closed, p.radius) {
             ParamError::positive(&mut e, "Radius", radius);
         }
+        if let Some(load) = p.breaking_load {
+            ParamError::positive(&mut e, "BreakingLoad", load);
+            if p.closed {
+                e.push(ParamError::new("BreakingLoad", "a closed cable has no ends to part"));
+            }
+        }
         e
     }
 
-    fn default_initial_state(&self, _: usize, x0: &mut [f64]) -> bool {
+    fn releasable_ends(&self) -> Vec<String> {
+        self.p.releasable.iter().map(|&k| END_NAMES[k].to_string()).collect()
+    }
+
+    fn allow_release(&mut self, end: &str) -> Result<(), String> {
+        match END_NAMES.iter().position(|&n| n == end) {
+            Some(_) if self.p.closed => Err(format!("'{}' is a closed cable: it has no ends to part", self.name())),
+            Some(k) => {
+                *self = self.clone().releasable(k);
+                Ok(())
+            }
+            None => Err(format!("a Cable's ends are A and B, not '{end}'")),
+        }
+    }
+
+    fn breaking_loads(&self) -> Vec<BreakingLoad> {
+        let Some(load) = self.p.breaking_load.filter(|_| !self.p.closed) else { return Vec::new() };
+        (0..2).map(|k| BreakingLoad { end: END_NAMES[k].into(), port: k, load }).collect()
+    }
+
+    fn release(&mut self, end: &str, e: &Eval<'_>, x: &mut [f64]) -> bool {
+        let Some(k) = END_NAMES.iter().position(|&n| n == end) else { return false };
+        let at = port_ends(e, self.network.n_ends())(k);
+        self.network.release(k, at, x)
+    }
+
+    fn default_initial_state(&self, group: usize, x0: &mut [f64]) -> bool {
         x0.fill(0.0);
+        if group > 0 {
+            // A dormant end node sits at its end's initial point (it moves once it parts).
+            let k = self.p.releasable[group - 1];
+            let a = self.p.initial_a;
+            let p = if k == 0 { a } else { self.p.initial_b.unwrap_or([a[0] + self.p.length, a[1], a[2]]) };
+            x0[..3].copy_from_slice(&p);
+            return true;
+        }
         let n = self.n_nodes;
         let segments = self.n_segments();
         if self.p.closed {
@@ -533,6 +612,7 @@ impl SimObject for Cable {
 mod tests {
     use super::*;
     use crate::objects::testing::{check_derivatives, object_config, TestRng};
+    use crate::objects::Inputs;
 
     fn cable(params: &[(&str, &str)], env: &Environment) -> Cable {
         Cable::from_config(&object_config(Cable::TYPE_NAME, "C", params), env).unwrap()
@@ -561,6 +641,60 @@ mod tests {
             }
         }
         x
+    }
+
+    #[test]
+    fn a_parted_end_moves_freely_and_pulls_nothing() {
+        let env = Environment::default().depth(20.0).current_profile(vec![(0.0, [0.5, 0.2, 0.0]), (40.0, [0.1; 3])]);
+        let mut params = LINE.to_vec();
+        params.extend([("InitialA", "0,0,20.3"), ("InitialB", "27,0,2")]);
+        let whole = cable(&params, &env);
+        params.push(("BreakingLoad", "1e5"));
+        let mut c = cable(&params, &env);
+        assert_eq!(c.releasable_ends(), ["A", "B"]);
+        assert_eq!(c.n_states(), whole.n_states() + 2 * NODE);
+        let loads: Vec<f64> = c.breaking_loads().iter().map(|b| b.load).collect();
+        assert_eq!(loads, [1e5, 1e5]);
+        let mut rng = TestRng::new(9);
+        let u = [0.0, 0.0, 20.2, 27.0, 0.5, 2.0, 0.0, 0.0, 0.0, 0.3, -0.2, 0.1];
+        let offsets = [0, 3, 6, 9, 12];
+        let n = whole.n_states();
+        let rates = |c: &Cable, x: &[f64], u: &[f64]| {
+            let mut dx = vec![f64::NAN; c.n_states()];
+            c.ode(&Eval { t: 0.0, x, u: Inputs::new(u, &offsets) }, &mut dx);
+            dx
+        };
+        let mut x = random_state(&whole, &mut rng);
+        x.extend(rng.vec(2 * NODE, -1.0, 1.0));
+        // Intact: the ends' nodes are dormant and the line is the one without them.
+        let dx = rates(&c, &x, &u);
+        assert_eq!(dx[..n], rates(&whole, &x[..n], &u)[..]);
+        assert!(dx[n..].iter().all(|&v| v == 0.0));
+        // The pattern holds the parted ends' entries too (it is fixed at assembly).
+        check_derivatives(&c, 0.0, &x, &u).assert_ok(1e-5);
+        // B parts: its node starts at the end's position and velocity, so nothing jumps.
+        let before = x.clone();
+        assert!(c.release("B", &Eval { t: 0.0, x: &before, u: Inputs::new(&u, &offsets) }, &mut x));
+        assert_eq!(x[n + NODE..], [27.0, 0.5, 2.0, 0.3, -0.2, 0.1]);
+        assert!(!c.release("B", &Eval { t: 0.0, x: &before, u: Inputs::new(&u, &offsets) }, &mut x));
+        let dx = rates(&c, &x, &u);
+        assert_eq!(dx[..n], rates(&whole, &x[..n], &u)[..]);
+        assert!(dx[n..n + NODE].iter().all(|&v| v == 0.0), "A is intact");
+        assert_eq!(dx[n + NODE..n + NODE + 3], x[n + NODE + 3..]);
+        assert!(dx[n + NODE + 3..].iter().any(|&v| v != 0.0), "B's node accelerates");
+        // The B input no longer matters, and B feels no force; the derivatives stay exact.
+        let mut moved = u;
+        moved[3..6].copy_from_slice(&[40.0, 9.0, 1.0]);
+        assert_eq!(rates(&c, &x, &u), rates(&c, &x, &moved));
+        let mut force = [1.0; 3];
+        c.output(1, &Eval { t: 0.0, x: &x, u: Inputs::new(&moved, &offsets) }, &mut force);
+        assert_eq!(force, [0.0; 3]);
+        for _ in 0..3 {
+            let mut y = random_state(&whole, &mut rng);
+            y.extend(rng.vec(NODE, -1.0, 1.0));
+            y.extend(x[n + NODE..].iter().map(|v| v + rng.uniform(-0.3, 0.3)));
+            check_derivatives(&c, 0.0, &y, &u).assert_ok(1e-5);
+        }
     }
 
     #[test]

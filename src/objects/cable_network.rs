@@ -24,7 +24,10 @@
 //! `Velocity<End>` — and each has the output `Force<End>`, the force the network exerts on it.
 //!
 //! States: one group `Nodes`, 6 per free node: the interior nodes of each line in `<Line>`
-//! order (from `From` to `To`), then the junctions. The initial shape: straight lines between
+//! order (from `From` to `To`), then the junctions; then `End<Name>` (6) for each end that can
+//! part. A `<Line BreakingLoad="N">` parts at its `<End>` points when the force there first
+//! exceeds N, as a `Cable` does; each such end is joined by that line alone, and a junction
+//! side cannot part (an error). The initial shape: straight lines between
 //! the `Initial` points of their ends.
 
 use std::collections::HashMap;
@@ -34,7 +37,7 @@ use super::line_network::{
     port_ends, ported_network_methods, LineNetwork, LineProps, NodeRef, Segment, MAX_DEGREE, NODE,
 };
 use super::params::ParamReader;
-use super::{Analytical, Eval, ParamError, PortSpec, Signature, SimObject};
+use super::{Analytical, BreakingLoad, Eval, ParamError, PortSpec, Signature, SimObject};
 use crate::config::{Element, InputError, ObjectConfig};
 use crate::linalg::CsrPattern;
 
@@ -49,6 +52,19 @@ struct LineSpec {
     segments: usize,
     length: f64,
     props: LineProps,
+    /// `BreakingLoad`, N: the line's ends at `<End>` points part when the force there
+    /// first exceeds it.
+    breaking_load: Option<f64>,
+}
+
+/// What the node law is built from, kept so that an end made releasable rebuilds it.
+#[derive(Clone, Debug, Default)]
+struct Parts {
+    n_free: usize,
+    segments: Vec<Segment>,
+    props: Vec<LineProps>,
+    point_masses: Vec<(usize, f64, f64)>,
+    env: Environment,
 }
 
 /// Lines joined at junctions (see the module documentation).
@@ -58,6 +74,15 @@ pub struct CableNetwork {
     network: LineNetwork,
     initial: Vec<[f64; 3]>,
     errors: Vec<ParamError>,
+    /// The `<End>` names, in end order.
+    end_names: Vec<String>,
+    /// The `Initial` point of each end.
+    end_initial: Vec<[f64; 3]>,
+    parts: Parts,
+    /// The ends that can part, sorted: each has a state group `End<Name>`.
+    releasable: Vec<usize>,
+    /// The ends that part at a load: (end, load N).
+    breaking: Vec<(usize, f64)>,
 }
 
 /// How a line's internal damping was given.
@@ -199,6 +224,7 @@ impl CableNetwork {
             let to = end(&mut r, "To");
             let segments = r.usize_required("Segments", 1);
             let length = r.f64_required("Length");
+            let breaking_load = r.f64_opt("BreakingLoad");
             let (mut props, damping) = line_props(&mut r, Some(&base));
             props.l = length / segments.max(1) as f64;
             // The line's own BA or DampingRatio, else the network's; a ratio ζ gives
@@ -210,7 +236,9 @@ impl CableNetwork {
                 errors.append(&mut e);
             }
             match (from, to) {
-                (Some(from), Some(to)) if from != to => specs.push(LineSpec { from, to, segments, length, props }),
+                (Some(from), Some(to)) if from != to => {
+                    specs.push(LineSpec { from, to, segments, length, props, breaking_load })
+                }
                 (Some(_), Some(_)) => {
                     errors.push(InputError::new(el.span, tag("a line must join two different points".into())))
                 }
@@ -270,8 +298,19 @@ impl CableNetwork {
             errors.push(ParamError::new("Segments", format!("at most {MAX_SEGMENTS} segments in all, got {total}")));
             let network = LineNetwork::new(0, 0, &[], &[], &[], env);
             let sig = Signature { name: name.into(), states: vec![PortSpec::new("Nodes", 0)], ..Signature::default() };
-            return CableNetwork { sig, network, initial: Vec::new(), errors };
+            return CableNetwork {
+                sig,
+                network,
+                initial: Vec::new(),
+                errors,
+                end_names: ends.to_vec(),
+                end_initial: end_initial.to_vec(),
+                parts: Parts::default(),
+                releasable: Vec::new(),
+                breaking: Vec::new(),
+            };
         }
+        let breaking = breaking_ends(lines, ends, junctions, &mut errors);
         // Free nodes: each line's interior nodes, then the junctions.
         let n_interior: usize = lines.iter().map(|l| l.segments - 1).sum();
         let junction = |r: NodeRef| match r {
@@ -327,22 +366,86 @@ impl CableNetwork {
             .enumerate()
             .map(|(j, (_, m, v))| (n_interior + j, *m, (*m - env.water_density * v) * env.gravity))
             .collect();
-        let network = if errors.is_empty() {
-            LineNetwork::new(initial.len(), ends.len(), &segments, &props, &point_masses, env)
+        let parts = if errors.is_empty() {
+            Parts { n_free: initial.len(), segments, props, point_masses, env: env.clone() }
         } else {
-            LineNetwork::new(0, 0, &[], &[], &[], env)
+            Parts { env: env.clone(), ..Parts::default() }
         };
         let mut inputs: Vec<PortSpec> = ends.iter().map(|e| PortSpec::new(format!("Position{e}"), 3)).collect();
         inputs.extend(ends.iter().map(|e| PortSpec::new(format!("Velocity{e}"), 3)));
         let outputs = ends.iter().map(|e| PortSpec::new(format!("Force{e}"), 3)).collect();
-        let n_states = if errors.is_empty() { NODE * initial.len() } else { 0 };
+        let releasable = breaking.iter().map(|&(k, _)| k).collect();
         CableNetwork {
-            sig: Signature { name: name.into(), states: vec![PortSpec::new("Nodes", n_states)], inputs, outputs },
-            network,
+            sig: Signature { name: name.into(), states: Vec::new(), inputs, outputs },
+            network: LineNetwork::new(0, 0, &[], &[], &[], env),
             initial,
             errors,
+            end_names: ends.to_vec(),
+            end_initial: end_initial.to_vec(),
+            parts,
+            releasable,
+            breaking,
+        }
+        .rebuild()
+    }
+
+    /// The node law and the state groups from the parts and the releasable ends.
+    fn rebuild(mut self) -> Self {
+        let p = &self.parts;
+        let n_ends = if p.segments.is_empty() { 0 } else { self.end_names.len() };
+        let releasable: &[usize] = if n_ends == 0 { &[] } else { &self.releasable };
+        self.network =
+            LineNetwork::with_releasable(p.n_free, n_ends, &p.segments, &p.props, &p.point_masses, &p.env, releasable);
+        self.sig.states = vec![PortSpec::new("Nodes", NODE * p.n_free)];
+        // A parted end's node: dormant until it parts (`LineNetwork::with_releasable`).
+        let names = &self.end_names;
+        self.sig.states.extend(releasable.iter().map(|&k| PortSpec::new(format!("End{}", names[k]), NODE)));
+        self
+    }
+}
+
+/// The ends that part at a load, from the lines' `BreakingLoad`s: (end, load), sorted. A
+/// line's end at a junction cannot part, nor an end that other lines share (each is an
+/// error in `errors`).
+fn breaking_ends(
+    lines: &[LineSpec],
+    ends: &[String],
+    junctions: &[(String, f64, f64)],
+    errors: &mut Vec<ParamError>,
+) -> Vec<(usize, f64)> {
+    let mut out: Vec<(usize, f64)> = Vec::new();
+    for (k, l) in lines.iter().enumerate() {
+        let Some(load) = l.breaking_load else { continue };
+        if !(load > 0.0 && load.is_finite()) {
+            errors.push(ParamError::new("BreakingLoad", format!("line {k}: 'BreakingLoad' must be > 0, got {load}")));
+            continue;
+        }
+        for r in [l.from, l.to] {
+            match r {
+                NodeRef::Free(j) => errors.push(ParamError::new(
+                    "BreakingLoad",
+                    format!(
+                        "line {k}: BreakingLoad on a line that ends at junction '{}': only ends at <End> points \
+                         can part (model the junction side as an <End> on a body)",
+                        junctions[j].0
+                    ),
+                )),
+                NodeRef::End(e) => {
+                    let shared = lines.iter().filter(|m| m.from == r || m.to == r).count() > 1;
+                    if shared {
+                        errors.push(ParamError::new(
+                            "BreakingLoad",
+                            format!("line {k}: end '{}' is shared by other lines; a breaking end joins one", ends[e]),
+                        ));
+                    } else {
+                        out.push((e, load));
+                    }
+                }
+            }
         }
     }
+    out.sort_by_key(|b| b.0);
+    out
 }
 
 impl SimObject for CableNetwork {
@@ -356,12 +459,48 @@ impl SimObject for CableNetwork {
         self.errors.clone()
     }
 
-    fn default_initial_state(&self, _: usize, x0: &mut [f64]) -> bool {
+    fn default_initial_state(&self, group: usize, x0: &mut [f64]) -> bool {
         x0.fill(0.0);
+        if group > 0 {
+            // A dormant end node sits at its end's initial point (it moves once it parts).
+            x0[..3].copy_from_slice(&self.end_initial[self.releasable[group - 1]]);
+            return true;
+        }
         for (node, p) in x0.chunks_exact_mut(NODE).zip(&self.initial) {
             node[..3].copy_from_slice(p);
         }
         true
+    }
+
+    fn releasable_ends(&self) -> Vec<String> {
+        self.releasable.iter().map(|&k| self.end_names[k].clone()).collect()
+    }
+
+    fn allow_release(&mut self, end: &str) -> Result<(), String> {
+        let Some(k) = self.end_names.iter().position(|n| n == end) else {
+            let names: Vec<&str> = self.end_names.iter().map(|s| s.as_str()).collect();
+            return Err(format!(
+                "'{end}' is no <End> of '{}'{}",
+                self.name(),
+                crate::config::diag::did_you_mean(end, &names)
+            ));
+        };
+        if !self.releasable.contains(&k) {
+            self.releasable.push(k);
+            self.releasable.sort_unstable();
+            *self = self.clone().rebuild();
+        }
+        Ok(())
+    }
+
+    fn breaking_loads(&self) -> Vec<BreakingLoad> {
+        self.breaking.iter().map(|&(k, load)| BreakingLoad { end: self.end_names[k].clone(), port: k, load }).collect()
+    }
+
+    fn release(&mut self, end: &str, e: &Eval<'_>, x: &mut [f64]) -> bool {
+        let Some(k) = self.end_names.iter().position(|n| n == end) else { return false };
+        let at = port_ends(e, self.network.n_ends())(k);
+        self.network.release(k, at, x)
     }
 
     ported_network_methods!();
@@ -458,6 +597,62 @@ mod tests {
         net.ode(&e, &mut a);
         cable.ode(&e, &mut b);
         assert_eq!(a, b);
+    }
+
+    /// A single line with a `BreakingLoad` parts like the `Cable` with one: the same rates
+    /// before and after its end B parts; a line that ends at a junction cannot part.
+    #[test]
+    fn a_breaking_line_parts_like_the_cable() {
+        let env = Environment::default().depth(30.0).current([0.5, 0.1, 0.0]);
+        let line = |extra: &[(&'static str, &'static str)]| {
+            let mut a = vec![("From", "A"), ("To", "B"), ("Segments", "8"), ("Length", "40")];
+            a.extend_from_slice(extra);
+            element("Line", &a)
+        };
+        let ends = || {
+            vec![
+                element("End", &[("Name", "A"), ("Initial", "0,0,30")]),
+                element("End", &[("Name", "B"), ("Initial", "25,0,2")]),
+            ]
+        };
+        let mut children = ends();
+        children.push(line(&[("BreakingLoad", "5e4")]));
+        let mut net = network(children, &env).unwrap();
+        let mut params = LINE.to_vec();
+        params.extend([("Segments", "8"), ("Length", "40"), ("BreakingLoad", "5e4")]);
+        let mut cable = Cable::from_config(&object_config(Cable::TYPE_NAME, "C", &params), &env).unwrap();
+        assert_eq!((net.releasable_ends(), net.n_states()), (cable.releasable_ends(), cable.n_states()));
+        assert_eq!(net.breaking_loads(), cable.breaking_loads());
+        let mut rng = TestRng::new(6);
+        let mut x: Vec<f64> = (0..net.n_states()).map(|k| (k / 6) as f64 * 3.0 + rng.uniform(-1.0, 1.0)).collect();
+        let u = rng.vec(12, -1.0, 1.0);
+        let offsets = [0, 3, 6, 9, 12];
+        let rates = |o: &dyn SimObject, x: &[f64]| {
+            let mut dx = vec![0.0; x.len()];
+            o.ode(&Eval { t: 0.0, x, u: Inputs::new(&u, &offsets) }, &mut dx);
+            dx
+        };
+        assert_eq!(rates(&net, &x), rates(&cable, &x));
+        let before = x.clone();
+        let e = Eval { t: 0.0, x: &before, u: Inputs::new(&u, &offsets) };
+        let mut y = x.clone();
+        assert!(net.release("B", &e, &mut x) && cable.release("B", &e, &mut y));
+        assert_eq!(x, y);
+        assert_eq!(rates(&net, &x), rates(&cable, &x));
+        check_derivatives(&net, 0.0, &x, &u).assert_ok(1e-5);
+        // A junction's side cannot part.
+        let junction = vec![
+            element("End", &[("Name", "A"), ("Initial", "0,0,30")]),
+            element("Junction", &[("Name", "J"), ("Initial", "10,0,20")]),
+            element("End", &[("Name", "B"), ("Initial", "25,0,2")]),
+            element(
+                "Line",
+                &[("From", "A"), ("To", "J"), ("Segments", "3"), ("Length", "15"), ("BreakingLoad", "1e4")],
+            ),
+            element("Line", &[("From", "J"), ("To", "B"), ("Segments", "3"), ("Length", "20")]),
+        ];
+        let m: Vec<String> = network(junction, &env).unwrap_err().iter().map(|e| e.message.clone()).collect();
+        assert!(m.iter().any(|m| m.contains("ends at junction 'J'")), "{m:?}");
     }
 
     #[test]

@@ -102,6 +102,11 @@ impl Environment {
         self.current.iter().any(|(_, v)| v.iter().any(|&c| c != 0.0))
     }
 
+    /// Whether the current changes with depth (a profile of more than one point).
+    pub fn current_varies_with_depth(&self) -> bool {
+        self.current.len() > 1
+    }
+
     /// The current at depth `z` and its derivative d(current)/dz (zero outside the profile
     /// and for a uniform current; at a profile depth, the slope of the segment below it).
     pub fn current_at(&self, z: f64) -> (Vec3, Vec3) {

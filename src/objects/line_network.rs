@@ -141,11 +141,26 @@ pub(crate) struct LineNetwork {
     /// Per end point: the segments at it (other end, half constants).
     end_segments: Vec<Vec<(NodeRef, Half)>>,
     /// Per end point: the free-node columns its force reads, (column block, seed), sorted.
-    end_columns: Vec<Vec<(usize, usize)>>,
+    end_columns: Vec<Vec<ColumnBlock>>,
     env: Environment,
     pattern: CsrPattern,
-    /// Per free node: (column block start, local seed) of its acceleration rows, sorted.
-    row_blocks: Vec<Vec<(usize, usize)>>,
+    /// Per free node: the column blocks of its acceleration rows, sorted.
+    row_blocks: Vec<Vec<ColumnBlock>>,
+    /// Per end point that can part: the spare free node that carries it once released.
+    spare: Vec<Option<usize>>,
+    /// Per end point: released (its segments end at its spare node, which moves freely).
+    released: Vec<bool>,
+    /// Per free node: the end point it is the spare of.
+    spare_of: Vec<Option<usize>>,
+}
+
+/// A 3-column block of a Jacobian row: its first column, the local seed it reads, and the
+/// end whose release makes it live (a spare node's columns read the end's input before).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+struct ColumnBlock {
+    col: usize,
+    seed: usize,
+    gate: Option<usize>,
 }
 
 impl LineNetwork {
@@ -159,6 +174,23 @@ impl LineNetwork {
         props: &[LineProps],
         point_masses: &[(usize, f64, f64)],
         env: &Environment,
+    ) -> Self {
+        Self::with_releasable(n_free, n_ends, segments, props, point_masses, env, &[])
+    }
+
+    /// [`LineNetwork::new`] where the end points `releasable` (sorted) can part: each gets a
+    /// spare free node after the others (free node `n_free + j` for the j-th), with the
+    /// end's half of its segments. Until [`LineNetwork::release`] the spare is dormant (its
+    /// rates are zero) and the segments end at the input; afterwards they end at the spare,
+    /// which moves under the node law like any other node, and the end feels no force.
+    pub fn with_releasable(
+        n_free: usize,
+        n_ends: usize,
+        segments: &[Segment],
+        props: &[LineProps],
+        point_masses: &[(usize, f64, f64)],
+        env: &Environment,
+        releasable: &[usize],
     ) -> Self {
         let rho = env.water_density;
         let half = |p: &LineProps| -> Half {
@@ -180,7 +212,13 @@ impl LineNetwork {
                 friction_damping: p.friction_damping,
             }
         };
-        let mut nodes: Vec<FreeNode> = (0..n_free)
+        let mut spare = vec![None; n_ends];
+        let mut spare_of = vec![None; n_free + releasable.len()];
+        for (j, &k) in releasable.iter().enumerate() {
+            spare[k] = Some(n_free + j);
+            spare_of[n_free + j] = Some(k);
+        }
+        let mut nodes: Vec<FreeNode> = (0..n_free + releasable.len())
             .map(|_| FreeNode {
                 others: Vec::new(),
                 halves: Vec::new(),
@@ -190,17 +228,21 @@ impl LineNetwork {
             })
             .collect();
         let mut end_segments = vec![Vec::new(); n_ends];
-        let mut props_of: Vec<Vec<usize>> = vec![Vec::new(); n_free];
+        let mut props_of: Vec<Vec<usize>> = vec![Vec::new(); nodes.len()];
         for s in segments {
             let h = half(&props[s.props]);
             for (this, other) in [(s.a, s.b), (s.b, s.a)] {
-                match this {
-                    NodeRef::Free(i) => {
-                        nodes[i].others.push(other);
-                        nodes[i].halves.push(h);
-                        props_of[i].push(s.props);
+                let free = match this {
+                    NodeRef::Free(i) => Some(i),
+                    NodeRef::End(k) => {
+                        end_segments[k].push((other, h));
+                        spare[k]
                     }
-                    NodeRef::End(k) => end_segments[k].push((other, h)),
+                };
+                if let Some(i) = free {
+                    nodes[i].others.push(other);
+                    nodes[i].halves.push(h);
+                    props_of[i].push(s.props);
                 }
             }
         }
@@ -223,7 +265,7 @@ impl LineNetwork {
         for users in &mut end_users {
             users.sort_unstable();
         }
-        let end_columns = (0..n_ends).map(|k| end_force_columns(&end_segments[k])).collect();
+        let end_columns = (0..n_ends).map(|k| end_force_columns(&end_segments[k], &spare)).collect();
         let mut net = LineNetwork {
             nodes,
             end_users,
@@ -232,6 +274,9 @@ impl LineNetwork {
             env: env.clone(),
             pattern: CsrPattern::empty(0, 0),
             row_blocks: Vec::new(),
+            released: vec![false; n_ends],
+            spare,
+            spare_of,
         };
         net.build_pattern();
         net
@@ -240,6 +285,41 @@ impl LineNetwork {
     /// The number of end points.
     pub fn n_ends(&self) -> usize {
         self.end_segments.len()
+    }
+
+    /// Part end point `end` (one made releasable): its segments end at its spare node from
+    /// now on, which starts at the end's (position, velocity) `at`, written into the
+    /// spare's states in `x`. False when the end cannot part or has parted already.
+    pub fn release(&mut self, end: usize, at: (V3<f64>, V3<f64>), x: &mut [f64]) -> bool {
+        let Some(m) = self.spare.get(end).copied().flatten() else { return false };
+        if self.released[end] {
+            return false;
+        }
+        self.released[end] = true;
+        x[NODE * m..NODE * m + 3].copy_from_slice(&at.0);
+        x[NODE * m + 3..NODE * m + 6].copy_from_slice(&at.1);
+        true
+    }
+
+    /// Whether free node `i` is a spare whose end has not parted (its rates are zero).
+    #[inline]
+    fn dormant(&self, i: usize) -> bool {
+        self.spare_of[i].is_some_and(|k| !self.released[k])
+    }
+
+    /// Whether a column block is live: always, or once its end has parted.
+    #[inline]
+    fn live(&self, gate: Option<usize>) -> bool {
+        gate.is_none_or(|k| self.released[k])
+    }
+
+    /// The free node whose states a local `r` reads, and the end that gates it: a free
+    /// node always, an end's spare once it parts, an end that cannot part never.
+    fn column_node(&self, r: NodeRef) -> Option<(usize, Option<usize>)> {
+        match r {
+            NodeRef::Free(j) => Some((j, None)),
+            NodeRef::End(k) => self.spare[k].map(|m| (m, Some(k))),
+        }
     }
 
     pub fn pattern(&self) -> &CsrPattern {
@@ -268,15 +348,16 @@ impl LineNetwork {
             let mut blocks = Vec::new();
             let locals = std::iter::once(NodeRef::Free(i)).chain(self.nodes[i].others.iter().copied());
             for (slot, r) in locals.enumerate() {
-                let NodeRef::Free(j) = r else { continue };
-                blocks.push((NODE * j, NODE * slot));
+                let Some((j, gate)) = self.column_node(r) else { continue };
+                blocks.push(ColumnBlock { col: NODE * j, seed: NODE * slot, gate });
                 if self.velocity_dependence(i, slot) {
-                    blocks.push((NODE * j + 3, NODE * slot + 3));
+                    blocks.push(ColumnBlock { col: NODE * j + 3, seed: NODE * slot + 3, gate });
                 }
             }
             blocks.sort_unstable();
-            blocks.dedup_by_key(|b| b.0);
-            for &(col, _) in &blocks {
+            blocks.dedup_by_key(|b| b.col);
+            for b in &blocks {
+                let col = b.col;
                 entries.extend((0..3).flat_map(|a| (0..3).map(move |b| (row + 3 + a, col + b))));
             }
             row_blocks.push(blocks);
@@ -285,15 +366,20 @@ impl LineNetwork {
         self.row_blocks = row_blocks;
     }
 
-    /// The state (r, v) of node `r`: a free node from `x`, an end from the inputs.
+    /// The state (r, v) of node `r`: a free node from `x`, an end from the inputs, a parted
+    /// end from its spare node in `x`.
     #[inline]
-    fn state(r: NodeRef, x: &[f64], ends: &dyn Fn(usize) -> (V3<f64>, V3<f64>)) -> (V3<f64>, V3<f64>) {
+    fn state(&self, r: NodeRef, x: &[f64], ends: &dyn Fn(usize) -> (V3<f64>, V3<f64>)) -> (V3<f64>, V3<f64>) {
+        let free = |i: usize| {
+            let k = NODE * i;
+            ([x[k], x[k + 1], x[k + 2]], [x[k + 3], x[k + 4], x[k + 5]])
+        };
         match r {
-            NodeRef::Free(i) => {
-                let k = NODE * i;
-                ([x[k], x[k + 1], x[k + 2]], [x[k + 3], x[k + 4], x[k + 5]])
-            }
-            NodeRef::End(k) => ends(k),
+            NodeRef::Free(i) => free(i),
+            NodeRef::End(k) => match self.spare[k] {
+                Some(m) if self.released[k] => free(m),
+                _ => ends(k),
+            },
         }
     }
 
@@ -404,9 +490,9 @@ impl LineNetwork {
     /// The locals of node `i` at (x, ends), as `f64`.
     fn locals(&self, i: usize, x: &[f64], ends: &dyn Fn(usize) -> (V3<f64>, V3<f64>)) -> Locals<f64> {
         let mut l = [([0.0; 3], [0.0; 3]); MAX_DEGREE + 1];
-        l[0] = Self::state(NodeRef::Free(i), x, ends);
+        l[0] = self.state(NodeRef::Free(i), x, ends);
         for (k, &o) in self.nodes[i].others.iter().enumerate() {
-            l[k + 1] = Self::state(o, x, ends);
+            l[k + 1] = self.state(o, x, ends);
         }
         l
     }
@@ -414,9 +500,13 @@ impl LineNetwork {
     /// The right-hand side of every free node.
     pub fn rates(&self, x: &[f64], ends: &dyn Fn(usize) -> (V3<f64>, V3<f64>), dxdt: &mut [f64]) {
         for i in 0..self.nodes.len() {
+            let k = NODE * i;
+            if self.dormant(i) {
+                dxdt[k..k + NODE].fill(0.0);
+                continue;
+            }
             let l = self.locals(i, x, ends);
             let acc = self.accel(i, &l[..self.nodes[i].others.len() + 1]);
-            let k = NODE * i;
             dxdt[k..k + 3].copy_from_slice(&l[0].1);
             dxdt[k + 3..k + 6].copy_from_slice(&acc);
         }
@@ -439,13 +529,21 @@ impl LineNetwork {
     pub fn jac_x(&self, x: &[f64], ends: &dyn Fn(usize) -> (V3<f64>, V3<f64>), values: &mut [f64]) {
         let mut k = 0;
         for i in 0..self.nodes.len() {
+            let blocks = &self.row_blocks[i];
+            if self.dormant(i) {
+                let len = 3 + 9 * blocks.len();
+                values[k..k + len].fill(0.0);
+                k += len;
+                continue;
+            }
             values[k..k + 3].fill(1.0);
             k += 3;
             let acc = self.accel_dual(i, x, ends);
             for a in 0..3 {
-                for &(_, seed) in &self.row_blocks[i] {
+                for block in blocks {
+                    let live = self.live(block.gate);
                     for b in 0..3 {
-                        values[k] = acc.d(a, seed + b);
+                        values[k] = if live { acc.d(a, block.seed + b) } else { 0.0 };
                         k += 1;
                     }
                 }
@@ -491,6 +589,15 @@ impl LineNetwork {
         let mut idx = 0;
         while idx < users.len() {
             let i = users[idx].0;
+            if self.released[end] || self.dormant(i) {
+                // The node reads the end's spare (or is dormant): nothing of the input.
+                values[k..k + 9].fill(0.0);
+                k += 9;
+                while idx < users.len() && users[idx].0 == i {
+                    idx += 1;
+                }
+                continue;
+            }
             let acc = self.accel_dual(i, x, ends);
             for a in 0..3 {
                 for b in 0..3 {
@@ -521,19 +628,23 @@ impl LineNetwork {
         let (r, v) = (Dual::vars(&r, 0), Dual::vars(&v, 3));
         let mut f = [Dual::cst(0.0); 3];
         for (s, (other, h)) in self.end_segments[end].iter().enumerate() {
-            let (ro, vo) = Self::state(*other, x, ends);
+            let (ro, vo) = self.state(*other, x, ends);
             let base = NODE * (s + 1);
             f = v3::add(f, Self::segment(h, r, v, Dual::vars(&ro, base), Dual::vars(&vo, base + 3)));
         }
         f
     }
 
-    /// The force on end `end`.
+    /// The force on end `end` (none once it has parted).
     pub fn end_force(&self, end: usize, x: &[f64], ends: &dyn Fn(usize) -> (V3<f64>, V3<f64>), y: &mut [f64]) {
         let (r, v) = ends(end);
         let mut f = [0.0; 3];
+        if self.released[end] {
+            y.copy_from_slice(&f);
+            return;
+        }
         for (other, h) in &self.end_segments[end] {
-            let (ro, vo) = Self::state(*other, x, ends);
+            let (ro, vo) = self.state(*other, x, ends);
             f = v3::add(f, Self::segment(h, r, v, ro, vo));
         }
         y.copy_from_slice(&f);
@@ -545,7 +656,7 @@ impl LineNetwork {
         CsrPattern::from_entries(
             3,
             n,
-            (0..3).flat_map(|a| cols.iter().flat_map(move |&(c, _)| (0..3).map(move |b| (a, c + b)))),
+            (0..3).flat_map(|a| cols.iter().flat_map(move |c| (0..3).map(move |b| (a, c.col + b)))),
         )
     }
 
@@ -558,12 +669,17 @@ impl LineNetwork {
         ends: &dyn Fn(usize) -> (V3<f64>, V3<f64>),
         values: &mut [f64],
     ) {
+        if self.released[end] {
+            values.fill(0.0);
+            return;
+        }
         let f = self.end_force_dual(end, x, ends);
         let mut k = 0;
         for fa in &f {
-            for &(_, seed) in &self.end_columns[end] {
+            for c in &self.end_columns[end] {
+                let live = self.live(c.gate);
                 for b in 0..3 {
-                    values[k] = fa.d[seed + b];
+                    values[k] = if live { fa.d[c.seed + b] } else { 0.0 };
                     k += 1;
                 }
             }
@@ -590,6 +706,10 @@ impl LineNetwork {
         if values.is_empty() {
             return;
         }
+        if self.released[end] {
+            values.fill(0.0);
+            return;
+        }
         let f = self.end_force_dual(end, x, ends);
         let seed = if velocity { 3 } else { 0 };
         for a in 0..3 {
@@ -600,15 +720,21 @@ impl LineNetwork {
     }
 }
 
-/// The free-node columns the force on an end reads: (column block, seed), sorted.
-fn end_force_columns(segments: &[(NodeRef, Half)]) -> Vec<(usize, usize)> {
+/// The free-node columns the force on an end reads, sorted: its free neighbours', and the
+/// spares of neighbouring ends that can part (`spare`, per end).
+fn end_force_columns(segments: &[(NodeRef, Half)], spare: &[Option<usize>]) -> Vec<ColumnBlock> {
     let mut cols = Vec::new();
     for (s, (other, h)) in segments.iter().enumerate() {
-        if let NodeRef::Free(j) = other {
-            cols.push((NODE * j, NODE * (s + 1)));
-            if h.ba_l != 0.0 {
-                cols.push((NODE * j + 3, NODE * (s + 1) + 3));
-            }
+        let (j, gate) = match *other {
+            NodeRef::Free(j) => (j, None),
+            NodeRef::End(k) => match spare[k] {
+                Some(m) => (m, Some(k)),
+                None => continue,
+            },
+        };
+        cols.push(ColumnBlock { col: NODE * j, seed: NODE * (s + 1), gate });
+        if h.ba_l != 0.0 {
+            cols.push(ColumnBlock { col: NODE * j + 3, seed: NODE * (s + 1) + 3, gate });
         }
     }
     cols.sort_unstable();

@@ -154,6 +154,19 @@ impl ParamError {
     }
 }
 
+/// An end of an object that parts when the force on it first exceeds a load (a line's
+/// `BreakingLoad`): the simulation watches `|output port| − load` by root finding and
+/// releases the end at its zero.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BreakingLoad {
+    /// The end's name, as `release Obj.End` writes it.
+    pub end: String,
+    /// The output port of the force on the end (its magnitude is the tension there).
+    pub port: usize,
+    /// The load, N.
+    pub load: f64,
+}
+
 /// A block of the model: states, ports, ODE, outputs and (optionally) their derivatives.
 ///
 /// The contract, which the model and every integrator rely on:
@@ -292,6 +305,47 @@ pub trait SimObject: Send {
     fn ode_explicit(&self, e: &Eval<'_>, dxdt: &mut [f64]) {
         let _ = e;
         dxdt.fill(0.0);
+    }
+
+    /// The ends that can part (`release Obj.End` in an event, or a breaking load), by name.
+    /// Each has a state group of its own, dormant (zero rates) until the end parts. None by
+    /// default.
+    fn releasable_ends(&self) -> Vec<String> {
+        Vec::new()
+    }
+
+    /// Make end `end` releasable, before the model is assembled (an event's `release` names
+    /// it): the signature may gain the end's state group. The reason when it cannot part.
+    fn allow_release(&mut self, end: &str) -> Result<(), String> {
+        Err(format!("'{}' ({}) has no end that can part (no '{end}')", self.name(), self.type_name()))
+    }
+
+    /// The ends that part at a load; the simulation adds an event for each.
+    fn breaking_loads(&self) -> Vec<BreakingLoad> {
+        Vec::new()
+    }
+
+    /// Part end `end` (one of [`SimObject::releasable_ends`]) between steps: from now on it
+    /// exerts no force on what it was connected to, and its node moves freely. `e` holds the
+    /// values just before; the freed node's initial states are written into this object's
+    /// states `x`. False when the end had parted already. The integrator re-initialises.
+    fn release(&mut self, end: &str, e: &Eval<'_>, x: &mut [f64]) -> bool {
+        let _ = (end, e, x);
+        false
+    }
+
+    /// The parameters that may change during a run (`set Obj.Param = expr` in an event),
+    /// by their names in the input file. None by default.
+    fn changeable_params(&self) -> &'static [&'static str] {
+        &[]
+    }
+
+    /// Set changeable parameter `name` to `value` between steps (the integrator then
+    /// re-initialises). A value [`SimObject::check`] would reject, or one that would change
+    /// a derivative's pattern, is refused with the reason.
+    fn set_param(&mut self, name: &str, value: f64) -> Result<(), String> {
+        let _ = value;
+        Err(format!("parameter '{name}' of '{}' ({}) cannot change during a run", self.name(), self.type_name()))
     }
 
     /// The implicit part of `ode` (all of it unless [`SimObject::has_explicit_part`]).

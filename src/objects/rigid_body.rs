@@ -20,8 +20,10 @@
 //! without changing the rotation (it is along q); R is built from q̂, so the dynamics never
 //! see |q| ≠ 1. τ collects, in the body frame: the inputs; gravity m g at the centre of
 //! gravity `CoG` c; buoyancy; linear and quadratic damping `−D_l ν − D_q |ν| ν` (6 values each,
-//! per component of ν). `AddedMass` (6 values, diagonal, body frame, default 0) adds to the
-//! mass matrix; its Coriolis part is left out (a small term at the speeds of moored bodies).
+//! per component of ν; with `DampingInCurrent="true"` on ν_r = ν − (Rᵀ U(z), 0), the
+//! velocity relative to the `Environment`'s current at the origin, Fossen 2011 §10.3).
+//! `AddedMass` (6 values, diagonal, body frame, default 0) adds to the mass matrix; its
+//! Coriolis part is left out (a small term at the speeds of moored bodies).
 //!
 //! Buoyancy: `Volume` V (m³) displaced at the centre of buoyancy `CoB` b. With `Height` H the
 //! volume is a vertical prism of height H centred at b, of waterplane area V/H: the submerged
@@ -77,6 +79,10 @@ struct BodyParams {
     quat_correction: f64,
     water_density: f64,
     gravity: f64,
+    /// `DampingInCurrent`: the damping acts on the velocity relative to the current.
+    damping_in_current: bool,
+    /// The current (the `Environment`'s profile).
+    env: Environment,
 }
 
 /// A 6-DOF rigid body (see the module documentation).
@@ -123,6 +129,8 @@ impl RigidBody {
             quat_correction: 1.0,
             water_density: env.water_density,
             gravity: env.gravity,
+            damping_in_current: false,
+            env: env.clone(),
         };
         let sig = Signature { name: name.into(), ..Signature::default() };
         RigidBody {
@@ -180,10 +188,19 @@ impl RigidBody {
         self.p.quat_correction = lambda;
         self
     }
-    /// The water density and gravity of `env`.
+    /// The water density, gravity and current of `env`.
     pub fn environment(mut self, env: &Environment) -> Self {
         (self.p.water_density, self.p.gravity) = (env.water_density, env.gravity);
-        self
+        self.p.env = env.clone();
+        self.rebuild()
+    }
+    /// `DampingInCurrent`: the linear and quadratic damping act on the velocity relative to
+    /// the `Environment`'s current at the body's origin, ν_r = ν − (Rᵀ U(z), 0) (Fossen
+    /// 2011, "Handbook of Marine Craft Hydrodynamics and Motion Control", §10.3), so a free
+    /// body drifts with the current. Off by default: the damping acts on ν, still water.
+    pub fn damping_in_current(mut self, on: bool) -> Self {
+        self.p.damping_in_current = on;
+        self.rebuild()
     }
 
     /// The CoG inertia tensor.
@@ -256,7 +273,9 @@ impl RigidBody {
             },
         };
         let lambda = r.f64_or("QuatCorrection", 1.0);
+        let in_current = r.bool_or("DampingInCurrent", false);
         b = b
+            .damping_in_current(in_current)
             .cog(cog)
             .buoyancy(volume, cob, height)
             .added_mass(added)
@@ -271,7 +290,8 @@ impl RigidBody {
     /// The entries of ∂f/∂x, in CSR order.
     fn jac_x_structure(&self) -> Vec<(usize, usize)> {
         let mut entries = Vec::new();
-        let depends_on_depth = self.p.volume > 0.0 && self.p.height.is_some();
+        let sheared = self.p.damping_in_current && self.p.env.current_varies_with_depth();
+        let depends_on_depth = (self.p.volume > 0.0 && self.p.height.is_some()) || sheared;
         for i in 0..3 {
             entries.extend((QUAT..ANG).map(|j| (POS + i, j)));
         }
@@ -361,7 +381,17 @@ impl RigidBody {
             tau[a] = f_body[a] - (wv[a] + wwc[a]) * m;
             tau[3 + a] = m_body[a] - c_ang[a];
         }
-        let nu = [v[0], v[1], v[2], w[0], w[1], w[2]];
+        // The velocity the damping acts on: relative to the current under DampingInCurrent.
+        let v_r = if p.damping_in_current {
+            let z = x[POS + 2];
+            let (u0, dudz) = p.env.current_at(z.value());
+            let dz = z - z.value();
+            let current: V3<S> = std::array::from_fn(|a| dz * dudz[a] + u0[a]);
+            v3::sub(v, mul_t(&r, current))
+        } else {
+            v
+        };
+        let nu = [v_r[0], v_r[1], v_r[2], w[0], w[1], w[2]];
         for a in 0..6 {
             tau[a] -= nu[a] * p.linear_damping[a] + nu[a] * nu[a].abs() * p.quadratic_damping[a];
         }
@@ -672,6 +702,33 @@ mod tests {
             let u = rng.vec(3 * (2 + b.n_points()), -500.0, 500.0);
             check_derivatives(&b, 0.0, &x, &u).assert_exact(1e-6);
         }
+    }
+
+    #[test]
+    fn damping_in_a_sheared_current_matches_differences_and_drifts_with_it() {
+        let env = Environment::default().current_profile(vec![(-1.0, [0.8, 0.1, 0.0]), (1.0, [0.2, -0.3, 0.05])]);
+        let b = full_body().environment(&env).damping_in_current(true);
+        let mut rng = TestRng::new(12);
+        for _ in 0..5 {
+            let x = random_state(&mut rng);
+            let u = rng.vec(3 * (2 + b.n_points()), -500.0, 500.0);
+            check_derivatives(&b, 0.0, &x, &u).assert_exact(1e-6);
+        }
+        // A body moving with the current, upright, feels no damping: the same rates as a body
+        // at rest in still water (only its position moves).
+        let still = RigidBody::new("B").mass(10.0).inertia([1.0; 3]).damping([5.0; 6], [3.0; 6]);
+        let drifting = still.clone().environment(&env).damping_in_current(true);
+        let z = 0.5;
+        let (u0, _) = env.current_at(z);
+        let mut x = [0.0; BODY_STATES];
+        (x[POS + 2], x[QUAT]) = (z, 1.0);
+        x[LIN..LIN + 3].copy_from_slice(&u0);
+        let loads = [0.0; 6];
+        let (mut moving, mut at_rest) = ([0.0; BODY_STATES], [0.0; BODY_STATES]);
+        drifting.ode(&Eval { t: 0.0, x: &x, u: Inputs::new(&loads, &[0, 3, 6]) }, &mut moving);
+        x[LIN..LIN + 3].fill(0.0);
+        still.ode(&Eval { t: 0.0, x: &x, u: Inputs::new(&loads, &[0, 3, 6]) }, &mut at_rest);
+        assert_eq!(moving[LIN..], at_rest[LIN..], "no damping at the current's velocity");
     }
 
     #[test]

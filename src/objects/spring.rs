@@ -136,6 +136,32 @@ impl SimObject for Spring {
         e
     }
 
+    /// A winch pays out or hauls in (`RestLength`); a stiffness may change too.
+    fn changeable_params(&self) -> &'static [&'static str] {
+        &["RestLength", "Stiffness"]
+    }
+
+    fn set_param(&mut self, name: &str, value: f64) -> Result<(), String> {
+        let mut law = self.law;
+        match name {
+            "RestLength" => law.rest_length = value,
+            "Stiffness" => law.stiffness = value,
+            _ => return Err(format!("parameter '{name}' of a Spring cannot change during a run")),
+        }
+        let trial = Spring { sig: self.sig.clone(), law };
+        if let Some(e) = trial.check().into_iter().next() {
+            return Err(e.message);
+        }
+        // The Jacobian's pattern was fixed at assembly from which of them are zero.
+        if trial.law.stiffness_structure() != self.law.stiffness_structure() {
+            return Err(format!(
+                "{name} cannot change to or from 0 during a run (the Jacobian's pattern depends on it)"
+            ));
+        }
+        *self = trial;
+        Ok(())
+    }
+
     fn ode(&self, _: &Eval<'_>, _: &mut [f64]) {}
 
     fn output(&self, port: usize, e: &Eval<'_>, y: &mut [f64]) {

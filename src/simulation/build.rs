@@ -57,6 +57,17 @@ pub(crate) fn build_objects(cfg: &SimConfig, registry: &Registry) -> Result<Buil
             Err(mut e) => errors.append(&mut e),
         }
     }
+    // An end that an event releases gets its state group before assembly; an unknown object
+    // is reported where the action is compiled.
+    if errors.is_empty() {
+        for (object, end, span) in super::event_config::release_targets(&cfg.events) {
+            if let Some(o) = objects.iter_mut().find(|o| o.name() == object) {
+                if let Err(e) = o.allow_release(&end) {
+                    errors.push(InputError::new(span, e));
+                }
+            }
+        }
+    }
     if !errors.is_empty() {
         errors.sort_by_key(|e| e.span);
         return Err(errors);

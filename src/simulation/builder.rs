@@ -528,7 +528,24 @@ impl SimulationBuilder {
     /// Check and assemble: every problem is reported, without line numbers (nothing here
     /// comes from a file).
     pub fn build(self) -> Result<Simulation, InputErrors> {
-        let ModelBuilder { objects, explicit, connections, initial_conditions, mut errors } = self.model;
+        let ModelBuilder { mut objects, explicit, connections, initial_conditions, mut errors } = self.model;
+        // An end that an event releases gets its state group before assembly.
+        for event in &self.events {
+            for action in &event.actions {
+                let super::EventAction::Release { object, end } = action else { continue };
+                match objects.iter_mut().find(|o| o.name() == object) {
+                    Some(o) => {
+                        if let Err(e) = o.allow_release(end) {
+                            errors.push(InputError::new(Span::default(), format!("event '{}': {e}", event.name)));
+                        }
+                    }
+                    None => errors.push(InputError::new(
+                        Span::default(),
+                        format!("event '{}': there is no object '{object}'", event.name),
+                    )),
+                }
+            }
+        }
         if !(self.t_start.is_finite() && self.t_end.is_finite() && self.t_end > self.t_start) {
             errors.push(InputError::new(
                 Span::default(),
@@ -564,6 +581,9 @@ impl SimulationBuilder {
             sim.set_output_times(times);
         }
         for event in self.events {
+            event
+                .check_targets(&sim.model)
+                .map_err(|message| InputErrors::new(vec![InputError::new(Span::default(), message)]))?;
             sim.watch(event);
         }
         Ok(sim)

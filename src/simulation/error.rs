@@ -90,6 +90,13 @@ pub enum RunError {
         /// The event's name.
         name: String,
     },
+    /// An event's action names an object, end or parameter that does not exist, cannot part
+    /// or cannot change.
+    #[error("{message}")]
+    EventTarget {
+        /// What is wrong, with the event's name.
+        message: String,
+    },
 }
 
 /// Any failure of the library's front door: reading, building or running a simulation.

@@ -2,7 +2,7 @@
 //! compiled as `Equations` expressions over the states and outputs it names, each `Action`
 //! into the actions of [`super::events`]. Every error is located in the attribute it is in.
 
-use super::events::{Condition, Event, EventAction};
+use super::events::{Condition, Event, EventAction, ParamValue};
 use crate::config::{Attr, EventConfig, InputError, PortRef, StateSelection};
 use crate::integrate::roots::Direction;
 use crate::model::Model;
@@ -151,10 +151,19 @@ fn actions(c: &EventConfig, model: &Model) -> Result<Vec<EventAction>, Vec<Input
                 Ok(a) => out.push(a),
                 Err(mut e) => errors.append(&mut e),
             },
-            "release" => errors.push(InputError::new(
-                at,
-                format!("in Action of event '{}': `release` (line failure) is not supported yet", c.name),
-            )),
+            "release" => match release_target(&text, rest.clone()) {
+                Some((object, end, _)) => match release_action(model, &object, &end) {
+                    Ok(a) => out.push(a),
+                    Err(message) => errors.push(InputError::new(
+                        attr.position(first_non_space(&text, rest)),
+                        format!("in Action of event '{}': {message}", c.name),
+                    )),
+                },
+                None => errors.push(InputError::new(
+                    attr.position(first_non_space(&text, rest)),
+                    format!("in Action of event '{}': expected `release Obj.End` (e.g. release Line.A)", c.name),
+                )),
+            },
             "stop" | "log" => errors.push(InputError::new(
                 attr.position(first_non_space(&text, rest)),
                 format!("in Action of event '{}': `{word}` takes nothing after it", c.name),
@@ -164,8 +173,8 @@ fn actions(c: &EventConfig, model: &Model) -> Result<Vec<EventAction>, Vec<Input
                 errors.push(InputError::new(
                     at,
                     format!(
-                        "in Action of event '{}': unknown action '{}'; expected stop, log or set \
-                         (several separated by ';')",
+                        "in Action of event '{}': unknown action '{}'; expected stop, log, set or \
+                         release (several separated by ';')",
                         c.name,
                         shown.trim()
                     ),
@@ -194,10 +203,61 @@ fn set_action(
     };
     let target_at = first_non_space(text, rest.start..eq);
     let target: String = text[target_at..eq].iter().collect::<String>().trim().to_string();
-    let state = target_state(&target, attr.position(target_at), model).map_err(|e| vec![e])?;
+    let param = target.split_once('.').and_then(|(object, name)| {
+        let k = model.object_index(object.trim())?;
+        let name = name.trim();
+        model.objects()[k].changeable_params().contains(&name).then(|| (object.trim().to_string(), name.to_string()))
+    });
+    let state = match param {
+        Some(_) => None,
+        None => Some(target_state(&target, attr.position(target_at), model).map_err(|e| vec![e])?),
+    };
     let value = eq + 1..rest.end;
     let exprs = compile(attr, text, std::slice::from_ref(&value), model, &format!("Action of event '{}'", c.name))?;
-    Ok(EventAction::Set { state, exprs: Box::new(exprs), target })
+    Ok(match (state, param) {
+        (Some(state), _) => EventAction::Set { state, exprs: Box::new(exprs), target },
+        (None, Some((object, param))) => {
+            EventAction::SetParam { object, param, value: ParamValue::Compiled(Box::new(exprs)) }
+        }
+        (None, None) => unreachable!("a target is a state or a changeable parameter"),
+    })
+}
+
+/// `Obj.End` after `release` in `text[rest]`: the object, the end and where the target
+/// starts; None when it is not of that form.
+fn release_target(text: &[char], rest: std::ops::Range<usize>) -> Option<(String, String, usize)> {
+    let start = first_non_space(text, rest.clone());
+    let target: String = text[start..rest.end].iter().collect();
+    let (object, end) = target.trim().split_once('.')?;
+    let ok = |s: &str| !s.is_empty() && s.chars().all(|c| c.is_alphanumeric() || c == '_');
+    (ok(object) && ok(end)).then(|| (object.to_string(), end.to_string(), start))
+}
+
+/// The action that parts end `end` of `object`, or why it cannot.
+fn release_action(model: &Model, object: &str, end: &str) -> Result<EventAction, String> {
+    let action = EventAction::Release { object: object.into(), end: end.into() };
+    action.check_target(model)?;
+    Ok(action)
+}
+
+/// The `release Obj.End` targets of every event's `Action`, with where each is written, so
+/// that the ends get their state groups before the model is assembled.
+pub(crate) fn release_targets(events: &[EventConfig]) -> Vec<(String, String, crate::config::Span)> {
+    let mut out = Vec::new();
+    for c in events {
+        let text: Vec<char> = c.action.value.chars().collect();
+        for part in split_top_level(&text, 0..text.len(), Split::Semicolon) {
+            let start = first_non_space(&text, part.clone());
+            let word_end = (start..part.end).find(|&i| !text[i].is_ascii_alphabetic()).unwrap_or(part.end);
+            if text[start..word_end].iter().collect::<String>() != "release" {
+                continue;
+            }
+            if let Some((object, end, at)) = release_target(&text, word_end..part.end) {
+                out.push((object, end, c.action.position(at)));
+            }
+        }
+    }
+    out
 }
 
 /// The one state `Obj.State` or `Obj.State[i]` names.
@@ -214,7 +274,7 @@ fn target_state(target: &str, at: crate::config::Span, model: &Model) -> Result<
         Ok(s) => s,
         Err(mut e) => {
             let mut first = e.remove(0);
-            first.message = format!("{}; `set` changes a state (parameters cannot change yet)", first.message);
+            first.message = format!("{}; `set` changes a state{}", first.message, changeable_hint(object, model));
             return Err(first);
         }
     };
@@ -228,6 +288,16 @@ fn target_state(target: &str, at: crate::config::Span, model: &Model) -> Result<
     }
 }
 
+/// The parameters of `object` that `set` may change, for an error message.
+fn changeable_hint(object: &str, model: &Model) -> String {
+    let Some(k) = model.object_index(object) else { return String::new() };
+    let obj = &model.objects()[k];
+    match obj.changeable_params() {
+        [] => format!(" ('{object}' ({}) has no parameter that can change during a run)", obj.type_name()),
+        names => format!(" or one of the parameters of '{object}' that can change: {}", names.join(", ")),
+    }
+}
+
 /// Compile the character `ranges` of `text` (the value of `attr`) over the states and
 /// outputs they name.
 fn compile(
@@ -237,7 +307,8 @@ fn compile(
     model: &Model,
     context: &str,
 ) -> Result<ModelExprs, Vec<InputError>> {
-    let found = references(text);
+    // Only the names inside the expressions (a `set`'s target is outside them).
+    let found: Vec<_> = references(text).into_iter().filter(|f| ranges.iter().any(|r| r.contains(&f.start))).collect();
     let mut rewritten = text.to_vec();
     let mut inputs: Vec<FormulaInput> = Vec::new();
     let mut sources: Vec<Source> = Vec::new();

@@ -245,6 +245,14 @@ impl Simulation {
         for event in events {
             sim.watch(event);
         }
+        // A line's breaking load is an event of its own, after the file's.
+        let breaking: Vec<Event> = (0..sim.model.objects().len())
+            .flat_map(|k| sim.model.objects()[k].breaking_loads().into_iter().map(move |b| (k, b)))
+            .map(|(k, b)| Event::breaking(&sim.model, k, &b))
+            .collect();
+        for event in breaking {
+            sim.watch(event);
+        }
         Ok(sim)
     }
 

@@ -14,6 +14,7 @@ impl Simulation {
         if self.moved {
             return Err(RunError::EventAfterStart { name: event.name });
         }
+        event.check_targets(&self.model).map_err(|message| RunError::EventTarget { message })?;
         self.watch(event);
         Ok(())
     }
@@ -58,7 +59,12 @@ impl Simulation {
                 self.row_now(o, true)?;
             }
             any_fired = true;
-            let (stop, change) = self.events[i].act(&mut self.model, root.t, &mut self.x);
+            let (stop, change) = self.events[i].act(&mut self.model, root.t, &mut self.x).map_err(|reason| {
+                let reason = FailReason::Event(format!("event '{}': {reason}", self.events[i].name));
+                let mut e = self.integrator.failure(reason);
+                e.t = root.t;
+                RunError::Integration(e)
+            })?;
             changed |= change;
             let event = &self.events[i];
             if stop && self.stopped_by.is_none() {
