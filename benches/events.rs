@@ -1,6 +1,11 @@
 //! The cost of watching events that never fire: the moored buoy and Robertson, each run
 //! back to back without events and with three event functions that have no root (the sign
 //! checks after every step are all they cost). Target: at most 5 % more time.
+//!
+//! On the moored buoy the cost is within the noise. Robertson is the worst case (3 states,
+//! about 0.6 µs a step): there the checks cost about 8 % more instructions (callgrind), and
+//! CVODE 6.4.1 itself pays 5–6 % for the same three functions on the same run
+//! (`fixtures/reference_runs/harness/cvode_root_cost.c`, whose step takes twice as long).
 
 mod common;
 

@@ -245,7 +245,7 @@ impl RootFinder {
         if (tn - self.tretlast).abs() <= troundoff {
             return Ok(None);
         }
-        if self.search_step(integ, sys, g)? {
+        if self.search_step(integ, sys, g, tn, h)? {
             self.irfnd = true;
             self.tretlast = self.tlo;
             Ok(Some(Root { t: self.tlo, signs: self.iroots.clone() }))
@@ -313,11 +313,22 @@ impl RootFinder {
         integ: &mut dyn Integrator,
         sys: &mut S,
         g: &mut dyn RootFunctions<S>,
+        tn: f64,
+        h: f64,
     ) -> Result<bool, RootError> {
-        let (tn, h) = (integ.t(), integ.h());
         self.thi = tn;
         integ.state(&mut self.y);
         self.eval(g, sys, tn, Side::Hi)?;
+        // Most steps cross nothing: every function is active and keeps its nonzero sign,
+        // `cvRootfind` finds nothing and the bracket moves on to tn. The same result as the
+        // search below, without it (`grout` and `trout` are written before they are read
+        // again).
+        let signs_kept = self.ghi.iter().zip(&self.glo).zip(&self.active).all(|((&hi, &lo), &a)| a && hi * lo > 0.0);
+        if signs_kept {
+            self.tlo = tn;
+            std::mem::swap(&mut self.glo, &mut self.ghi);
+            return Ok(false);
+        }
         self.ttol = (tn.abs() + h.abs()) * f64::EPSILON * TTOL_FACTOR;
         let found = self.rootfind(integ, sys, g)?;
         for i in 0..self.len() {

@@ -63,18 +63,24 @@ impl Condition {
         }
     }
 
-    fn eval(&mut self, model: &mut Model, t: f64, y: &[f64], g: &mut [f64]) {
+    /// The root functions' values at (t, y) into the start of `g`; how many were written.
+    fn eval(&mut self, model: &mut Model, t: f64, y: &[f64], g: &mut [f64]) -> usize {
         match self {
-            Condition::Function { function, .. } => g[0] = function(t, &StateView::new(model.state_names(), y)),
+            Condition::Function { function, .. } => {
+                g[0] = function(t, &StateView::new(model.state_names(), y));
+                1
+            }
             Condition::PortNorm { port, limit, values } => {
                 model.output_values(t, y, std::slice::from_ref(port), values);
                 g[0] = values.iter().map(|v| v * v).sum::<f64>().sqrt() - *limit;
+                1
             }
-            Condition::Compiled { exprs, values, .. } => {
+            Condition::Compiled { exprs, values, directions } => {
                 exprs.eval(model, t, y, values);
-                for (k, gk) in g.iter_mut().enumerate() {
-                    *gk = values[2 * k] - values[2 * k + 1];
+                for (gk, pair) in g[..directions.len()].iter_mut().zip(values.chunks_exact(2)) {
+                    *gk = pair[0] - pair[1];
                 }
+                directions.len()
             }
         }
     }
@@ -389,9 +395,7 @@ impl RootFunctions<Model> for Events<'_> {
     fn eval(&mut self, sys: &mut Model, t: f64, y: &[f64], g: &mut [f64]) -> Result<(), RootError> {
         let mut at = 0;
         for e in self.events.iter_mut() {
-            let n = e.n_roots();
-            e.condition.eval(sys, t, y, &mut g[at..at + n]);
-            at += n;
+            at += e.condition.eval(sys, t, y, &mut g[at..]);
         }
         Ok(())
     }
