@@ -467,3 +467,29 @@ fn a_winch_changes_a_rest_length_by_an_event() {
         assert!(e.contains(expected) && e.contains("16:"), "{action}: {e}");
     }
 }
+
+/// An event at one of an `AtEvents` observer's output times gives it one row there, not the
+/// event's and the output's: the stop at t = 9 of `fixtures/events/bouncing_ball.xml`, on its
+/// 0.01 s grid, and a log at t = 3.
+#[test]
+fn an_event_at_an_output_time_gives_one_row() {
+    let xml = fixture("events/bouncing_ball.xml")
+        .replace("</EVENTS>", r#"<Event Name="three" When="t > 3" Action="log"/></EVENTS>"#);
+    let mut sim = Simulation::from_xml_str(&xml).expect("builds");
+    let mut rec = Recorder::new();
+    {
+        let mut set = ObserverSet::new();
+        let times: Vec<f64> = (0..=1200).map(|k| k as f64 / 100.0).collect();
+        set.add_at_events(&mut rec, times.clone());
+        sim.set_output_times(times);
+        sim.run(&mut set).expect("runs");
+    }
+    assert_eq!(sim.stopped_by(), Some("done"));
+    let times = rec.times();
+    assert_eq!(times.iter().filter(|&&t| t == 3.0).count(), 1, "one row at the log");
+    assert_eq!(times.iter().filter(|&&t| t == 9.0).count(), 1, "one row at the stop");
+    assert_eq!(*times.last().unwrap(), 9.0);
+    // Only the bounces (a row before and after each reset) repeat a time.
+    let bounces = sim.events().iter().filter(|e| e.name == "bounce").count();
+    assert_eq!(times.windows(2).filter(|w| w[0] == w[1]).count(), bounces);
+}

@@ -140,6 +140,8 @@ struct Scheduled<'a> {
     next: usize,
     /// Also a row at each event (`<Observer AtEvents="true">`).
     at_events: bool,
+    /// The time of the last event row: an output at that time would repeat it.
+    event_row_at: Option<f64>,
 }
 
 /// Observers each with its own output times (FhSim's `<Observer TOutput>`). The set is
@@ -173,13 +175,25 @@ impl<'a> ObserverSet<'a> {
 
     /// Add an observer with its sorted output times.
     pub fn add(&mut self, observer: impl Observer + 'a, times: Vec<f64>) {
-        self.items.push(Scheduled { observer: Box::new(observer), times, next: 0, at_events: false });
+        self.items.push(Scheduled {
+            observer: Box::new(observer),
+            times,
+            next: 0,
+            at_events: false,
+            event_row_at: None,
+        });
     }
 
     /// Add an observer with its sorted output times that also writes a row at each event
     /// (`<Observer AtEvents="true">`): [`Observer::at_event`] reaches it as an output.
     pub fn add_at_events(&mut self, observer: impl Observer + 'a, times: Vec<f64>) {
-        self.items.push(Scheduled { observer: Box::new(observer), times, next: 0, at_events: true });
+        self.items.push(Scheduled {
+            observer: Box::new(observer),
+            times,
+            next: 0,
+            at_events: true,
+            event_row_at: None,
+        });
     }
 
     /// Whether the set has no observer.
@@ -204,8 +218,13 @@ impl Observer for ObserverSet<'_> {
             while s.next < s.times.len() && s.times[s.next] < t && !same_time(s.times[s.next], t) {
                 s.next += 1;
             }
+            // An event at an output time has given this observer its row there already
+            // (the state after the event's actions, which the output would repeat).
+            let repeat = s.event_row_at.is_some_and(|e| same_time(e, t));
             while s.next < s.times.len() && same_time(s.times[s.next], t) {
-                s.observer.observe(t, view)?;
+                if !repeat {
+                    s.observer.observe(t, view)?;
+                }
                 s.next += 1;
             }
         }
@@ -213,7 +232,10 @@ impl Observer for ObserverSet<'_> {
     }
 
     fn at_event(&mut self, t: f64, view: &StateView<'_>) -> Result<(), ObserveError> {
-        self.items.iter_mut().filter(|s| s.at_events).try_for_each(|s| s.observer.observe(t, view))
+        self.items.iter_mut().filter(|s| s.at_events).try_for_each(|s| {
+            s.event_row_at = Some(t);
+            s.observer.observe(t, view)
+        })
     }
 
     fn finish(&mut self) -> Result<(), ObserveError> {
