@@ -15,7 +15,10 @@
 //! 3e5 Pa·s/m, from its `MoorDyn2.cpp` option table). The environment carries no state: the
 //! model reads it when it builds the objects (a model without one gets [`Environment::default`]).
 
+use std::sync::Arc;
+
 use super::params::ParamReader;
+use super::sea::{Sea, Stretching};
 use super::ParamError;
 use crate::config::{InputError, ObjectConfig};
 /// A 3-vector (north, east, down).
@@ -45,6 +48,8 @@ pub struct Environment {
     pub seabed_damping: f64,
     /// The current profile: (depth, velocity) by increasing depth; empty for still water.
     current: Vec<(f64, Vec3)>,
+    /// The waves (`<Waves>` children), none in calm water.
+    waves: Option<Arc<Sea>>,
 }
 
 impl Default for Environment {
@@ -57,6 +62,7 @@ impl Default for Environment {
             seabed_stiffness: 3e6,
             seabed_damping: 3e5,
             current: Vec::new(),
+            waves: None,
         }
     }
 }
@@ -100,6 +106,17 @@ impl Environment {
     /// Whether there is any current at all (objects skip its terms in still water).
     pub fn has_current(&self) -> bool {
         self.current.iter().any(|(_, v)| v.iter().any(|&c| c != 0.0))
+    }
+
+    /// The waves.
+    pub fn waves(mut self, sea: Sea) -> Self {
+        self.waves = Some(Arc::new(sea));
+        self
+    }
+
+    /// The sea's waves, if any.
+    pub fn sea(&self) -> Option<&Sea> {
+        self.waves.as_deref()
     }
 
     /// Whether the current changes with depth (a profile of more than one point).
@@ -158,7 +175,49 @@ impl Environment {
             seabed_stiffness: r.f64_or("SeabedStiffness", d.seabed_stiffness),
             seabed_damping: r.f64_or("SeabedDamping", d.seabed_damping),
             current: Vec::new(),
+            waves: None,
         };
+        let ramp = r.f64_opt("Ramp");
+        let stretching = r.text("Stretching").map(|a| (a.value.trim().to_ascii_lowercase(), a.value_span));
+        let stretching = match stretching.as_ref().map(|(s, span)| (s.as_str(), *span)) {
+            None | Some(("wheeler", _)) => Stretching::Wheeler,
+            Some(("vertical", _)) => Stretching::Vertical,
+            Some(("none", _)) => Stretching::None,
+            Some((other, span)) => {
+                r.error(span, format!("parameter 'Stretching': unknown '{other}'; valid: wheeler, vertical, none"));
+                Stretching::Wheeler
+            }
+        };
+        if let Some(a) = r.text("CurrentInteraction") {
+            let span = a.value_span;
+            r.error(
+                span,
+                "parameter 'CurrentInteraction' (the Doppler shift of waves by the current) is not supported yet",
+            );
+        }
+        if let Some(t) = ramp.filter(|t| *t < 0.0) {
+            r.error(r.object().span, format!("parameter 'Ramp' must be ≥ 0, got {t}"));
+        }
+        let mut components = Vec::new();
+        let mut child_errors = Vec::new();
+        for el in &cfg.children {
+            if el.name != "Waves" {
+                let msg = format!(
+                    "object '{}' (Environment): unexpected child element <{}>; valid: Waves",
+                    cfg.name, el.name
+                );
+                child_errors.push(InputError::new(el.span, msg));
+                continue;
+            }
+            match super::sea::parse::waves(cfg, el) {
+                Ok(mut c) => components.append(&mut c),
+                Err(mut e) => child_errors.append(&mut e),
+            }
+        }
+        if !cfg.children.is_empty() {
+            let sea = Sea::new(components, env.depth, env.gravity, env.water_density).ramp(ramp).stretching(stretching);
+            env.waves = Some(Arc::new(sea));
+        }
         if let Some(a) = r.text("Current") {
             match parse_current(&a.value) {
                 Ok(c) => env.current = c,
@@ -172,8 +231,14 @@ impl Environment {
         for e in env.check() {
             r.param_error(e);
         }
-        r.finish(false)?;
-        Ok(env)
+        match r.finish(true) {
+            Ok(()) if child_errors.is_empty() => Ok(env),
+            Ok(()) => Err(child_errors),
+            Err(mut e) => {
+                e.append(&mut child_errors);
+                Err(e)
+            }
+        }
     }
 }
 

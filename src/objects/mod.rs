@@ -22,9 +22,11 @@ pub mod net_panel;
 pub mod params;
 pub mod registry;
 pub mod rigid_body;
+pub mod sea;
 pub mod spring;
 #[cfg(any(test, feature = "testing"))]
 pub mod testing;
+pub mod wave_probe;
 
 use crate::linalg::CsrPattern;
 pub use registry::Registry;

@@ -200,5 +200,5 @@ impl<'a> ParamReader<'a> {
 
 /// The parameters of the `Environment`, which other objects read from it rather than
 /// repeating them.
-const ENVIRONMENT_PARAMS: [&str; 6] =
-    ["Gravity", "WaterDensity", "Depth", "SeabedStiffness", "SeabedDamping", "Current"];
+const ENVIRONMENT_PARAMS: [&str; 8] =
+    ["Gravity", "WaterDensity", "Depth", "SeabedStiffness", "SeabedDamping", "Current", "Ramp", "Stretching"];

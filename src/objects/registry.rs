@@ -3,7 +3,7 @@
 //! the way FhSim users load theirs, and the same constructor serves the XML input.
 
 use super::environment::Environment;
-use super::{cable, cable_network, equations, mass, net_cage, net_panel, rigid_body, spring, SimObject};
+use super::{cable, cable_network, equations, mass, net_cage, net_panel, rigid_body, spring, wave_probe, SimObject};
 use crate::config::{InputError, ObjectConfig};
 use std::sync::Arc;
 
@@ -72,6 +72,9 @@ impl Registry {
         });
         r.register(BASE, net_cage::NetCage::TYPE_NAME, |c, env| net_cage::NetCage::from_config(c, env).map(boxed));
         r.register(BASE, net_panel::NetPanel::TYPE_NAME, |c, env| net_panel::NetPanel::from_config(c, env).map(boxed));
+        r.register(BASE, wave_probe::WaveProbe::TYPE_NAME, |c, env| {
+            wave_probe::WaveProbe::from_config(c, env).map(boxed)
+        });
         r.register(BASE, equations::Equations::TYPE_NAME, |c, _| equations::Equations::from_config(c).map(boxed));
         r
     }

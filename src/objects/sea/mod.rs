@@ -1,0 +1,323 @@
+//! The sea: linear (Airy) wave components superposed, their kinematics anywhere in the
+//! water, as the `Environment` gives them to every object (DNV-RP-C205, 2010, §3.2).
+//!
+//! ```text
+//!   North-East-Down: z down, z = 0 the still-water surface; the elevation η is positive up,
+//!   so the surface is at z = −η. Component i, direction β (toward, from x toward y):
+//!     θ = ω t − k (x cos β + y sin β) + φ,   η = a cos θ
+//!     horizontal velocity  a ω F_c(z) cos θ (cos β, sin β),   ∂/∂t: −a ω² F_c sin θ
+//!     vertical (down)      a ω F_s(z) sin θ,                  ∂/∂t:  a ω² F_s cos θ
+//!     dynamic pressure     ρ g a F_p(z) cos θ
+//!   finite depth d: F_c = cosh k(d−z)/sinh kd, F_s = sinh k(d−z)/sinh kd,
+//!   F_p = cosh k(d−z)/cosh kd (written with e^{−kz} so nothing overflows); deep: all e^{−kz}
+//!   ω² = g k tanh(k d)  (`dispersion.rs`)
+//! ```
+//!
+//! Above the mean surface (`Stretching`): `wheeler` (default) evaluates the profiles at
+//! z' = d (z + η)/(d + η) (z' = z + η in deep water), so the crest has the values of z = 0;
+//! `vertical` holds the z = 0 values up to the surface; `none` extrapolates the profiles.
+//! Above the instantaneous surface (z < −η) there is no fluid: all zero. A `Ramp` T raises
+//! every amplitude by ½(1 − cos(π t/T)) over the first T seconds (its rate enters ∂u/∂t).
+
+pub mod dispersion;
+pub(crate) mod parse;
+pub mod spectrum;
+
+use std::f64::consts::PI;
+
+use crate::math;
+
+/// A 3-vector (north, east, down).
+pub type Vec3 = [f64; 3];
+
+/// One linear wave component.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct WaveComponent {
+    /// Amplitude a, m.
+    pub amplitude: f64,
+    /// Angular frequency ω, rad/s.
+    pub omega: f64,
+    /// Wave number k, rad/m (from the dispersion relation).
+    pub k: f64,
+    /// Direction β the component travels toward, rad, from x toward y.
+    pub direction: f64,
+    /// Phase φ, rad.
+    pub phase: f64,
+}
+
+/// How the kinematics are taken above the mean surface.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Stretching {
+    /// Wheeler's stretching (the default).
+    #[default]
+    Wheeler,
+    /// The z = 0 values held up to the surface.
+    Vertical,
+    /// The linear profiles extrapolated.
+    None,
+}
+
+/// The fluid at a point: elevation above it, velocity, local acceleration ∂u/∂t and
+/// dynamic pressure (zero above the surface).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Kinematics {
+    /// η at the point's (x, y), m, positive up.
+    pub elevation: f64,
+    /// Velocity, m/s, NED.
+    pub velocity: Vec3,
+    /// ∂u/∂t, m/s², NED.
+    pub acceleration: Vec3,
+    /// Dynamic pressure, Pa.
+    pub pressure: f64,
+}
+
+/// Superposed wave components in water of a depth (see the module documentation).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Sea {
+    components: Vec<WaveComponent>,
+    /// (cos β, sin β) of each component.
+    heading: Vec<(f64, f64)>,
+    depth: Option<f64>,
+    gravity: f64,
+    density: f64,
+    ramp: Option<f64>,
+    stretching: Stretching,
+}
+
+impl Sea {
+    /// The components (their `k` is recomputed from ω for this depth and gravity).
+    pub fn new(mut components: Vec<WaveComponent>, depth: Option<f64>, gravity: f64, density: f64) -> Self {
+        for c in &mut components {
+            c.k = dispersion::wave_number(c.omega, gravity, depth);
+        }
+        let heading = components.iter().map(|c| (math::cos(c.direction), math::sin(c.direction))).collect();
+        Sea { components, heading, depth, gravity, density, ramp: None, stretching: Stretching::default() }
+    }
+
+    /// `Ramp`: the amplitudes rise over the first `t` seconds.
+    pub fn ramp(mut self, t: Option<f64>) -> Self {
+        self.ramp = t;
+        self
+    }
+
+    /// `Stretching`.
+    pub fn stretching(mut self, s: Stretching) -> Self {
+        self.stretching = s;
+        self
+    }
+
+    /// The components.
+    pub fn components(&self) -> &[WaveComponent] {
+        &self.components
+    }
+
+    /// The ramp factor and its rate at `t`.
+    fn ramp_at(&self, t: f64) -> (f64, f64) {
+        match self.ramp {
+            Some(r) if r > 0.0 && t < r => {
+                let t = t.max(0.0);
+                (0.5 * (1.0 - math::cos(PI * t / r)), 0.5 * PI / r * math::sin(PI * t / r))
+            }
+            _ => (1.0, 0.0),
+        }
+    }
+
+    /// The phase θ of component `i` at (x, y, t).
+    #[inline]
+    fn theta(&self, i: usize, x: f64, y: f64, t: f64) -> f64 {
+        let c = &self.components[i];
+        let (cb, sb) = self.heading[i];
+        c.omega * t - c.k * (x * cb + y * sb) + c.phase
+    }
+
+    /// η at (x, y, t), m, positive up.
+    pub fn elevation(&self, x: f64, y: f64, t: f64) -> f64 {
+        let (r, _) = self.ramp_at(t);
+        let sum: f64 =
+            (0..self.components.len()).map(|i| self.components[i].amplitude * math::cos(self.theta(i, x, y, t))).sum();
+        r * sum
+    }
+
+    /// The depth the profiles are evaluated at for a point at `z` under elevation `eta`.
+    fn profile_depth(&self, z: f64, eta: f64) -> f64 {
+        match self.stretching {
+            Stretching::Wheeler => match self.depth {
+                Some(d) => d * (z + eta) / (d + eta),
+                None => z + eta,
+            },
+            Stretching::Vertical => z.max(0.0),
+            Stretching::None => z,
+        }
+    }
+
+    /// The fluid's kinematics at `p` and time `t` (waves only; the current is the
+    /// `Environment`'s).
+    pub fn kinematics(&self, p: Vec3, t: f64) -> Kinematics {
+        let [x, y, z] = p;
+        let eta = self.elevation(x, y, t);
+        let below_bed = self.depth.is_some_and(|d| z > d);
+        if z < -eta || below_bed {
+            return Kinematics { elevation: eta, ..Kinematics::default() };
+        }
+        self.linear(x, y, self.profile_depth(z, eta), t, eta)
+    }
+
+    /// The linear profiles' sum at (x, y), profile depth `s`, time `t`, with the elevation
+    /// `eta` there: no clipping at the surface.
+    fn linear(&self, x: f64, y: f64, s: f64, t: f64, eta: f64) -> Kinematics {
+        let mut out = Kinematics { elevation: eta, ..Kinematics::default() };
+        let (r, dr) = self.ramp_at(t);
+        for (i, c) in self.components.iter().enumerate() {
+            let (fc, fs, fp) = self.profiles(c.k, s);
+            let theta = self.theta(i, x, y, t);
+            let (sin, cos) = (math::sin(theta), math::cos(theta));
+            let (cb, sb) = self.heading[i];
+            let aw = c.amplitude * c.omega;
+            let (uh, wd) = (aw * fc * cos, aw * fs * sin);
+            let (duh, dwd) = (-aw * c.omega * fc * sin, aw * c.omega * fs * cos);
+            out.velocity[0] += uh * cb;
+            out.velocity[1] += uh * sb;
+            out.velocity[2] += wd;
+            out.acceleration[0] += duh * cb;
+            out.acceleration[1] += duh * sb;
+            out.acceleration[2] += dwd;
+            out.pressure += self.density * self.gravity * c.amplitude * fp * cos;
+        }
+        for a in 0..3 {
+            out.acceleration[a] = r * out.acceleration[a] + dr * out.velocity[a];
+            out.velocity[a] *= r;
+        }
+        out.pressure *= r;
+        out
+    }
+
+    /// F_c, F_s, F_p of wave number k at profile depth s.
+    #[inline]
+    fn profiles(&self, k: f64, s: f64) -> (f64, f64, f64) {
+        let e1 = math::exp(-k * s);
+        match self.depth {
+            None => (e1, e1, e1),
+            Some(d) => {
+                let (e2, e3) = (math::exp(-k * (2.0 * d - s)), math::exp(-2.0 * k * d));
+                ((e1 + e2) / (1.0 - e3), (e1 - e2) / (1.0 - e3), (e1 + e2) / (1.0 + e3))
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const G: f64 = 9.80665;
+    const RHO: f64 = 1025.0;
+
+    fn component(amplitude: f64, period: f64, direction_deg: f64, phase: f64) -> WaveComponent {
+        let omega = 2.0 * PI / period;
+        WaveComponent { amplitude, omega, k: 0.0, direction: direction_deg.to_radians(), phase }
+    }
+
+    /// Two components of different directions, in 40 m of water and in deep water.
+    fn seas() -> Vec<Sea> {
+        let c = vec![component(0.8, 9.0, 20.0, 0.3), component(0.5, 6.0, -45.0, 1.9)];
+        vec![
+            Sea::new(c.clone(), Some(40.0), G, RHO).stretching(Stretching::None),
+            Sea::new(c, None, G, RHO).stretching(Stretching::None),
+        ]
+    }
+
+    /// Central differences of the velocity field: ∇·u = 0 and ∇×u = 0 at points below the
+    /// troughs, and ∂u/∂t equals the acceleration.
+    #[test]
+    fn the_field_is_divergence_free_irrotational_and_its_acceleration_is_du_dt() {
+        let h = 1e-4;
+        for sea in seas() {
+            for p in [[3.0, -2.0, 4.0], [10.0, 7.0, 15.0], [-5.0, 1.0, 30.0]] {
+                let t = 12.3;
+                let u = |q: Vec3, t: f64| sea.kinematics(q, t).velocity;
+                let d = |axis: usize| {
+                    let (mut a, mut b) = (p, p);
+                    a[axis] += h;
+                    b[axis] -= h;
+                    let (ua, ub) = (u(a, t), u(b, t));
+                    [0, 1, 2].map(|c| (ua[c] - ub[c]) / (2.0 * h))
+                };
+                let (dx, dy, dz) = (d(0), d(1), d(2));
+                let scale = 1.0; // m/s per m: the gradients are of order a ω k ≈ 0.1
+                assert!((dx[0] + dy[1] + dz[2]).abs() < 1e-8 * scale, "div at {p:?}");
+                assert!((dy[2] - dz[1]).abs() < 1e-8 && (dz[0] - dx[2]).abs() < 1e-8 && (dx[1] - dy[0]).abs() < 1e-8);
+                let (ua, ub) = (u(p, t + h), u(p, t - h));
+                let acc = sea.kinematics(p, t).acceleration;
+                for c in 0..3 {
+                    assert!(((ua[c] - ub[c]) / (2.0 * h) - acc[c]).abs() < 1e-8, "∂u/∂t at {p:?}");
+                }
+            }
+        }
+    }
+
+    /// The linearised surface conditions at z = 0: ∂η/∂t is the upward velocity, and the
+    /// dynamic pressure is ρ g η; at the seabed the vertical velocity vanishes.
+    #[test]
+    fn the_surface_and_seabed_conditions_hold() {
+        let h = 1e-5;
+        for sea in seas() {
+            for (x, y, t) in [(0.0, 0.0, 0.0), (4.0, -3.0, 7.7), (20.0, 11.0, 31.4)] {
+                // The linear profiles at z = 0, whether or not it is under water now.
+                let k = sea.linear(x, y, 0.0, t, sea.elevation(x, y, t));
+                let deta = (sea.elevation(x, y, t + h) - sea.elevation(x, y, t - h)) / (2.0 * h);
+                assert!((deta + k.velocity[2]).abs() < 1e-8, "kinematic condition: {deta} against {}", -k.velocity[2]);
+                assert!((k.pressure - RHO * G * k.elevation).abs() < 1e-9 * RHO * G, "dynamic condition");
+                if let Some(d) = sea.depth {
+                    assert!(sea.kinematics([x, y, d], t).velocity[2].abs() < 1e-15, "no flow through the seabed");
+                }
+            }
+        }
+    }
+
+    /// Deep water, one component: the particles move on circles of radius a e^{−kz} at the
+    /// speed a ω e^{−kz}, and the wave number is ω²/g.
+    #[test]
+    fn deep_water_orbits_are_circles_decaying_with_depth() {
+        let sea = Sea::new(vec![component(1.5, 10.0, 30.0, 0.0)], None, G, RHO).stretching(Stretching::None);
+        let c = sea.components()[0];
+        assert_eq!(c.k, c.omega * c.omega / G);
+        for z in [0.0, 5.0, 20.0, 60.0] {
+            for t in [0.0, 1.3, 4.7] {
+                let v = sea.linear(2.0, 1.0, z, t, 0.0).velocity;
+                let speed = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();
+                let expected = c.amplitude * c.omega * (-c.k * z).exp();
+                assert!((speed / expected - 1.0).abs() < 1e-12, "z {z}: {speed} against {expected}");
+                // The horizontal velocity points along the direction of travel (or against it).
+                assert!((v[1] * c.direction.cos() - v[0] * c.direction.sin()).abs() < 1e-12);
+            }
+        }
+    }
+
+    /// Wheeler's stretching gives the crest the values of z = 0, nothing lives above the
+    /// surface, `vertical` holds the z = 0 values above the mean surface, and the ramp
+    /// raises the amplitudes by ½(1 − cos(π t/T)).
+    #[test]
+    fn stretching_the_surface_and_the_ramp() {
+        let c = vec![component(2.0, 8.0, 0.0, 0.0)];
+        let linear = Sea::new(c.clone(), Some(30.0), G, RHO).stretching(Stretching::None);
+        let wheeler = Sea::new(c.clone(), Some(30.0), G, RHO);
+        let vertical = Sea::new(c.clone(), Some(30.0), G, RHO).stretching(Stretching::Vertical);
+        let t = 0.0; // a crest at x = 0: η = 2
+        let eta = wheeler.elevation(0.0, 0.0, t);
+        assert_eq!(eta, 2.0);
+        let at_crest = wheeler.kinematics([0.0, 0.0, -eta], t);
+        let at_zero = linear.kinematics([0.0, 0.0, 0.0], t);
+        assert_eq!((at_crest.velocity, at_crest.pressure), (at_zero.velocity, at_zero.pressure));
+        assert_eq!(vertical.kinematics([0.0, 0.0, -1.0], t).velocity, at_zero.velocity);
+        // Above the surface: no fluid.
+        let above = wheeler.kinematics([0.0, 0.0, -eta - 0.01], t);
+        assert_eq!((above.velocity, above.acceleration, above.pressure), ([0.0; 3], [0.0; 3], 0.0));
+        // The seabed stays where it is under Wheeler's map.
+        assert!(wheeler.kinematics([0.0, 0.0, 30.0], t).velocity[2].abs() < 1e-15);
+        // The ramp.
+        let ramped = Sea::new(c, Some(30.0), G, RHO).ramp(Some(20.0));
+        assert_eq!(ramped.elevation(0.0, 0.0, 0.0), 0.0);
+        assert!((ramped.elevation(0.0, 0.0, 10.0) - 0.5 * linear.elevation(0.0, 0.0, 10.0)).abs() < 1e-12);
+        assert_eq!(ramped.elevation(0.0, 0.0, 24.0), linear.elevation(0.0, 0.0, 24.0));
+    }
+}

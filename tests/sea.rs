@@ -1,0 +1,149 @@
+//! The sea: a JONSWAP record's statistics against its spectrum, the `WaveProbe` in a run,
+//! and the input file's waves (DNV-RP-C205, 2010, §3.5.5).
+
+use std::f64::consts::PI;
+
+use fhsim::config;
+use fhsim::objects::environment::Environment;
+use fhsim::objects::sea::spectrum::Jonswap;
+use fhsim::simulation::Simulation;
+
+/// The Environment of an input file whose `<Lib SimObject="Environment">` is `env`.
+fn environment(env: &str) -> Result<Environment, String> {
+    let xml = format!(
+        r#"<Contents><OBJECTS>{env}</OBJECTS><SIMULATION><Timing TStart="0" TEnd="1"/><Integrator Method="BDF"/></SIMULATION></Contents>"#
+    );
+    let cfg = config::parse_str(&xml).map_err(|e| e.iter().map(|e| e.to_string()).collect::<Vec<_>>().join("\n"))?;
+    let o = cfg.objects.iter().find(|o| o.sim_object == "Environment").expect("the Environment");
+    Environment::from_config(o).map_err(|e| e.iter().map(|e| e.to_string()).collect::<Vec<_>>().join("\n"))
+}
+
+const JONSWAP: &str = r#"<Lib LibName="base" SimObject="Environment" Name="Sea">
+  <Waves Type="jonswap" Hs="4" Tp="10" Gamma="3.3" Components="200" Seed="7"/>
+</Lib>"#;
+
+/// Welch's estimate of the one-sided spectral density (per rad/s) of `x` sampled every
+/// `dt`: Hann-windowed segments of `n` samples overlapping by half, a direct DFT at the
+/// frequencies `omegas`.
+fn welch(x: &[f64], dt: f64, n: usize, omegas: &[f64]) -> Vec<f64> {
+    let window: Vec<f64> = (0..n).map(|i| 0.5 - 0.5 * (2.0 * PI * i as f64 / n as f64).cos()).collect();
+    let power: f64 = window.iter().map(|w| w * w).sum();
+    let mean = x.iter().sum::<f64>() / x.len() as f64;
+    let mut out = vec![0.0; omegas.len()];
+    let mut segments = 0;
+    let mut start = 0;
+    while start + n <= x.len() {
+        for (o, &w) in out.iter_mut().zip(omegas) {
+            let (mut re, mut im) = (0.0, 0.0);
+            for i in 0..n {
+                let v = (x[start + i] - mean) * window[i];
+                let phase = w * i as f64 * dt;
+                re += v * phase.cos();
+                im -= v * phase.sin();
+            }
+            // One-sided, per rad/s: 2 |X|² dt / (2π Σ w²).
+            *o += 2.0 * (re * re + im * im) * dt / (2.0 * PI * power);
+        }
+        segments += 1;
+        start += n / 2;
+    }
+    out.iter().map(|v| v / segments as f64).collect()
+}
+
+/// A 3-hour record at the origin of a JONSWAP sea (Hs 4 m, Tp 10 s, γ 3.3, 200 components):
+/// Hs = 4√m0 within 3 %, the peak of its Welch spectrum at Tp, the spectrum within 15 % of
+/// the target around the peak; one seed is one record, another seed another.
+#[test]
+fn a_jonswap_record_has_the_spectrum_it_was_drawn_from() {
+    let env = environment(JONSWAP).unwrap();
+    let sea = env.sea().expect("waves");
+    assert_eq!(sea.components().len(), 200);
+    let dt = 0.5;
+    let record: Vec<f64> = (0..21_600).map(|i| sea.elevation(0.0, 0.0, i as f64 * dt)).collect();
+    let mean = record.iter().sum::<f64>() / record.len() as f64;
+    let m0 = record.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / record.len() as f64;
+    let hs = 4.0 * m0.sqrt();
+    assert!((hs / 4.0 - 1.0).abs() < 0.03, "Hs {hs}");
+    // The components carry the spectrum's integral over the band (99 % of its m0).
+    let target = Jonswap { hs: 4.0, tp: 10.0, gamma: 3.3 };
+    let (lo, hi) = target.default_band();
+    let carried: f64 = sea.components().iter().map(|c| c.amplitude * c.amplitude / 2.0).sum();
+    let exact = target.integral(lo, hi, 4000);
+    assert!((carried / exact - 1.0).abs() < 1e-9, "{carried} against {exact}");
+    // Welch over 1024 s segments; the estimate averaged over 0.05 rad/s bands.
+    let wp = 2.0 * PI / 10.0;
+    let omegas: Vec<f64> = (0..=160).map(|k| 0.3 + k as f64 * 0.005).collect();
+    let s = welch(&record, dt, 2048, &omegas);
+    let band = |w0: f64| {
+        let inside: Vec<usize> = (0..omegas.len()).filter(|&k| (omegas[k] - w0).abs() <= 0.025).collect();
+        let est = inside.iter().map(|&k| s[k]).sum::<f64>() / inside.len() as f64;
+        let exact = inside.iter().map(|&k| target.density(omegas[k])).sum::<f64>() / inside.len() as f64;
+        (est, exact)
+    };
+    let peak = omegas[(0..omegas.len()).max_by(|&a, &b| s[a].total_cmp(&s[b])).unwrap()];
+    assert!((peak - wp).abs() < 0.05, "peak at {peak} rad/s against {wp}");
+    for w0 in [0.9 * wp, wp, 1.1 * wp, 1.25 * wp] {
+        let (est, exact) = band(w0);
+        assert!((est / exact - 1.0).abs() < 0.15, "at {w0}: {est} against {exact}");
+    }
+    // One seed, one sea; another seed, another.
+    let again = environment(JONSWAP).unwrap();
+    assert_eq!(again.sea().unwrap().components(), sea.components());
+    let other = environment(&JONSWAP.replace(r#"Seed="7""#, r#"Seed="8""#)).unwrap();
+    assert_ne!(other.sea().unwrap().elevation(0.0, 0.0, 100.0), sea.elevation(0.0, 0.0, 100.0));
+}
+
+/// A `WaveProbe` gives the sea's elevation, velocity (with the current) and pressure as
+/// outputs of a run, at its fixed point.
+#[test]
+fn a_wave_probe_records_the_sea_in_a_run() {
+    let env = r#"<Lib LibName="base" SimObject="Environment" Name="Sea" Depth="40" Current="0.3,0,0">
+      <Waves Type="regular" Height="2" Period="8" Direction="30"/>
+    </Lib>"#;
+    let xml = format!(
+        r#"<Contents>
+  <OBJECTS>
+    {env}
+    <Lib LibName="base" SimObject="WaveProbe" Name="P" Position="5,3,4"/>
+    <Lib LibName="base" SimObject="Equations" Name="Clock"><State Name="s" Initial="0" Rate="1"/></Lib>
+  </OBJECTS>
+  <SIMULATION><Timing TStart="0" TEnd="7.3"/><Integrator Method="BDF"/></SIMULATION>
+  <OBSERVERS><Observer Type="Csv" File="p.csv" States="all" Outputs="P.Elevation, P.Velocity, P.Pressure"/></OBSERVERS>
+</Contents>"#
+    );
+    let mut sim = Simulation::from_xml_str(&xml).expect("builds");
+    let out = sim.run(&mut fhsim::observe::ObserverSet::new()).expect("runs");
+    let value = |name: &str| {
+        let found = out.final_outputs.iter().find(|(n, _)| n == name).map(|(_, v)| *v);
+        found.unwrap_or_else(|| panic!("{name} in {:?}", out.final_outputs))
+    };
+    let sea = environment(env).unwrap();
+    let k = sea.sea().unwrap().kinematics([5.0, 3.0, 4.0], 7.3);
+    assert_eq!(value("P.Elevation[0]"), k.elevation);
+    assert_eq!(value("P.Velocity[0]"), k.velocity[0] + 0.3);
+    assert_eq!(value("P.Velocity[2]"), k.velocity[2]);
+    assert_eq!(value("P.Pressure[0]"), k.pressure);
+    assert!(k.pressure.abs() > 100.0, "a wave is there: {}", k.pressure);
+}
+
+/// The waves' errors are located, and an object in the water that would ignore them is an
+/// error rather than a silent calm.
+#[test]
+fn wave_errors_are_located() {
+    let bad = |waves: &str| {
+        environment(&format!(r#"<Lib LibName="base" SimObject="Environment" Name="Sea">{waves}</Lib>"#))
+            .expect_err(waves)
+    };
+    assert!(bad(r#"<Waves Type="airy" Height="1" Period="5"/>"#).contains("unknown Type 'airy'"));
+    assert!(bad(r#"<Waves Type="regular" Period="5"/>"#).contains("needs Height or Amplitude"));
+    assert!(bad(r#"<Waves Type="jonswap" Hs="4" Tp="-1"/>"#).contains("Hs and Tp must be > 0"));
+    assert!(bad(r#"<Waves Type="jonswap" Hs="4" Tp="10" Spreading="cos3s"/>"#).contains("unknown Spreading"));
+    assert!(bad(r#"<Waves Type="regular" Height="1" Period="5" Heigth="2"/>"#).contains("unknown parameter 'Heigth'"));
+    assert!(bad(r#"<Swell/>"#).contains("valid: Waves"));
+    let with_cable = r#"<Contents><OBJECTS>
+    <Lib LibName="base" SimObject="Environment" Name="Sea"><Waves Type="regular" Height="1" Period="5"/></Lib>
+    <Lib LibName="base" SimObject="Cable" Name="L" Segments="4" Length="10" Diameter="0.1" MassPerLength="10" EA="1e6"/>
+  </OBJECTS><SIMULATION><Timing TStart="0" TEnd="1"/><Integrator Method="BDF"/></SIMULATION></Contents>"#;
+    let e = Simulation::from_xml_str(with_cable).expect_err("not yet").to_string();
+    assert!(e.contains("wave loads on lines, nets and bodies are not supported yet") && e.contains("3:"), "{e}");
+}
