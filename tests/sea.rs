@@ -140,10 +140,55 @@ fn wave_errors_are_located() {
     assert!(bad(r#"<Waves Type="jonswap" Hs="4" Tp="10" Spreading="cos3s"/>"#).contains("unknown Spreading"));
     assert!(bad(r#"<Waves Type="regular" Height="1" Period="5" Heigth="2"/>"#).contains("unknown parameter 'Heigth'"));
     assert!(bad(r#"<Swell/>"#).contains("valid: Waves"));
-    let with_cable = r#"<Contents><OBJECTS>
+    let with_body = r#"<Contents><OBJECTS>
     <Lib LibName="base" SimObject="Environment" Name="Sea"><Waves Type="regular" Height="1" Period="5"/></Lib>
-    <Lib LibName="base" SimObject="Cable" Name="L" Segments="4" Length="10" Diameter="0.1" MassPerLength="10" EA="1e6"/>
+    <Lib LibName="base" SimObject="Body/RigidBody" Name="B" Mass="10" Inertia="1,1,1"/>
   </OBJECTS><SIMULATION><Timing TStart="0" TEnd="1"/><Integrator Method="BDF"/></SIMULATION></Contents>"#;
-    let e = Simulation::from_xml_str(with_cable).expect_err("not yet").to_string();
-    assert!(e.contains("wave loads on lines, nets and bodies are not supported yet") && e.contains("3:"), "{e}");
+    let e = Simulation::from_xml_str(with_body).expect_err("not yet").to_string();
+    assert!(e.contains("wave loads on bodies are not supported yet") && e.contains("3:"), "{e}");
+}
+
+/// A fixed vertical cylinder in deep-water Airy waves: a stiff line pinned at both ends
+/// (0, 0, 40) and (0, 0, 0), stretched 10 % (1 MN), with Can = 1 (Cm = 2) and no drag (the
+/// inertia regime). The horizontal force its supports take is the Morison inertia force on
+/// the depth its nodes stand for, ∫ ρ Cm πD²/4 a ω² e^{−kz} dz over [l/2, L − l/2] (the
+/// end half-segments belong to the supports), in amplitude to 1 %; the volume is the
+/// unstretched line's (MoorDyn's V = l πD²/4 per segment), 1/1.1 of the depth's.
+#[test]
+fn a_fixed_cylinder_feels_the_morison_inertia_force() {
+    let (a, period, d, n, depth) = (0.1, 8.0, 0.1, 20, 40.0);
+    let xml = format!(
+        r#"<Contents>
+  <OBJECTS>
+    <Lib LibName="base" SimObject="Environment" Name="Sea" Stretching="none" Ramp="8">
+      <Waves Type="regular" Amplitude="{a}" Period="{period}"/>
+    </Lib>
+    <Lib LibName="base" SimObject="Cable" Name="Pile" Segments="{n}" Length="36.3636" Diameter="{d}" MassPerLength="10"
+         EA="1e7" DampingRatio="0.5" Can="1" InitialA="0,0,{depth}" InitialB="0,0,0"/>
+  </OBJECTS>
+  <INTERCONNECTIONS>
+    <Connection Pile.PositionA="0,0,{depth}" Pile.VelocityA="0,0,0" Pile.PositionB="0,0,0" Pile.VelocityB="0,0,0"/>
+  </INTERCONNECTIONS>
+  <SIMULATION>
+    <Timing TStart="0" TEnd="32"/>
+    <Integrator Method="BDF"><Tolerances RelTol="1e-7" AbsTol="1e-7"/><SundialsExtra CVodeSetMaxOrd="2"/></Integrator>
+  </SIMULATION>
+  <OBSERVERS><Observer Type="Csv" File="pile.csv" Outputs="Pile.ForceA, Pile.ForceB"/></OBSERVERS>
+</Contents>"#
+    );
+    let mut sim = Simulation::from_xml_str(&xml).expect("builds");
+    let times: Vec<f64> = (0..=400).map(|k| 24.0 + k as f64 * 0.02).collect();
+    sim.set_output_times(times);
+    let mut rec = fhsim::observe::Recorder::new();
+    sim.run(&mut rec).expect("runs");
+    let (fa, fb) = (rec.column("Pile.ForceA[0]").unwrap(), rec.column("Pile.ForceB[0]").unwrap());
+    let amplitude = fa.iter().zip(&fb).map(|(x, y)| (x + y).abs()).fold(0.0, f64::max);
+    let (rho, g) = (1025.0, fhsim::objects::mass::STANDARD_GRAVITY);
+    let omega = 2.0 * PI / period;
+    let k = omega * omega / g;
+    let l = depth / n as f64;
+    let integral = ((-k * l / 2.0).exp() - (-k * (depth - l / 2.0)).exp()) / k;
+    let volume_share = 36.3636 / depth;
+    let exact = rho * 2.0 * PI * d * d / 4.0 * volume_share * a * omega * omega * integral;
+    assert!((amplitude / exact - 1.0).abs() < 0.01, "{amplitude} N against {exact} N");
 }

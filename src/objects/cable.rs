@@ -410,7 +410,7 @@ impl Cable {
             l[0] = (Dual::vars(&pos(x, i), 3), c);
             l[1] = (Dual::vars(&pos(x, i - 1), 0), c);
             l[2] = (Dual::vars(&pos(x, i + 1), 6), c);
-            self.network.accel(i as usize, &l[..3])
+            self.network.accel(i as usize, None, &l[..3])
         };
         let norm = |x: &[f64]| {
             (0..n).map(|i| v3::norm(residual(x, i).map(|d| d.v))).fold(0.0, |m: f64, r| {

@@ -13,6 +13,10 @@
 //!     mass          ½ [w l I + ρ V (Can (I − q qᵀ) + Cat q qᵀ)]
 //!     seabed        δ = z − Depth > 0: B_z = −(k_b δ + c_b v_z) d (l/2) and MoorDyn's
 //!                   friction min(μ c_f |v_h|, μ |B_z|) against the horizontal velocity
+//!   waves (the Environment's sea): the drag's fluid velocity is current + waves, plus the
+//!                 fluid inertia ρ V [(1 + Can) a_n + (1 + Cat) a_t] of the waves'
+//!                 acceleration; above the instantaneous surface no buoyancy, drag or inertia.
+//!                 The waves' gradient in the node's position is left out of the Jacobian.
 //!   q: an interior node of a line (two segments of one line) uses unit(r_next − r_prev), as
 //!   MoorDyn; a junction (any other count) uses each segment's own direction for its half
 //!   dv/dt = M⁻¹ F   (M = a I + b q qᵀ in closed form on a line; a 3×3 solve at a junction)
@@ -108,6 +112,10 @@ struct Half {
     ba_l: f64,
     l: f64,
     weight: f64,
+    /// The half-segment's buoyancy ρ V g (N), lost above the instantaneous surface.
+    buoyancy: f64,
+    /// Its displaced mass ρ V (kg), for the fluid inertia force.
+    displaced: f64,
     drag_n: f64,
     drag_t: f64,
     mass: f64,
@@ -201,6 +209,8 @@ impl LineNetwork {
                 ba_l: p.ba / p.l,
                 l: p.l,
                 weight: (p.mass_per_length - rho * p.volume_per_length) * env.gravity * h,
+                buoyancy: rho * p.volume_per_length * env.gravity * h,
+                displaced: rho * p.volume_per_length * h,
                 drag_n: 0.5 * rho * p.cdn * p.diameter * h,
                 drag_t: 0.5 * rho * p.cdt * PI * p.diameter * h,
                 mass: p.mass_per_length * h,
@@ -400,14 +410,15 @@ impl LineNetwork {
 
     /// Drag of a half-segment with tangent q at a node at depth `z` moving at `v`.
     #[inline]
-    fn drag<S: Real>(&self, h: &Half, z: S, v: V3<S>, q: V3<S>) -> V3<S> {
+    fn drag<S: Real>(&self, h: &Half, z: S, v: V3<S>, q: V3<S>, wave: &V3<f64>) -> V3<S> {
         if h.drag_n == 0.0 && h.drag_t == 0.0 {
             return [S::cst(0.0); 3];
         }
         let (u0, dudz) = self.env.current_at(z.value());
-        // The current as a function of the node's depth (linear in z on its interval).
+        // The current as a function of the node's depth (linear in z on its interval); the
+        // waves' velocity at the node, held constant in the node's position.
         let dz = z - z.value();
-        let current: V3<S> = std::array::from_fn(|a| dz * dudz[a] + u0[a]);
+        let current: V3<S> = std::array::from_fn(|a| dz * dudz[a] + u0[a] + wave[a]);
         let u = v3::sub(current, v);
         let ut = v3::scale(q, v3::dot(u, q));
         let un = v3::sub(u, ut);
@@ -444,9 +455,9 @@ impl LineNetwork {
         f
     }
 
-    /// The acceleration of free node `i` from its local states: slot 0 itself, slot k its
-    /// k-th neighbour.
-    pub fn accel<S: Real>(&self, i: usize, local: &[(V3<S>, V3<S>)]) -> V3<S> {
+    /// The acceleration of free node `i` at time `t` (None: calm water, whatever the
+    /// waves) from its local states: slot 0 itself, slot k its k-th neighbour.
+    pub fn accel<S: Real>(&self, i: usize, t: Option<f64>, local: &[(V3<S>, V3<S>)]) -> V3<S> {
         let node = &self.nodes[i];
         let (r, v) = local[0];
         let mut f = [S::cst(0.0), S::cst(0.0), S::cst(node.point_weight)];
@@ -456,12 +467,28 @@ impl LineNetwork {
             f[2] += S::cst(h.weight);
         }
         f = v3::add(f, self.seabed(&node.halves, r, v));
+        // The waves at the node (their gradient in the node's position is left out of the
+        // Jacobian): above the instantaneous surface no buoyancy, drag or fluid inertia.
+        let sea = t.and_then(|t| self.env.sea().map(|s| s.kinematics([r[0].value(), r[1].value(), r[2].value()], t)));
+        let (wave, wave_acc, wet) = match sea {
+            Some(k) => (k.velocity, k.acceleration, r[2].value() >= -k.elevation),
+            None => ([0.0; 3], [0.0; 3], true),
+        };
+        if !wet {
+            f[2] -= S::cst(node.halves.iter().map(|h| h.buoyancy).sum::<f64>());
+        }
         if node.interior {
             let (h0, h1) = (&node.halves[0], &node.halves[1]);
             let t = v3::sub(local[2].0, local[1].0);
             let q = unit(t);
-            f = v3::add(f, self.drag(h0, r[2], v, q));
-            f = v3::add(f, self.drag(h1, r[2], v, q));
+            if wet {
+                f = v3::add(f, self.drag(h0, r[2], v, q, &wave));
+                f = v3::add(f, self.drag(h1, r[2], v, q, &wave));
+                if sea.is_some() {
+                    f = v3::add(f, Self::fluid_inertia(h0, q, &wave_acc));
+                    f = v3::add(f, Self::fluid_inertia(h1, q, &wave_acc));
+                }
+            }
             // M = a I + b q qᵀ; M⁻¹ f = (f − b/(a + b) q (q·f))/a.
             let a = h0.mass + h1.mass + h0.added_n + h1.added_n;
             let b = h0.added_t + h1.added_t - h0.added_n - h1.added_n;
@@ -475,7 +502,12 @@ impl LineNetwork {
         }
         for (k, h) in node.halves.iter().enumerate() {
             let q = unit(v3::sub(local[k + 1].0, r));
-            f = v3::add(f, self.drag(h, r[2], v, q));
+            if wet {
+                f = v3::add(f, self.drag(h, r[2], v, q, &wave));
+                if sea.is_some() {
+                    f = v3::add(f, Self::fluid_inertia(h, q, &wave_acc));
+                }
+            }
             for a in 0..3 {
                 for b in 0..3 {
                     let qq = q[a] * q[b];
@@ -485,6 +517,17 @@ impl LineNetwork {
             }
         }
         solve3(&m, f)
+    }
+
+    /// The fluid inertia force on a half-segment of tangent q in a fluid accelerating at
+    /// `acc`: ρ V [(1 + Can) a_n + (1 + Cat) a_t], MoorDyn v2's (`Line::getStateDeriv`).
+    #[inline]
+    fn fluid_inertia<S: Real>(h: &Half, q: V3<S>, acc: &V3<f64>) -> V3<S> {
+        let a: V3<S> = v3::cst(*acc);
+        let at = v3::scale(q, v3::dot(a, q));
+        let an = v3::sub(a, at);
+        let (cn, ct) = (h.displaced + h.added_n, h.displaced + h.added_t);
+        v3::add(v3::scale(an, S::cst(cn)), v3::scale(at, S::cst(ct)))
     }
 
     /// The locals of node `i` at (x, ends), as `f64`.
@@ -498,7 +541,7 @@ impl LineNetwork {
     }
 
     /// The right-hand side of every free node.
-    pub fn rates(&self, x: &[f64], ends: &dyn Fn(usize) -> (V3<f64>, V3<f64>), dxdt: &mut [f64]) {
+    pub fn rates(&self, t: f64, x: &[f64], ends: &dyn Fn(usize) -> (V3<f64>, V3<f64>), dxdt: &mut [f64]) {
         for i in 0..self.nodes.len() {
             let k = NODE * i;
             if self.dormant(i) {
@@ -506,27 +549,27 @@ impl LineNetwork {
                 continue;
             }
             let l = self.locals(i, x, ends);
-            let acc = self.accel(i, &l[..self.nodes[i].others.len() + 1]);
+            let acc = self.accel(i, Some(t), &l[..self.nodes[i].others.len() + 1]);
             dxdt[k..k + 3].copy_from_slice(&l[0].1);
             dxdt[k + 3..k + 6].copy_from_slice(&acc);
         }
     }
 
     /// Node `i`'s acceleration with derivatives by its locals' states (slot s: seeds 6s..6s+6).
-    fn accel_dual(&self, i: usize, x: &[f64], ends: &dyn Fn(usize) -> (V3<f64>, V3<f64>)) -> DualAccel {
+    fn accel_dual(&self, i: usize, t: f64, x: &[f64], ends: &dyn Fn(usize) -> (V3<f64>, V3<f64>)) -> DualAccel {
         let l = self.locals(i, x, ends);
         let n = self.nodes[i].others.len() + 1;
         if n <= 3 {
             let d: Locals<Dual<18>> = std::array::from_fn(|s| seed_pair(&l, s));
-            DualAccel::Small(self.accel(i, &d[..n]))
+            DualAccel::Small(self.accel(i, Some(t), &d[..n]))
         } else {
             let d: Locals<Dual<JUNCTION_SEEDS>> = std::array::from_fn(|s| seed_pair(&l, s));
-            DualAccel::Large(self.accel(i, &d[..n]))
+            DualAccel::Large(self.accel(i, Some(t), &d[..n]))
         }
     }
 
     /// ∂f/∂x in [`LineNetwork::pattern`]'s order.
-    pub fn jac_x(&self, x: &[f64], ends: &dyn Fn(usize) -> (V3<f64>, V3<f64>), values: &mut [f64]) {
+    pub fn jac_x(&self, t: f64, x: &[f64], ends: &dyn Fn(usize) -> (V3<f64>, V3<f64>), values: &mut [f64]) {
         let mut k = 0;
         for i in 0..self.nodes.len() {
             let blocks = &self.row_blocks[i];
@@ -538,7 +581,7 @@ impl LineNetwork {
             }
             values[k..k + 3].fill(1.0);
             k += 3;
-            let acc = self.accel_dual(i, x, ends);
+            let acc = self.accel_dual(i, t, x, ends);
             for a in 0..3 {
                 for block in blocks {
                     let live = self.live(block.gate);
@@ -577,6 +620,7 @@ impl LineNetwork {
         &self,
         end: usize,
         velocity: bool,
+        t: f64,
         x: &[f64],
         ends: &dyn Fn(usize) -> (V3<f64>, V3<f64>),
         values: &mut [f64],
@@ -598,7 +642,7 @@ impl LineNetwork {
                 }
                 continue;
             }
-            let acc = self.accel_dual(i, x, ends);
+            let acc = self.accel_dual(i, t, x, ends);
             for a in 0..3 {
                 for b in 0..3 {
                     // One end may meet a node through several segments: their seeds add.
@@ -808,7 +852,7 @@ macro_rules! ported_network_methods {
     () => {
         fn ode(&self, e: &Eval<'_>, dxdt: &mut [f64]) {
             let n = self.network.n_ends();
-            self.network.rates(e.x, &port_ends(e, n), dxdt);
+            self.network.rates(e.t, e.x, &port_ends(e, n), dxdt);
         }
         fn output(&self, port: usize, e: &Eval<'_>, y: &mut [f64]) {
             let n = self.network.n_ends();
@@ -825,7 +869,7 @@ macro_rules! ported_network_methods {
         }
         fn jac_x(&self, e: &Eval<'_>, values: &mut [f64]) {
             let n = self.network.n_ends();
-            self.network.jac_x(e.x, &port_ends(e, n), values);
+            self.network.jac_x(e.t, e.x, &port_ends(e, n), values);
         }
         fn jac_u_pattern(&self, input: usize) -> Option<CsrPattern> {
             let n = self.network.n_ends();
@@ -833,7 +877,7 @@ macro_rules! ported_network_methods {
         }
         fn jac_u(&self, input: usize, e: &Eval<'_>, values: &mut [f64]) {
             let n = self.network.n_ends();
-            self.network.jac_end(input % n, input >= n, e.x, &port_ends(e, n), values);
+            self.network.jac_end(input % n, input >= n, e.t, e.x, &port_ends(e, n), values);
         }
         fn out_jac_x_pattern(&self, output: usize) -> Option<CsrPattern> {
             Some(self.network.end_force_x_pattern(output))

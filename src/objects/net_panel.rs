@@ -210,7 +210,7 @@ impl SimObject for NetPanel {
     }
 
     fn ode(&self, e: &Eval<'_>, dxdt: &mut [f64]) {
-        self.network.rates(e.x, &self.ends(), dxdt);
+        self.network.rates(e.t, e.x, &self.ends(), dxdt);
     }
 
     fn output(&self, _: usize, _: &Eval<'_>, _: &mut [f64]) {}
@@ -223,7 +223,7 @@ impl SimObject for NetPanel {
         Some(self.network.pattern().clone())
     }
     fn jac_x(&self, e: &Eval<'_>, values: &mut [f64]) {
-        self.network.jac_x(e.x, &self.ends(), values);
+        self.network.jac_x(e.t, e.x, &self.ends(), values);
     }
 }
 

@@ -56,14 +56,13 @@ pub(crate) fn build_objects(cfg: &SimConfig, registry: &Registry) -> Result<Buil
             Ok(obj) => objects.push(obj),
             Err(mut e) => errors.append(&mut e),
         }
-        // Waves reach the WaveProbe so far: an object in the water would ignore them.
-        let in_water = ["Cable", "CableNetwork", "NetCage", "NetPanel", "Body/RigidBody"];
-        if env.sea().is_some() && o.lib_name == BASE && in_water.contains(&o.sim_object.as_str()) {
+        // Waves reach lines, nets and probes so far: a body would ignore them.
+        if env.sea().is_some() && o.lib_name == BASE && o.sim_object == "Body/RigidBody" {
             errors.push(InputError::new(
                 o.sim_object_span,
                 format!(
-                    "object '{}' ({}): wave loads on lines, nets and bodies are not supported yet \
-                     (the waves reach WaveProbe objects only)",
+                    "object '{}' ({}): wave loads on bodies are not supported yet (waves reach lines, \
+                     nets and WaveProbe objects)",
                     o.name, o.sim_object
                 ),
             ));
