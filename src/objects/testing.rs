@@ -385,7 +385,7 @@ mod tests {
 
     #[test]
     fn registry_builds_every_type_and_rejects_unknown_ones() {
-        let params: [&[(&str, &str)]; 8] = [
+        let params: [&[(&str, &str)]; 9] = [
             &[("Mass", "1")],
             &[("Mass", "1"), ("Inertia", "1,1,1")],
             &[("Stiffness", "1")],
@@ -401,6 +401,7 @@ mod tests {
                 ("EA", "1e4"),
             ],
             &[("Rows", "3"), ("Cols", "3"), ("Spacing", "1"), ("MassPerArea", "1"), ("EA", "1")],
+            &[("Position", "0,0,1")],
             // Equations takes child elements, not attributes: with none it is an empty object.
             &[],
         ];
@@ -408,7 +409,17 @@ mod tests {
         let types: Vec<&str> = registry.types("base").collect();
         assert_eq!(
             types,
-            ["Body/Mass", "Body/RigidBody", "Spring", "Cable", "CableNetwork", "NetCage", "NetPanel", "Equations"]
+            [
+                "Body/Mass",
+                "Body/RigidBody",
+                "Spring",
+                "Cable",
+                "CableNetwork",
+                "NetCage",
+                "NetPanel",
+                "WaveProbe",
+                "Equations"
+            ]
         );
         assert_eq!(types.len(), params.len());
         for (ty, p) in types.iter().zip(params) {

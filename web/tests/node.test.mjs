@@ -15,7 +15,7 @@ import {
   NATIVE, PKG_NODE, badQuickstart, compareToCsv, fixture, requireFile, runNativeWithStats,
 } from './helpers.mjs';
 
-const FIXTURES = ['fixtures/quickstart.xml', 'fixtures/bdf/robertson.xml'];
+const FIXTURES = ['fixtures/quickstart.xml', 'fixtures/bdf/robertson.xml', 'fixtures/sea/line_in_jonswap.xml'];
 
 let wasm;
 before(() => {
@@ -157,4 +157,22 @@ test('a misspelt SimObject throws kind "input" at its line:col', () => {
   assert.throws(() => wasm.simulateStreaming(bad.xml, {}, () => calls++), (e) => e.kind === 'input'
     && e.errors?.[0]?.line === bad.line && e.errors?.[0]?.col === bad.col);
   assert.equal(calls, 0, 'no output for bad input');
+});
+
+test('fixtures/sea/line_in_jonswap.xml: one seed is one sea, to the last bit', () => {
+  const rel = 'fixtures/sea/line_in_jonswap.xml';
+  const r = wasm.simulate(fixture(rel));
+  const get = getter(r);
+  const { csvs } = runNativeWithStats(rel);
+  const csv = Object.values(csvs)[0];
+  const j = csv.names.indexOf('Probe.Elevation[0]');
+  assert.ok(j >= 0, 'the native CSV records the probe');
+  let k = 0;
+  let waves = 0;
+  for (const row of csv.rows) {
+    while (r.times[k] < row[0]) k++;
+    assert.equal(get(k, 'Probe.Elevation[0]'), row[j + 1], `the elevation at t = ${row[0]}`);
+    if (row[j + 1] !== 0) waves++;
+  }
+  assert.ok(waves > 10, 'the sea is not calm');
 });
