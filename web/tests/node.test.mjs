@@ -15,7 +15,7 @@ import {
   NATIVE, PKG_NODE, badQuickstart, compareToCsv, fixture, requireFile, runNativeWithStats,
 } from './helpers.mjs';
 
-const FIXTURES = ['fixtures/quickstart.xml', 'fixtures/bdf/robertson.xml', 'fixtures/sea/line_in_jonswap.xml'];
+const FIXTURES = ['fixtures/quickstart.xml', 'fixtures/bdf/robertson.xml'];
 
 let wasm;
 before(() => {
@@ -165,13 +165,18 @@ test('fixtures/sea/line_in_jonswap.xml: one seed is one sea, to the last bit', (
   const get = getter(r);
   const { csvs } = runNativeWithStats(rel);
   const csv = Object.values(csvs)[0];
+  // The probe's record to the last bit; the line's tension to 1e-9 (the linear algebra
+  // rounds differently natively and in wasm, so the states agree to the tolerances' order).
   const j = csv.names.indexOf('Probe.Elevation[0]');
+  const f = csv.names.indexOf('Line.ForceB[0]');
   assert.ok(j >= 0, 'the native CSV records the probe');
   let k = 0;
   let waves = 0;
   for (const row of csv.rows) {
     while (r.times[k] < row[0]) k++;
     assert.equal(get(k, 'Probe.Elevation[0]'), row[j + 1], `the elevation at t = ${row[0]}`);
+    const tension = get(k, 'Line.ForceB[0]');
+    assert.ok(Math.abs(tension - row[f + 1]) <= 1e-9 * Math.abs(row[f + 1]), `ForceB at t = ${row[0]}: ${tension}`);
     if (row[j + 1] !== 0) waves++;
   }
   assert.ok(waves > 10, 'the sea is not calm');
