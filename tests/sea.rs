@@ -126,8 +126,7 @@ fn a_wave_probe_records_the_sea_in_a_run() {
     assert!(k.pressure.abs() > 100.0, "a wave is there: {}", k.pressure);
 }
 
-/// The waves' errors are located, and an object in the water that would ignore them is an
-/// error rather than a silent calm.
+/// The waves' errors are located, and what is parsed but not built yet is an error.
 #[test]
 fn wave_errors_are_located() {
     let bad = |waves: &str| {
@@ -140,12 +139,11 @@ fn wave_errors_are_located() {
     assert!(bad(r#"<Waves Type="jonswap" Hs="4" Tp="10" Spreading="cos3s"/>"#).contains("unknown Spreading"));
     assert!(bad(r#"<Waves Type="regular" Height="1" Period="5" Heigth="2"/>"#).contains("unknown parameter 'Heigth'"));
     assert!(bad(r#"<Swell/>"#).contains("valid: Waves"));
-    let with_body = r#"<Contents><OBJECTS>
-    <Lib LibName="base" SimObject="Environment" Name="Sea"><Waves Type="regular" Height="1" Period="5"/></Lib>
-    <Lib LibName="base" SimObject="Body/RigidBody" Name="B" Mass="10" Inertia="1,1,1"/>
-  </OBJECTS><SIMULATION><Timing TStart="0" TEnd="1"/><Integrator Method="BDF"/></SIMULATION></Contents>"#;
-    let e = Simulation::from_xml_str(with_body).expect_err("not yet").to_string();
-    assert!(e.contains("wave loads on bodies are not supported yet") && e.contains("3:"), "{e}");
+    // Parsed but not built yet: errors, never a silent calm.
+    assert!(bad(r#"<Waves Type="components" File="sea.csv"/>"#).contains("is not supported yet"));
+    let doppler =
+        environment(r#"<Lib LibName="base" SimObject="Environment" Name="Sea" CurrentInteraction="doppler"/>"#);
+    assert!(doppler.expect_err("not yet").contains("'CurrentInteraction'"));
 }
 
 /// A fixed vertical cylinder in deep-water Airy waves: a stiff line pinned at both ends
@@ -191,4 +189,65 @@ fn a_fixed_cylinder_feels_the_morison_inertia_force() {
     let volume_share = 36.3636 / depth;
     let exact = rho * 2.0 * PI * d * d / 4.0 * volume_share * a * omega * omega * integral;
     assert!((amplitude / exact - 1.0).abs() < 0.01, "{amplitude} N against {exact} N");
+}
+
+/// A free prism buoy (Height 3 m, waterplane 4 m², 6 t, heave added mass 3 t, ζ ≈ 0.05):
+/// in calm water it oscillates at the period hydrostatics and its mass predict,
+/// 2π/(ω_n √(1 − ζ²)) with ω_n² = ρ g A/(m + a₃₃); in long regular waves (30 s) it follows
+/// the surface, its heave amplitude the wave's times the hydrostatic RAO
+/// 1/√((1 − r²)² + (2ζr)²), r = ω/ω_n (≈ 1.01).
+#[test]
+fn a_free_prism_buoy_heaves_with_long_waves_at_its_hydrostatic_rao() {
+    let (rho, g) = (1025.0, fhsim::objects::mass::STANDARD_GRAVITY);
+    let (m, a33, area, c) = (6000.0, 3000.0, 4.0, 1900.0);
+    let z0 = m / (rho * area) - 1.5; // the prism's centre at equilibrium
+    let model = |waves: &str, z_start: f64, t_end: f64| {
+        format!(
+            r#"<Contents>
+  <OBJECTS>
+    <Lib LibName="base" SimObject="Environment" Name="Sea" Ramp="30">{waves}</Lib>
+    <Lib LibName="base" SimObject="Body/RigidBody" Name="Buoy" Mass="{m}" Inertia="8e3,8e3,4e3" CoG="0,0,1.2"
+         Volume="12" Height="3" AddedMass="3000,3000,{a33},1e3,1e3,1e3" LinearDamping="1e3,1e3,{c},1e4,1e4,1e4"/>
+  </OBJECTS>
+  <INTERCONNECTIONS><Connection Buoy.Force="0,0,0" Buoy.Moment="0,0,0"/></INTERCONNECTIONS>
+  <INITIALIZATION><InitialCondition Buoy.Pos="0,0,{z_start}"/></INITIALIZATION>
+  <SIMULATION>
+    <Timing TStart="0" TEnd="{t_end}"/>
+    <Integrator Method="BDF"><Tolerances RelTol="1e-9" AbsTol="1e-9"/></Integrator>
+  </SIMULATION>
+</Contents>"#
+        )
+    };
+    let heave = |xml: &str, dt: f64, t_end: f64| {
+        let mut sim = Simulation::from_xml_str(xml).expect("builds");
+        let n = (t_end / dt).round() as usize;
+        sim.set_output_times((0..=n).map(|k| k as f64 * dt).collect());
+        let mut rec = fhsim::observe::Recorder::new();
+        sim.run(&mut rec).expect("runs");
+        (rec.times().to_vec(), rec.column("Buoy.Pos[2]").unwrap())
+    };
+    let k = rho * g * area;
+    let omega_n = (k / (m + a33)).sqrt();
+    let zeta = c / (2.0 * (k * (m + a33)).sqrt());
+    // Free decay from 0.2 m down: the period from the upward zero crossings, interpolated.
+    let (t, z) = heave(&model("", z0 + 0.2, 20.0), 0.001, 20.0);
+    let crossings: Vec<f64> = (1..t.len())
+        .filter(|&i| z[i - 1] - z0 < 0.0 && z[i] - z0 >= 0.0)
+        .map(|i| t[i - 1] + (t[i] - t[i - 1]) * (z0 - z[i - 1]) / (z[i] - z[i - 1]))
+        .collect();
+    assert!(crossings.len() >= 4, "{crossings:?}");
+    let period = (crossings[crossings.len() - 1] - crossings[0]) / (crossings.len() - 1) as f64;
+    let predicted = 2.0 * PI / (omega_n * (1.0 - zeta * zeta).sqrt());
+    assert!((period / predicted - 1.0).abs() < 1e-3, "period {period} s against {predicted} s");
+    // Long waves: the heave follows the surface (z − z0 ≈ −η), at the RAO.
+    let (a, wave_period) = (0.5, 30.0);
+    let (t, z) = heave(
+        &model(&format!(r#"<Waves Type="regular" Amplitude="{a}" Period="{wave_period}"/>"#), z0, 180.0),
+        0.05,
+        180.0,
+    );
+    let amplitude = t.iter().zip(&z).filter(|(t, _)| **t >= 120.0).map(|(_, z)| (z - z0).abs()).fold(0.0, f64::max);
+    let r = 2.0 * PI / wave_period / omega_n;
+    let rao = 1.0 / ((1.0 - r * r).powi(2) + (2.0 * zeta * r).powi(2)).sqrt();
+    assert!((amplitude / (a * rao) - 1.0).abs() < 2e-3, "heave {amplitude} m against {} m", a * rao);
 }

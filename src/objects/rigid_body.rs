@@ -81,6 +81,10 @@ struct BodyParams {
     gravity: f64,
     /// `DampingInCurrent`: the damping acts on the velocity relative to the current.
     damping_in_current: bool,
+    /// Morison's `Cd` and `Ca` at the centre of buoyancy, and the projected `DragArea` (m²).
+    cd: f64,
+    ca: f64,
+    drag_area: f64,
     /// The current (the `Environment`'s profile).
     env: Environment,
 }
@@ -130,6 +134,9 @@ impl RigidBody {
             water_density: env.water_density,
             gravity: env.gravity,
             damping_in_current: false,
+            cd: 0.0,
+            ca: 0.0,
+            drag_area: 0.0,
             env: env.clone(),
         };
         let sig = Signature { name: name.into(), ..Signature::default() };
@@ -193,6 +200,13 @@ impl RigidBody {
         (self.p.water_density, self.p.gravity) = (env.water_density, env.gravity);
         self.p.env = env.clone();
         self.rebuild()
+    }
+    /// Morison loads at the centre of buoyancy: drag ½ ρ Cd A |u − v| (u − v) on the velocity
+    /// relative to waves + current (`Cd`, projected `DragArea` A), and the fluid inertia
+    /// ρ V (1 + Ca) a of the waves' acceleration on the submerged volume V (`Ca`).
+    pub fn morison(mut self, cd: f64, ca: f64, drag_area: f64) -> Self {
+        (self.p.cd, self.p.ca, self.p.drag_area) = (cd, ca, drag_area);
+        self
     }
     /// `DampingInCurrent`: the linear and quadratic damping act on the velocity relative to
     /// the `Environment`'s current at the body's origin, ν_r = ν − (Rᵀ U(z), 0) (Fossen
@@ -274,8 +288,10 @@ impl RigidBody {
         };
         let lambda = r.f64_or("QuatCorrection", 1.0);
         let in_current = r.bool_or("DampingInCurrent", false);
+        let morison = (r.f64_or("Cd", 0.0), r.f64_or("Ca", 0.0), r.f64_or("DragArea", 0.0));
         b = b
             .damping_in_current(in_current)
+            .morison(morison.0, morison.1, morison.2)
             .cog(cog)
             .buoyancy(volume, cob, height)
             .added_mass(added)
@@ -290,7 +306,7 @@ impl RigidBody {
     /// The entries of ∂f/∂x, in CSR order.
     fn jac_x_structure(&self) -> Vec<(usize, usize)> {
         let mut entries = Vec::new();
-        let sheared = self.p.damping_in_current && self.p.env.current_varies_with_depth();
+        let sheared = (self.p.damping_in_current || self.p.cd != 0.0) && self.p.env.current_varies_with_depth();
         let depends_on_depth = (self.p.volume > 0.0 && self.p.height.is_some()) || sheared;
         for i in 0..3 {
             entries.extend((QUAT..ANG).map(|j| (POS + i, j)));
@@ -332,7 +348,16 @@ impl RigidBody {
     }
 
     /// The rates of the 13 states at `x` under the given world-frame loads.
-    fn rates<S: Real>(&self, x: &[S; BODY_STATES], force: V3<S>, moment: V3<S>, points: &[V3<S>], out: &mut [S]) {
+    #[allow(clippy::too_many_arguments)]
+    fn rates<S: Real>(
+        &self,
+        t: f64,
+        x: &[S; BODY_STATES],
+        force: V3<S>,
+        moment: V3<S>,
+        points: &[V3<S>],
+        out: &mut [S],
+    ) {
         let p = &self.p;
         let q = [x[QUAT], x[QUAT + 1], x[QUAT + 2], x[QUAT + 3]];
         let q2 = q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3];
@@ -362,11 +387,21 @@ impl RigidBody {
         m_body = v3::add(m_body, v3::cross(v3::cst(p.cog), weight_b));
         f_world = v3::add(f_world, weight);
         if p.volume > 0.0 {
-            let (lift, arm) = self.lift(x, &r);
+            // The waves at the centre of buoyancy (their gradient in the body's position is
+            // left out of the Jacobian, as on the lines).
+            let cob_w = v3::add([x[POS], x[POS + 1], x[POS + 2]], mul(&r, v3::cst::<S>(p.cob)));
+            let at = [cob_w[0].value(), cob_w[1].value(), cob_w[2].value()];
+            let eta = self.p.env.sea().map_or(0.0, |s| s.elevation(at[0], at[1], t));
+            let (lift, arm) = self.lift(x, &r, eta);
             let lift_w: V3<S> = [S::cst(0.0), S::cst(0.0), -lift];
             let lift_b = mul_t(&r, lift_w);
             m_body = v3::add(m_body, v3::cross(arm, lift_b));
             f_world = v3::add(f_world, lift_w);
+            if p.cd != 0.0 || self.p.env.sea().is_some() {
+                let fm = self.morison_force(t, x, &r, cob_w, lift * (1.0 / (p.water_density * p.gravity)));
+                m_body = v3::add(m_body, v3::cross(v3::cst(p.cob), mul_t(&r, fm)));
+                f_world = v3::add(f_world, fm);
+            }
         }
         let mut tau = [S::cst(0.0); 6];
         let f_body = mul_t(&r, f_world);
@@ -405,13 +440,14 @@ impl RigidBody {
     }
 
     /// The buoyancy (N, upward) and its point of action relative to the origin, body frame.
-    fn lift<S: Real>(&self, x: &[S; BODY_STATES], r: &[[S; 3]; 3]) -> (S, V3<S>) {
+    fn lift<S: Real>(&self, x: &[S; BODY_STATES], r: &[[S; 3]; 3], eta: f64) -> (S, V3<S>) {
         let p = &self.p;
         let full = p.water_density * p.gravity * p.volume;
         let cob = v3::cst::<S>(p.cob);
         let Some(h) = p.height else { return (S::cst(full), cob) };
         let z_b = x[POS + 2] + mul(r, cob)[2];
-        let sub = z_b + h / 2.0;
+        // The submerged height below the instantaneous surface z = −η (η = 0 in calm water).
+        let sub = z_b + (h / 2.0 + eta);
         let (sub, shift) = if sub.value() <= 0.0 {
             (S::cst(0.0), S::cst(h / 2.0))
         } else if sub.value() >= h {
@@ -422,6 +458,33 @@ impl RigidBody {
         // The submerged part's centre lies `shift` below b along the world vertical.
         let arm = v3::add(cob, mul_t(r, [S::cst(0.0), S::cst(0.0), shift]));
         (sub * (full / h), arm)
+    }
+
+    /// Morison's force (world frame) at the centre of buoyancy `cob_w` of the submerged
+    /// volume `submerged`: drag on the velocity relative to waves + current, fluid inertia
+    /// ρ V (1 + Ca) of the waves' acceleration. Nothing when the centre is above the surface.
+    fn morison_force<S: Real>(
+        &self,
+        t: f64,
+        x: &[S; BODY_STATES],
+        r: &[[S; 3]; 3],
+        cob_w: V3<S>,
+        submerged: S,
+    ) -> V3<S> {
+        let p = &self.p;
+        let at = [cob_w[0].value(), cob_w[1].value(), cob_w[2].value()];
+        let k = p.env.sea().map(|s| s.kinematics(at, t)).unwrap_or_default();
+        if at[2] < -k.elevation {
+            return [S::cst(0.0); 3];
+        }
+        let (current, _) = p.env.current_at(at[2]);
+        let v = [x[LIN], x[LIN + 1], x[LIN + 2]];
+        let w = [x[ANG], x[ANG + 1], x[ANG + 2]];
+        let v_cob = mul(r, v3::add(v, v3::cross(w, v3::cst(p.cob))));
+        let rel: V3<S> = std::array::from_fn(|a| S::cst(k.velocity[a] + current[a]) - v_cob[a]);
+        let drag = v3::scale(rel, v3::norm(rel) * (0.5 * p.water_density * p.cd * p.drag_area));
+        let inertia = v3::scale(v3::cst::<S>(k.acceleration), submerged * (p.water_density * (1.0 + p.ca)));
+        v3::add(drag, inertia)
     }
 
     /// Point k's world position and velocity.
@@ -520,6 +583,9 @@ impl SimObject for RigidBody {
         let p = &self.p;
         let mut e = Vec::new();
         ParamError::positive(&mut e, "Mass", p.mass);
+        for (name, v) in [("Cd", p.cd), ("Ca", p.ca), ("DragArea", p.drag_area)] {
+            ParamError::non_negative(&mut e, name, v);
+        }
         if self.inertia_cog().cholesky().is_none() {
             e.push(ParamError::new("Inertia", format!("the inertia tensor {:?} is not positive definite", p.inertia)));
         }
@@ -565,7 +631,7 @@ impl SimObject for RigidBody {
         for (k, b) in buf.iter_mut().enumerate().take(n) {
             *b = to3(e.u.port(FIRST_POINT_FORCE + k));
         }
-        self.rates(&state(e.x), f, m, &buf[..n], dxdt);
+        self.rates(e.t, &state(e.x), f, m, &buf[..n], dxdt);
     }
 
     fn output(&self, port: usize, e: &Eval<'_>, y: &mut [f64]) {
@@ -598,7 +664,7 @@ impl SimObject for RigidBody {
             *b = v3::cst(to3(e.u.port(FIRST_POINT_FORCE + k)));
         }
         let mut out = [Dual::cst(0.0); BODY_STATES];
-        self.rates(&x, v3::cst(f), v3::cst(m), &buf[..n], &mut out);
+        self.rates(e.t, &x, v3::cst(f), v3::cst(m), &buf[..n], &mut out);
         for (&(i, j), v) in self.jac_x_entries.iter().zip(values.iter_mut()) {
             *v = out[i].d[j];
         }
@@ -623,7 +689,7 @@ impl SimObject for RigidBody {
             *b = port(FIRST_POINT_FORCE + k);
         }
         let mut out = [Dual::cst(0.0); BODY_STATES];
-        self.rates(&x, port(FORCE), port(MOMENT), &buf[..n], &mut out);
+        self.rates(e.t, &x, port(FORCE), port(MOMENT), &buf[..n], &mut out);
         for (k, v) in values.iter_mut().enumerate() {
             *v = out[LIN + k / 3].d[k % 3];
         }
@@ -707,7 +773,7 @@ mod tests {
     #[test]
     fn damping_in_a_sheared_current_matches_differences_and_drifts_with_it() {
         let env = Environment::default().current_profile(vec![(-1.0, [0.8, 0.1, 0.0]), (1.0, [0.2, -0.3, 0.05])]);
-        let b = full_body().environment(&env).damping_in_current(true);
+        let b = full_body().environment(&env).damping_in_current(true).morison(1.2, 0.5, 3.0);
         let mut rng = TestRng::new(12);
         for _ in 0..5 {
             let x = random_state(&mut rng);

@@ -56,17 +56,6 @@ pub(crate) fn build_objects(cfg: &SimConfig, registry: &Registry) -> Result<Buil
             Ok(obj) => objects.push(obj),
             Err(mut e) => errors.append(&mut e),
         }
-        // Waves reach lines, nets and probes so far: a body would ignore them.
-        if env.sea().is_some() && o.lib_name == BASE && o.sim_object == "Body/RigidBody" {
-            errors.push(InputError::new(
-                o.sim_object_span,
-                format!(
-                    "object '{}' ({}): wave loads on bodies are not supported yet (waves reach lines, \
-                     nets and WaveProbe objects)",
-                    o.name, o.sim_object
-                ),
-            ));
-        }
     }
     // An end that an event releases gets its state group before assembly; an unknown object
     // is reported where the action is compiled.
