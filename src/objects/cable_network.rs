@@ -15,7 +15,7 @@
 //! ```
 //!
 //! Every line is the `Cable`'s hydrodynamic lumped-mass line (the node law of
-//! `objects/line_network.rs`, MoorDyn's); the `<Lib>`'s line parameters (`Diameter`,
+//! `objects/line_network/`, MoorDyn's); the `<Lib>`'s line parameters (`Diameter`,
 //! `MassPerLength`, `EA`, `BA` or `DampingRatio`, `Cdn`, `Cdt`, `Can`, `Cat`,
 //! `FrictionCoefficient`, `FrictionDamping`) are each line's defaults, which a `<Line>` may
 //! override. A junction is a free node with its own `Mass` (kg, default 0) and `Volume` (m³,

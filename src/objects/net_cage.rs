@@ -10,7 +10,7 @@
 //! ```
 //!
 //! Each bar stands for the strip of netting around it and is the `Cable`'s lumped-mass
-//! segment (`objects/line_network.rs`, MoorDyn's law): the net's hydrodynamic load is a
+//! segment (`objects/line_network/`, MoorDyn's law): the net's hydrodynamic load is a
 //! Morison cross-flow drag on the bars, relative to the current. A mesh cell a × h of
 //! solidity Sn (`Solidity`: the projected twine area over the outline area) has the
 //! projected area Sn·a·h; half is given to the cell's horizontal bar and half to its

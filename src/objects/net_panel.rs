@@ -3,7 +3,7 @@
 //!
 //! ```text
 //!   node (r, c) starts at Origin + (r·Spacing, c·Spacing, 0) (rows along north)
-//!   P ── o ── o ── P       ── |  bars of length Spacing, tension only (objects/line_network.rs)
+//!   P ── o ── o ── P       ── |  bars of length Spacing, tension only (objects/line_network/)
 //!   |    |    |    |       P     a corner, held at its initial position
 //!   o ── o ── o ── o
 //!   |    |    |    |
