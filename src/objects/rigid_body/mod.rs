@@ -44,6 +44,7 @@ use super::ad::v3::{self, V3};
 use super::ad::{Dual, Real};
 use super::environment::Environment;
 use super::params::ParamReader;
+use super::sea::Kinematics;
 use super::{Analytical, Eval, ParamError, PortSpec, Signature, SimObject};
 use crate::config::{InputError, ObjectConfig};
 use crate::linalg::CsrPattern;
@@ -391,14 +392,15 @@ impl RigidBody {
             // left out of the Jacobian, as on the lines).
             let cob_w = v3::add([x[POS], x[POS + 1], x[POS + 2]], mul(&r, v3::cst::<S>(p.cob)));
             let at = [cob_w[0].value(), cob_w[1].value(), cob_w[2].value()];
-            let eta = self.p.env.sea().map_or(0.0, |s| s.elevation(at[0], at[1], t));
-            let (lift, arm) = self.lift(x, &r, eta);
+            let sea = self.p.env.sea().map(|s| s.kinematics(at, t));
+            let (lift, arm) = self.lift(x, &r, sea.map_or(0.0, |k| k.elevation));
             let lift_w: V3<S> = [S::cst(0.0), S::cst(0.0), -lift];
             let lift_b = mul_t(&r, lift_w);
             m_body = v3::add(m_body, v3::cross(arm, lift_b));
             f_world = v3::add(f_world, lift_w);
             if p.cd != 0.0 || self.p.env.sea().is_some() {
-                let fm = self.morison_force(t, x, &r, cob_w, lift * (1.0 / (p.water_density * p.gravity)));
+                let submerged = lift * (1.0 / (p.water_density * p.gravity));
+                let fm = self.morison_force(&sea.unwrap_or_default(), x, &r, at, submerged);
                 m_body = v3::add(m_body, v3::cross(v3::cst(p.cob), mul_t(&r, fm)));
                 f_world = v3::add(f_world, fm);
             }
@@ -460,20 +462,19 @@ impl RigidBody {
         (sub * (full / h), arm)
     }
 
-    /// Morison's force (world frame) at the centre of buoyancy `cob_w` of the submerged
-    /// volume `submerged`: drag on the velocity relative to waves + current, fluid inertia
-    /// ρ V (1 + Ca) of the waves' acceleration. Nothing when the centre is above the surface.
+    /// Morison's force (world frame) at the centre of buoyancy `at` (world), where the waves
+    /// are `k`, on the submerged volume `submerged`: drag on the velocity relative to waves +
+    /// current, fluid inertia ρ V (1 + Ca) of the waves' acceleration. Nothing when the centre
+    /// is above the surface.
     fn morison_force<S: Real>(
         &self,
-        t: f64,
+        k: &Kinematics,
         x: &[S; BODY_STATES],
         r: &[[S; 3]; 3],
-        cob_w: V3<S>,
+        at: [f64; 3],
         submerged: S,
     ) -> V3<S> {
         let p = &self.p;
-        let at = [cob_w[0].value(), cob_w[1].value(), cob_w[2].value()];
-        let k = p.env.sea().map(|s| s.kinematics(at, t)).unwrap_or_default();
         if at[2] < -k.elevation {
             return [S::cst(0.0); 3];
         }
