@@ -139,6 +139,10 @@ fn wave_errors_are_located() {
     assert!(bad(r#"<Waves Type="jonswap" Hs="4" Tp="10" Spreading="cos3s"/>"#).contains("unknown Spreading"));
     assert!(bad(r#"<Waves Type="regular" Height="1" Period="5" Heigth="2"/>"#).contains("unknown parameter 'Heigth'"));
     assert!(bad(r#"<Swell/>"#).contains("valid: Waves"));
+    // Attributes that would do nothing are errors.
+    assert!(bad(r#"<Waves Type="jonswap" Hs="4" Tp="10" Directions="5"/>"#).contains("need Spreading"));
+    let calm = environment(r#"<Lib LibName="base" SimObject="Environment" Name="Sea" Ramp="10"/>"#);
+    assert!(calm.expect_err("no waves to ramp").contains("add <Waves>"));
     // Parsed but not built yet: errors, never a silent calm.
     assert!(bad(r#"<Waves Type="components" File="sea.csv"/>"#).contains("is not supported yet"));
     let doppler =
@@ -202,10 +206,11 @@ fn a_free_prism_buoy_heaves_with_long_waves_at_its_hydrostatic_rao() {
     let (m, a33, area, c) = (6000.0, 3000.0, 4.0, 1900.0);
     let z0 = m / (rho * area) - 1.5; // the prism's centre at equilibrium
     let model = |waves: &str, z_start: f64, t_end: f64| {
+        let ramp = if waves.is_empty() { "" } else { r#" Ramp="30""# };
         format!(
             r#"<Contents>
   <OBJECTS>
-    <Lib LibName="base" SimObject="Environment" Name="Sea" Ramp="30">{waves}</Lib>
+    <Lib LibName="base" SimObject="Environment" Name="Sea"{ramp}>{waves}</Lib>
     <Lib LibName="base" SimObject="Body/RigidBody" Name="Buoy" Mass="{m}" Inertia="8e3,8e3,4e3" CoG="0,0,1.2"
          Volume="12" Height="3" AddedMass="3000,3000,{a33},1e3,1e3,1e3" LinearDamping="1e3,1e3,{c},1e4,1e4,1e4"/>
   </OBJECTS>

@@ -179,6 +179,7 @@ impl Environment {
         };
         let ramp = r.f64_opt("Ramp");
         let stretching = r.text("Stretching").map(|a| (a.value.trim().to_ascii_lowercase(), a.value_span));
+        let stretching_given = stretching.is_some();
         let stretching = match stretching.as_ref().map(|(s, span)| (s.as_str(), *span)) {
             None | Some(("wheeler", _)) => Stretching::Wheeler,
             Some(("vertical", _)) => Stretching::Vertical,
@@ -213,6 +214,9 @@ impl Environment {
                 Ok(mut c) => components.append(&mut c),
                 Err(mut e) => child_errors.append(&mut e),
             }
+        }
+        if cfg.children.is_empty() && (ramp.is_some() || stretching_given) {
+            r.error(r.object().span, "'Ramp' and 'Stretching' act on waves: add <Waves> to this Environment");
         }
         if !cfg.children.is_empty() {
             let sea = Sea::new(components, env.depth, env.gravity, env.water_density).ramp(ramp).stretching(stretching);

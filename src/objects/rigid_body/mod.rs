@@ -587,6 +587,9 @@ impl SimObject for RigidBody {
         for (name, v) in [("Cd", p.cd), ("Ca", p.ca), ("DragArea", p.drag_area)] {
             ParamError::non_negative(&mut e, name, v);
         }
+        if p.volume <= 0.0 && (p.cd != 0.0 || p.ca != 0.0 || p.drag_area != 0.0) {
+            e.push(ParamError::new("Cd", "Morison loads ('Cd', 'Ca', 'DragArea') act on a body with a 'Volume'"));
+        }
         if self.inertia_cog().cholesky().is_none() {
             e.push(ParamError::new("Inertia", format!("the inertia tensor {:?} is not positive definite", p.inertia)));
         }

@@ -117,4 +117,5 @@ fn bad_parameters_are_reported() {
     assert!(msg(&[("Mass", "1")]).contains("missing required parameter 'Inertia'"));
     assert!(msg(&[("Mass", "1"), ("Inertia", "1,1,1"), ("AttachmentPoints", "1,2")]).contains("'1,2' is not a point"));
     assert!(msg(&[("Mass", "1"), ("Inertia", "1,1,1"), ("Volum", "1")]).contains("did you mean 'Volume'?"));
+    assert!(msg(&[("Mass", "1"), ("Inertia", "1,1,1"), ("Cd", "1")]).contains("act on a body with a 'Volume'"));
 }

@@ -91,6 +91,11 @@ pub(crate) fn waves(env: &ObjectConfig, el: &Element) -> Result<Vec<WaveComponen
             if !(seed >= 0.0 && seed.fract() == 0.0 && seed < 2f64.powi(53)) {
                 problems.push(format!("Seed must be a whole number ≥ 0, got {seed}"));
             }
+            let spread_given =
+                ["SpreadingExponent", "Directions"].iter().any(|n| el.attrs.iter().any(|a| a.name == *n));
+            if spreading.is_none() && spread_given {
+                problems.push("SpreadingExponent and Directions need Spreading=\"cos2s\"".into());
+            }
             let weights = match &spreading {
                 None => vec![(0.0, 1.0)],
                 Some((name, _)) if name == "cos2s" => {
