@@ -137,11 +137,8 @@ fn actions(c: &EventConfig, model: &Model) -> Result<Vec<EventAction>, Vec<Input
     let text: Vec<char> = attr.value.chars().collect();
     let mut out = Vec::new();
     let mut errors = Vec::new();
-    for part in split_top_level(&text, 0..text.len(), Split::Semicolon) {
-        let start = first_non_space(&text, part.clone());
-        let word_end = (start..part.end).find(|&i| !text[i].is_ascii_alphabetic()).unwrap_or(part.end);
-        let word: String = text[start..word_end].iter().collect();
-        let rest = word_end..part.end;
+    for (start, word, rest) in action_parts(&text) {
+        let part_end = rest.end;
         let blank = |r: &std::ops::Range<usize>| text[r.clone()].iter().all(|c| c.is_whitespace());
         let at = attr.position(start);
         match word.as_str() {
@@ -169,7 +166,7 @@ fn actions(c: &EventConfig, model: &Model) -> Result<Vec<EventAction>, Vec<Input
                 format!("in Action of event '{}': `{word}` takes nothing after it", c.name),
             )),
             _ => {
-                let shown = if word.is_empty() { text[start..part.end].iter().collect::<String>() } else { word };
+                let shown = if word.is_empty() { text[start..part_end].iter().collect::<String>() } else { word };
                 errors.push(InputError::new(
                     at,
                     format!(
@@ -187,6 +184,16 @@ fn actions(c: &EventConfig, model: &Model) -> Result<Vec<EventAction>, Vec<Input
     } else {
         Err(errors)
     }
+}
+
+/// The actions of an `Action` value, separated by `;`: where each starts, its keyword, and
+/// the characters after the keyword.
+fn action_parts(text: &[char]) -> impl Iterator<Item = (usize, String, std::ops::Range<usize>)> + '_ {
+    split_top_level(text, 0..text.len(), Split::Semicolon).into_iter().map(move |part| {
+        let start = first_non_space(text, part.clone());
+        let word_end = (start..part.end).find(|&i| !text[i].is_ascii_alphabetic()).unwrap_or(part.end);
+        (start, text[start..word_end].iter().collect(), word_end..part.end)
+    })
 }
 
 /// `set Obj.State[i] = expr` (the characters after `set`).
@@ -246,13 +253,11 @@ pub(crate) fn release_targets(events: &[EventConfig]) -> Vec<(String, String, cr
     let mut out = Vec::new();
     for c in events {
         let text: Vec<char> = c.action.value.chars().collect();
-        for part in split_top_level(&text, 0..text.len(), Split::Semicolon) {
-            let start = first_non_space(&text, part.clone());
-            let word_end = (start..part.end).find(|&i| !text[i].is_ascii_alphabetic()).unwrap_or(part.end);
-            if text[start..word_end].iter().collect::<String>() != "release" {
+        for (_, word, rest) in action_parts(&text) {
+            if word != "release" {
                 continue;
             }
-            if let Some((object, end, at)) = release_target(&text, word_end..part.end) {
+            if let Some((object, end, at)) = release_target(&text, rest) {
                 out.push((object, end, c.action.position(at)));
             }
         }
