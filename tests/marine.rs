@@ -389,3 +389,44 @@ fn a_net_cage_in_a_current_settles_to_its_morison_drag_with_every_linear_solver(
         assert!((d - dense).abs() <= 1e-8 * dense, "{name}: drag {d} N against {dense} N with DENSE");
     }
 }
+
+/// A line given only its connections starts from them: the initial shape is the one that
+/// `InitialA`/`InitialB` repeating the connections give, to the bit (and the first
+/// tension with it, not the 10¹¹ N of a line stretched from a default end); ends on another
+/// object's outputs are read at TStart; a given point more than 1 % of the length from its
+/// connection is a warning.
+#[test]
+fn a_line_without_initial_points_starts_from_its_connections_at_tstart() {
+    let (a, b) = ([-180.0, 0.0, 50.0], [0.0, 0.0, 1.0]);
+    let given = line_model(40, 200.0, a, b, Some(50.0));
+    let connected = given.replace(r#"InitialA="-180,0,50" InitialB="0,0,1""#, "");
+    assert_ne!(connected, given, "the test's edit must remove the initial points");
+    let x0 = |text: &str| Simulation::from_xml_str(text).unwrap().model().initial_state().to_vec();
+    let reference = x0(&given);
+    assert_eq!(x0(&connected), reference);
+    assert!(Simulation::from_xml_str(&given).unwrap().warnings().is_empty());
+
+    // End B on an Equations output, read at TStart = 5: the point (0, 0, 1).
+    let moving = connected
+        .replace(r#"L.PositionB="0,0,1""#, r#"L.PositionB="F.Pos""#)
+        .replace(r#"TStart="0""#, r#"TStart="5""#)
+        .replace(
+            "  </OBJECTS>",
+            r#"    <Lib LibName="base" SimObject="Equations" Name="F"><Output Name="Pos" Value="t - 5; 0; 1"/></Lib>
+  </OBJECTS>"#,
+        );
+    assert_ne!(moving, connected);
+    assert_eq!(x0(&moving), reference);
+
+    // InitialB 5 m (2.5 % of the length) from its connection: used, with a warning naming it.
+    let off = given.replace(r#"InitialB="0,0,1""#, r#"InitialB="0,5,1""#);
+    let sim = Simulation::from_xml_str(&off).unwrap();
+    let w: Vec<_> = sim.warnings().iter().map(|w| w.message.clone()).collect();
+    assert_eq!(w.len(), 1, "{w:?}");
+    assert!(w[0].contains("InitialB lies 5.0000 m from where its connection puts end B"), "{}", w[0]);
+    let x = sim.model().initial_state();
+    assert!((x[6 * 38 + 1] - 5.0 * 39.0 / 40.0).abs() < 0.5, "the shape hangs from InitialB: {}", x[6 * 38 + 1]);
+    // 1 m (0.5 %): no warning.
+    let near = given.replace(r#"InitialB="0,0,1""#, r#"InitialB="0,1,1""#);
+    assert!(Simulation::from_xml_str(&near).unwrap().warnings().is_empty());
+}

@@ -5,9 +5,9 @@
 use super::jacobian::{BlockKind, JacobianPlan, PlanInput};
 use super::wiring::{self, InputSource, Lookup, Wiring};
 use super::{blocks, FdScratch, GatherKind, GatherOp, Model, ModelSpec, PortStep};
-use crate::config::{InputError, JacobianPolicy};
+use crate::config::{InputError, JacobianPolicy, Warning};
 use crate::linalg::{CsrPattern, ObjectRange, SystemStructure};
-use crate::objects::SimObject;
+use crate::objects::{Eval, Inputs, SimObject};
 use std::collections::HashMap;
 use std::ops::Range;
 
@@ -32,7 +32,7 @@ impl Model {
             errors.extend(lacking_analytical_blocks(&objects, &plan, spec));
         }
         // Initial state: object defaults, overridden by <InitialCondition>.
-        let x0 = initial_state(&objects, &states.offset, spec, &mut errors);
+        let (x0, given) = initial_state(&objects, &states.offset, spec, &mut errors);
         if !errors.is_empty() {
             return Err(errors);
         }
@@ -49,7 +49,7 @@ impl Model {
             .zip(&objects)
             .map(|(off, o)| off.map_or(0..0, |off| off..off + o.n_states()))
             .collect();
-        Ok(Model {
+        let mut model = Model {
             fd: FdScratch::for_objects(&objects),
             fd_rhs_per_jac: fd_rhs_per_jacobian(&plan, nobj),
             arena: vec![0.0; plan.arena_len],
@@ -74,7 +74,41 @@ impl Model {
             fd_rhs_evals: 0,
             verify: None,
             blocks,
-        })
+            warnings: Vec::new(),
+        };
+        model.initial_state_from_inputs(spec, &given);
+        Ok(model)
+    }
+
+    /// Let objects whose initial state depends on their inputs read them at TStart, from the
+    /// other objects' initial outputs ([`SimObject::initial_inputs`]), and recompute their
+    /// defaults for the groups no `<InitialCondition>` gives. One pass: the outputs an object
+    /// reads are those of the first defaults.
+    fn initial_state_from_inputs(&mut self, spec: &ModelSpec<'_>, given: &[Vec<bool>]) {
+        let t = spec.t_start;
+        let before = self.x0.clone();
+        self.evaluate_ports(t, &before);
+        for o in 0..self.objects.len() {
+            let range = self.state_range[o].clone();
+            let base = self.input_base[o];
+            let len = *self.input_offsets[o].last().unwrap();
+            let e = Eval {
+                t,
+                x: &before[range.clone()],
+                u: Inputs::new(&self.input_buf[base..base + len], &self.input_offsets[o]),
+            };
+            let obj = &mut self.objects[o];
+            let Some(remarks) = obj.initial_inputs(&e) else { continue };
+            let span = spec.object_spans[o];
+            self.warnings.extend(remarks.into_iter().map(|message| Warning { span, message }));
+            let mut start = range.start;
+            for (g, group) in obj.states().iter().enumerate() {
+                if !given[o][g] {
+                    obj.default_initial_state(g, &mut self.x0[start..start + group.width]);
+                }
+                start += group.width;
+            }
+        }
     }
 }
 
@@ -460,14 +494,14 @@ fn fd_rhs_per_jacobian(plan: &JacobianPlan, nobj: usize) -> u64 {
     per_object.into_iter().max().unwrap_or(0)
 }
 
-/// The initial state: each object's defaults, overridden by `<InitialCondition>`; a state
-/// with neither is an error.
+/// The initial state: each object's defaults, overridden by `<InitialCondition>`, and which
+/// groups the conditions give; a state with neither is an error.
 fn initial_state(
     objects: &[Box<dyn SimObject>],
     state_offset: &[Option<usize>],
     spec: &ModelSpec<'_>,
     errors: &mut Vec<InputError>,
-) -> Vec<f64> {
+) -> (Vec<f64>, Vec<Vec<bool>>) {
     let n: usize = objects.iter().map(|o| o.n_states()).sum();
     let mut x0 = vec![0.0; n];
     let mut given: Vec<Vec<bool>> = objects.iter().map(|o| vec![false; o.states().len()]).collect();
@@ -519,5 +553,5 @@ fn initial_state(
             start += w;
         }
     }
-    x0
+    (x0, given)
 }

@@ -19,7 +19,7 @@ mod select;
 pub mod verify;
 pub mod wiring;
 
-use crate::config::{ConnectionConfig, InitialConditionConfig, JacobianPolicy, Span};
+use crate::config::{ConnectionConfig, InitialConditionConfig, JacobianPolicy, Span, Warning};
 use crate::linalg::{CsrPattern, SystemStructure};
 use crate::objects::SimObject;
 use jacobian::JacobianPlan;
@@ -39,6 +39,9 @@ pub struct ModelSpec<'a> {
     pub explicit: Vec<bool>,
     /// Where the Jacobian comes from.
     pub policy: JacobianPolicy,
+    /// `TStart`: where objects read their inputs for their initial state
+    /// ([`crate::objects::SimObject::initial_inputs`]).
+    pub t_start: f64,
 }
 
 /// An assembled model: the SimObjects, their wiring and state layout, the initial state, and the
@@ -79,6 +82,8 @@ pub struct Model {
     blocks: Vec<blocks::JacobianBlock>,
     /// Per object: `Treatment="explicit"` (its whole right-hand side is the explicit part).
     explicit: Vec<bool>,
+    /// Remarks made at assembly (an initial point far from its connection).
+    warnings: Vec<Warning>,
 }
 
 /// Output ports as (object, port), with the column names of their components.
@@ -154,6 +159,10 @@ impl Model {
     /// The initial state: `<InitialCondition>` values, else each object's defaults.
     pub fn initial_state(&self) -> &[f64] {
         &self.x0
+    }
+    /// Remarks made at assembly, at the objects they concern.
+    pub fn warnings(&self) -> &[Warning] {
+        &self.warnings
     }
     /// J's pattern and the stateful objects' ranges and couplings, as the linear solvers analyse
     /// them.

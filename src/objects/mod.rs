@@ -238,6 +238,17 @@ pub trait SimObject: Send {
         true
     }
 
+    /// Read what the initial state depends on from the inputs at TStart (`e.u` holds the
+    /// values the other objects' initial states give, `e.x` this object's defaults so far),
+    /// before the model asks [`SimObject::default_initial_state`] again for every group no
+    /// `<InitialCondition>` gives: a line's ends start where its connections put them.
+    /// Returns the remarks for the user (e.g. a given point far from its connection), or
+    /// None when the defaults do not depend on the inputs (the default).
+    fn initial_inputs(&mut self, e: &Eval<'_>) -> Option<Vec<String>> {
+        let _ = e;
+        None
+    }
+
     /// `dxdt ← f(t, x, u)`.
     fn ode(&self, e: &Eval<'_>, dxdt: &mut [f64]);
 

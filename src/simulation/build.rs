@@ -42,7 +42,7 @@ pub(crate) fn environment(cfg: &SimConfig) -> Result<Environment, Vec<InputError
         );
         return Err(vec![InputError::new(second.sim_object_span, msg)]);
     }
-    Environment::from_config(first)
+    Environment::from_config_with(first, &cfg.data_files)
 }
 
 /// Build the objects of `cfg` with the registry's constructors; every error is collected.
@@ -101,6 +101,7 @@ pub(crate) fn assemble_model(
         object_spans: built.spans,
         explicit: built.explicit,
         policy,
+        t_start: cfg.timing.t_start,
     };
     Model::assemble(built.objects, &spec).map_err(|mut e| {
         e.sort_by_key(|e| e.span);
@@ -196,6 +197,7 @@ pub(crate) fn build_integrator(cfg: &SimConfig, model: &mut Model) -> Result<Bui
         info.bandwidth_lower = lo;
         info.bandwidth_upper = up;
         let mut warnings = cfg.warnings.clone();
+        warnings.extend_from_slice(model.warnings());
         match ic.method {
             Method::BackwardEulerI => {
                 if ic.linear_solver.nonlinear == NonlinearSolverKind::FixedPoint {

@@ -95,8 +95,11 @@ struct CableParams {
     cat: f64,
     friction: f64,
     friction_damping: f64,
-    initial_a: [f64; 3],
+    /// `InitialA`, `InitialB` as given: they override the connections.
+    initial_a: Option<[f64; 3]>,
     initial_b: Option<[f64; 3]>,
+    /// The ends where the connections put them at TStart ([`SimObject::initial_inputs`]).
+    connected_ends: Option<[[f64; 3]; 2]>,
     center: [f64; 3],
     radius: Option<f64>,
     env: Environment,
@@ -146,8 +149,9 @@ impl Cable {
             cat: 0.0,
             friction: 0.0,
             friction_damping: FRICTION_DAMPING,
-            initial_a: [0.0; 3],
+            initial_a: None,
             initial_b: None,
+            connected_ends: None,
             center: [0.0; 3],
             radius: None,
             env: Environment::default(),
@@ -216,10 +220,21 @@ impl Cable {
         self.p.env = env.clone();
         self.rebuild()
     }
-    /// `InitialA` and `InitialB`: the ends the initial catenary hangs between.
+    /// `InitialA` and `InitialB`: the ends the initial catenary hangs between, in place of
+    /// where the connections put them at TStart.
     pub fn initial_ends(mut self, a: [f64; 3], b: [f64; 3]) -> Self {
-        (self.p.initial_a, self.p.initial_b) = (a, Some(b));
+        (self.p.initial_a, self.p.initial_b) = (Some(a), Some(b));
         self
+    }
+
+    /// The ends the initial shape hangs between: `InitialA`/`InitialB` where given, else
+    /// where the connections put them at TStart; before the model has given them (a cable
+    /// alone), A at the origin and B one length along x from A.
+    pub fn initial_points(&self) -> ([f64; 3], [f64; 3]) {
+        let c = self.p.connected_ends;
+        let a = self.p.initial_a.or(c.map(|c| c[0])).unwrap_or([0.0; 3]);
+        let b = self.p.initial_b.or(c.map(|c| c[1])).unwrap_or([a[0] + self.p.length, a[1], a[2]]);
+        (a, b)
     }
     /// `Center` and `Radius` of the initial circle (closed cable).
     pub fn initial_circle(mut self, center: [f64; 3], radius: f64) -> Self {
@@ -326,9 +341,11 @@ impl Cable {
             c.p.center = to3(&r.vec_or("Center", &[0.0; 3]));
             c.p.radius = r.f64_opt("Radius");
         } else {
-            c.p.initial_a = to3(&r.vec_or("InitialA", &[0.0; 3]));
-            let b = r.vec_or("InitialB", &[f64::NAN; 3]);
-            c.p.initial_b = (!b[0].is_nan()).then(|| to3(&b));
+            let mut point = |name| {
+                let v = r.vec_or(name, &[f64::NAN; 3]);
+                (!v[0].is_nan()).then(|| to3(&v))
+            };
+            (c.p.initial_a, c.p.initial_b) = (point("InitialA"), point("InitialB"));
         }
         r.check(&c);
         r.finish(false)?;
@@ -364,8 +381,10 @@ impl Cable {
     /// The catenary the initial shape follows, if one exists: (catenary, horizontal unit
     /// vector from A towards B, which end is the anchor).
     pub fn initial_catenary(&self) -> Option<(Catenary, [f64; 2], bool)> {
-        let a = self.p.initial_a;
-        let b = self.p.initial_b?;
+        if self.p.initial_b.is_none() && self.p.connected_ends.is_none() {
+            return None;
+        }
+        let (a, b) = self.initial_points();
         // The lower end (larger z in NED) is the anchor.
         let a_is_anchor = a[2] >= b[2];
         let (lo, hi) = if a_is_anchor { (a, b) } else { (b, a) };
@@ -528,6 +547,33 @@ impl SimObject for Cable {
         e
     }
 
+    fn initial_inputs(&mut self, e: &Eval<'_>) -> Option<Vec<String>> {
+        if self.p.closed {
+            return None;
+        }
+        let ends = port_ends(e, 2);
+        let connected = [ends(0).0, ends(1).0];
+        self.p.connected_ends = Some(connected);
+        let given = [self.p.initial_a, self.p.initial_b];
+        // A given point more than 1 % of the length from its connection: the run starts with
+        // that end's segment far from its rest length (or slack), a transient the user may
+        // not want.
+        let remarks = (0..2)
+            .filter_map(|k| {
+                let g = given[k]?;
+                let off = v3::norm(v3::sub(g, connected[k]));
+                (off > 0.01 * self.p.length).then(|| {
+                    let at = connected[k].map(|v| format!("{v}")).join(",");
+                    format!(
+                        "'{}': Initial{} lies {off:.4} m from where its connection puts end {} at TStart ({at}), more than 1 % of the line's length; the initial shape hangs from Initial{}",
+                        self.name(), END_NAMES[k], END_NAMES[k], END_NAMES[k]
+                    )
+                })
+            })
+            .collect();
+        Some(remarks)
+    }
+
     fn releasable_ends(&self) -> Vec<String> {
         self.p.releasable.iter().map(|&k| END_NAMES[k].to_string()).collect()
     }
@@ -559,9 +605,8 @@ impl SimObject for Cable {
         if group > 0 {
             // A dormant end node sits at its end's initial point (it moves once it parts).
             let k = self.p.releasable[group - 1];
-            let a = self.p.initial_a;
-            let p = if k == 0 { a } else { self.p.initial_b.unwrap_or([a[0] + self.p.length, a[1], a[2]]) };
-            x0[..3].copy_from_slice(&p);
+            let (a, b) = self.initial_points();
+            x0[..3].copy_from_slice(if k == 0 { &a } else { &b });
             return true;
         }
         let n = self.n_nodes;
@@ -577,8 +622,7 @@ impl SimObject for Cable {
             }
             return true;
         }
-        let a = self.p.initial_a;
-        let b = self.p.initial_b.unwrap_or([a[0] + self.p.length, a[1], a[2]]);
+        let (a, b) = self.initial_points();
         let catenary = self.initial_catenary();
         if let Some((cat, dir, a_is_anchor)) = catenary {
             let anchor = if a_is_anchor { a } else { b };
