@@ -1,6 +1,8 @@
 //! The sea: a JONSWAP record's statistics against its spectrum, the `WaveProbe` in a run,
 //! and the input file's waves (DNV-RP-C205, 2010, §3.5.5).
 
+mod common;
+
 use std::f64::consts::PI;
 
 use fhsim::config;
@@ -143,11 +145,129 @@ fn wave_errors_are_located() {
     assert!(bad(r#"<Waves Type="jonswap" Hs="4" Tp="10" Directions="5"/>"#).contains("need Spreading"));
     let calm = environment(r#"<Lib LibName="base" SimObject="Environment" Name="Sea" Ramp="10"/>"#);
     assert!(calm.expect_err("no waves to ramp").contains("add <Waves>"));
-    // Parsed but not built yet: errors, never a silent calm.
-    assert!(bad(r#"<Waves Type="components" File="sea.csv"/>"#).contains("is not supported yet"));
+    // A components file given as text only: it was not loaded.
+    assert!(bad(r#"<Waves Type="components" File="sea.csv"/>"#).contains("the data file 'sea.csv' was not loaded"));
+    assert!(bad(r#"<Waves Type="components"/>"#).contains("needs File"));
     let doppler =
         environment(r#"<Lib LibName="base" SimObject="Environment" Name="Sea" CurrentInteraction="doppler"/>"#);
-    assert!(doppler.expect_err("not yet").contains("'CurrentInteraction'"));
+    assert!(doppler.expect_err("no waves").contains("act on waves"));
+    let blocked = environment(
+        r#"<Lib LibName="base" SimObject="Environment" Name="Sea" Current="-3,0,0" CurrentInteraction="doppler">
+           <Waves Type="regular" Height="1" Period="4"/></Lib>"#,
+    );
+    assert!(blocked.expect_err("blocked").contains("wave blocking"));
+}
+
+/// A sea of the user's components (`fixtures/sea/components.xml`, its file beside it): a
+/// run from another folder finds the file relative to the input, and its probe records
+/// Σ a cos(ω t − k (x cos β + y sin β) + φ) with k from the dispersion relation (bisection
+/// here) to 1e-12; a bad line is an error at the `File` attribute that names the file's
+/// line and column, exit code 2.
+#[test]
+fn a_components_file_beside_the_input_is_the_sea() {
+    let dir = common::temp_dir("components");
+    let stats = dir.join("stats.json");
+    let input = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/sea/components.xml");
+    let out = common::run_command(&input, &dir, &stats).output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let csv = std::fs::read_to_string(dir.join("components_probe.csv")).unwrap();
+    let (g, depth, p) = (9.80665, 25.0, [3.0, -4.0]);
+    let wave_number = |omega: f64| {
+        let (mut lo, mut hi) = (0.0f64, 10.0f64);
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if g * mid * (mid * depth).tanh() < omega * omega {
+                lo = mid
+            } else {
+                hi = mid
+            }
+        }
+        0.5 * (lo + hi)
+    };
+    let file =
+        std::fs::read_to_string(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/sea/components.csv"))
+            .unwrap();
+    let rows: Vec<[f64; 4]> = file
+        .lines()
+        .filter(|l| !l.starts_with('#') && !l.starts_with("omega"))
+        .map(|l| {
+            let v: Vec<f64> = l.split(',').map(|x| x.trim().parse().unwrap()).collect();
+            [v[0], v[1], v[2], v[3]]
+        })
+        .collect();
+    assert_eq!(rows.len(), 4);
+    let mut checked = 0;
+    for line in csv.lines().skip(1) {
+        let v: Vec<f64> = line.split(',').map(|x| x.parse().unwrap()).collect();
+        let (t, eta) = (v[0], v[1]);
+        let exact: f64 = rows
+            .iter()
+            .map(|&[w, a, phi, dir]| {
+                let b = dir.to_radians();
+                a * (w * t - wave_number(w) * (p[0] * b.cos() + p[1] * b.sin()) + phi).cos()
+            })
+            .sum();
+        assert!((eta - exact).abs() < 1e-12, "t {t}: {eta} against {exact}");
+        checked += 1;
+    }
+    assert_eq!(checked, 21);
+
+    // A bad line: located in the data file, at the File attribute.
+    let bad_dir = common::temp_dir("components_bad");
+    std::fs::write(bad_dir.join("sea.csv"), "0.5, 1, 0, 0\n0.6, 1.0e, 0, 0\n").unwrap();
+    let model = std::fs::read_to_string(&input).unwrap().replace("components.csv", "sea.csv");
+    std::fs::write(bad_dir.join("model.xml"), &model).unwrap();
+    let out = common::run_command(&bad_dir.join("model.xml"), &bad_dir, &bad_dir.join("s.json")).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    let line = model.lines().position(|l| l.contains("File=\"sea.csv\"")).unwrap() + 1;
+    assert!(err.contains(&format!("model.xml:{line}:")), "{err}");
+    assert!(err.contains("sea.csv:2:6: amplitude_m must be a finite number, got '1.0e'"), "{err}");
+    std::fs::remove_file(bad_dir.join("sea.csv")).unwrap();
+    let out = common::run_command(&bad_dir.join("model.xml"), &bad_dir, &bad_dir.join("s.json")).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("cannot read the data file 'sea.csv'"));
+}
+
+/// `CurrentInteraction="doppler"`: a fixed probe still records the period given, the
+/// wave number is the root of (ω − k U)² = g k tanh(k d) (bisection here), and the wave
+/// crest passes x = 40 m when the phase says: the elevation there against the closed form.
+#[test]
+fn doppler_shifted_waves_keep_their_period_and_take_the_wave_number_of_the_current() {
+    let (g, d, u, omega) = (9.80665, 30.0, 0.8, 2.0 * PI / 6.0);
+    let env = environment(&format!(
+        r#"<Lib LibName="base" SimObject="Environment" Name="Sea" Depth="{d}" Current="{u},0,0" CurrentInteraction="doppler" Stretching="none">
+           <Waves Type="regular" Amplitude="1" Period="6"/></Lib>"#
+    ))
+    .unwrap();
+    let (mut lo, mut hi) = (0.0f64, omega / u);
+    for _ in 0..200 {
+        let k = 0.5 * (lo + hi);
+        if (g * k * (k * d).tanh()).sqrt() + k * u < omega {
+            lo = k
+        } else {
+            hi = k
+        }
+    }
+    let k = 0.5 * (lo + hi);
+    let still = environment(&format!(
+        r#"<Lib LibName="base" SimObject="Environment" Name="Sea" Depth="{d}"><Waves Type="regular" Amplitude="1" Period="6"/></Lib>"#
+    ))
+    .unwrap();
+    let sea = env.sea().unwrap();
+    assert!((sea.components()[0].k / k - 1.0).abs() < 1e-13);
+    assert!(
+        sea.components()[0].k < 0.95 * still.sea().unwrap().components()[0].k,
+        "a following current lengthens the waves"
+    );
+    for t in [0.0, 1.7, 6.0, 9.9] {
+        assert!((sea.elevation(40.0, 0.0, t) - (omega * t - k * 40.0).cos()).abs() < 1e-12);
+        // One period later, the same elevation at a fixed point.
+        assert!((sea.elevation(40.0, 0.0, t + 6.0) - sea.elevation(40.0, 0.0, t)).abs() < 1e-12);
+    }
+    // The horizontal orbital speed at the surface is a σ cosh(kd)/sinh(kd), σ = ω − k U.
+    let v = sea.kinematics([0.0, 0.0, 0.0], 0.0).velocity[0];
+    assert!((v - (omega - k * u) / (k * d).tanh()).abs() < 1e-12, "{v}");
 }
 
 /// A fixed vertical cylinder in deep-water Airy waves: a stiff line pinned at both ends

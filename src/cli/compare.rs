@@ -187,7 +187,18 @@ fn write_outputs(args: &CompareArgs, comparison: &Comparison, table: &str) -> Re
 pub fn compare(args: &CompareArgs) -> Result<(), Failure> {
     let read = |p: &Path| std::fs::read_to_string(p).with_context(|| format!("cannot read {}", p.display()));
     let model_text = read(&args.model)?;
-    let model = Model::parse(&model_text).map_err(|e| {
+    // The data files the model names, beside it (a model that does not parse reports its
+    // errors below).
+    let files = match fhsim::config::parse_str(&model_text) {
+        Ok(mut cfg) => fhsim::config::load_data_files(&mut cfg, args.model.parent().unwrap_or(Path::new("")))
+            .map(|()| cfg.data_files),
+        Err(_) => Ok(Default::default()),
+    };
+    let files = files.map_err(|errors| {
+        super::print_input_errors(&args.model, &errors);
+        Failure::Input
+    })?;
+    let model = Model::parse_with(&model_text, &files).map_err(|e| {
         super::print_input_errors(&args.model, &e.errors);
         Failure::Input
     })?;

@@ -115,7 +115,11 @@ fn print_input_errors(file: &Path, errors: &[InputError]) {
 fn load(file: &Path, quiet: bool) -> Result<(Simulation, Duration), Failure> {
     let start = Instant::now();
     let text = std::fs::read_to_string(file).with_context(|| format!("cannot read {}", file.display()))?;
-    let cfg = config::parse_str(&text).map_err(|errors| {
+    let mut cfg = config::parse_str(&text).map_err(|errors| {
+        print_input_errors(file, &errors);
+        Failure::Input
+    })?;
+    config::load_data_files(&mut cfg, file.parent().unwrap_or(Path::new(""))).map_err(|errors| {
         print_input_errors(file, &errors);
         Failure::Input
     })?;

@@ -88,7 +88,13 @@ pub struct Model {
 impl Model {
     /// Parses, validates and builds the model once, to resolve what is observed.
     pub fn parse(text: &str) -> Result<Model, InputErrors> {
-        let config = config::parse_str(text).map_err(InputErrors::new)?;
+        Model::parse_with(text, &config::DataFiles::default())
+    }
+    /// [`Model::parse`] with the text of the data files the model refers to
+    /// ([`config::load_data_files`]).
+    pub fn parse_with(text: &str, files: &config::DataFiles) -> Result<Model, InputErrors> {
+        let mut config = config::parse_str(text).map_err(InputErrors::new)?;
+        config.data_files = files.clone();
         let sim = Simulation::new(&config)?;
         let all = sim.model().state_names();
         let (columns, mut times) = match sim.outputs().first() {
@@ -392,7 +398,8 @@ fn median(sorted: &[f64]) -> f64 {
 fn build(model: &Model, base: Method, setup: &Setup, point: Point) -> Result<SimConfig, CompareError> {
     let wrap = |errors: InputErrors| CompareError::Setup { setup: setup.name.clone(), span: setup.span, errors };
     let o = overrides(base, setup, point);
-    let cfg = config::parse_str_with(&model.text, &o).map_err(|e| wrap(InputErrors::new(e)))?;
+    let mut cfg = config::parse_str_with(&model.text, &o).map_err(|e| wrap(InputErrors::new(e)))?;
+    cfg.data_files = model.config.data_files.clone();
     // Building checks what only the assembled model can (solver against structure, …).
     Simulation::new(&cfg).map_err(wrap)?;
     Ok(cfg)

@@ -114,6 +114,7 @@ fn contents(cx: &mut Ctx<'_>, root: &XElement) -> Option<SimConfig> {
         observers,
         events,
         warnings: Vec::new(),
+        data_files: Default::default(),
     })
 }
 

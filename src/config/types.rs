@@ -691,4 +691,7 @@ pub struct SimConfig {
     pub events: Vec<EventConfig>,
     /// Non-fatal remarks found while reading, sorted by position.
     pub warnings: Vec<Warning>,
+    /// The text of the data files the objects refer to (empty after parsing text; see
+    /// [`super::load_data_files`]).
+    pub data_files: super::DataFiles,
 }

@@ -20,7 +20,7 @@ use std::sync::Arc;
 use super::params::ParamReader;
 use super::sea::{Sea, Stretching};
 use super::ParamError;
-use crate::config::{InputError, ObjectConfig};
+use crate::config::{DataFiles, InputError, ObjectConfig};
 /// A 3-vector (north, east, down).
 pub type Vec3 = [f64; 3];
 
@@ -164,8 +164,14 @@ impl Environment {
         e
     }
 
-    /// From a `<Lib SimObject="Environment">` element.
+    /// From a `<Lib SimObject="Environment">` element without data files.
     pub fn from_config(cfg: &ObjectConfig) -> Result<Self, Vec<InputError>> {
+        Environment::from_config_with(cfg, &DataFiles::default())
+    }
+
+    /// From a `<Lib SimObject="Environment">` element, with the text of the files its
+    /// `<Waves Type="components" File>` name.
+    pub fn from_config_with(cfg: &ObjectConfig, files: &DataFiles) -> Result<Self, Vec<InputError>> {
         let mut r = ParamReader::new(cfg);
         let d = Environment::default();
         let mut env = Environment {
@@ -189,13 +195,15 @@ impl Environment {
                 Stretching::Wheeler
             }
         };
-        if let Some(a) = r.text("CurrentInteraction") {
-            let span = a.value_span;
-            r.error(
-                span,
-                "parameter 'CurrentInteraction' (the Doppler shift of waves by the current) is not supported yet",
-            );
-        }
+        let interaction = r.text("CurrentInteraction").map(|a| (a.value.trim().to_ascii_lowercase(), a.value_span));
+        let doppler = match interaction.as_ref().map(|(s, span)| (s.as_str(), *span)) {
+            None | Some(("none", _)) => false,
+            Some(("doppler", _)) => true,
+            Some((other, span)) => {
+                r.error(span, format!("parameter 'CurrentInteraction': unknown '{other}'; valid: none, doppler"));
+                false
+            }
+        };
         if let Some(t) = ramp.filter(|t| *t < 0.0) {
             r.error(r.object().span, format!("parameter 'Ramp' must be ≥ 0, got {t}"));
         }
@@ -210,17 +218,16 @@ impl Environment {
                 child_errors.push(InputError::new(el.span, msg));
                 continue;
             }
-            match super::sea::parse::waves(cfg, el) {
+            match super::sea::parse::waves(cfg, el, files) {
                 Ok(mut c) => components.append(&mut c),
                 Err(mut e) => child_errors.append(&mut e),
             }
         }
-        if cfg.children.is_empty() && (ramp.is_some() || stretching_given) {
-            r.error(r.object().span, "'Ramp' and 'Stretching' act on waves: add <Waves> to this Environment");
-        }
-        if !cfg.children.is_empty() {
-            let sea = Sea::new(components, env.depth, env.gravity, env.water_density).ramp(ramp).stretching(stretching);
-            env.waves = Some(Arc::new(sea));
+        if cfg.children.is_empty() && (ramp.is_some() || stretching_given || interaction.is_some()) {
+            r.error(
+                r.object().span,
+                "'Ramp', 'Stretching' and 'CurrentInteraction' act on waves: add <Waves> to this Environment",
+            );
         }
         if let Some(a) = r.text("Current") {
             match parse_current(&a.value) {
@@ -231,6 +238,19 @@ impl Environment {
                     r.mark_unreadable("Current");
                 }
             }
+        }
+        if !cfg.children.is_empty() {
+            let sea = Sea::new(components, env.depth, env.gravity, env.water_density).ramp(ramp).stretching(stretching);
+            let sea = if doppler {
+                let (u, _) = env.current_at(0.0);
+                sea.doppler([u[0], u[1]]).unwrap_or_else(|why| {
+                    r.error(r.object().span, format!("CurrentInteraction=\"doppler\": {why}"));
+                    Sea::new(Vec::new(), env.depth, env.gravity, env.water_density)
+                })
+            } else {
+                sea
+            };
+            env.waves = Some(Arc::new(sea));
         }
         for e in env.check() {
             r.param_error(e);

@@ -575,6 +575,7 @@ impl SimulationBuilder {
             observers: Vec::new(),
             events: Vec::new(),
             warnings: Vec::new(),
+            data_files: Default::default(),
         };
         let mut sim = Simulation::assemble(BuiltObjects { objects, spans, explicit }, config)?;
         if let Some(times) = self.output_times {

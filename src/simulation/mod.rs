@@ -205,10 +205,10 @@ impl Simulation {
         let path = path.as_ref();
         let name = path.display().to_string();
         let text = std::fs::read_to_string(path).map_err(|source| Error::Read { path: name.clone(), source })?;
-        Simulation::from_xml_str_with(&text, registry).map_err(|e| match e {
-            Error::Input(i) => Error::Input(i.in_source(name)),
-            other => other,
-        })
+        let mut cfg = config::parse_str(&text).map_err(|e| InputErrors::new(e).in_source(name.clone()))?;
+        config::load_data_files(&mut cfg, path.parent().unwrap_or(std::path::Path::new("")))
+            .map_err(|e| InputErrors::new(e).in_source(name.clone()))?;
+        Simulation::with_registry(&cfg, registry).map_err(|e| Error::Input(e.in_source(name)))
     }
 
     /// The one assembly path: objects (from the registry or from code) + the configuration's

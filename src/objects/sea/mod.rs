@@ -13,6 +13,9 @@
 //!   ω² = g k tanh(k d)  (`dispersion.rs`)
 //! ```
 //!
+//! With `CurrentInteraction="doppler"` the wave number comes from the relation with current
+//! (ω − k U)² = g k tanh(k d) and the velocity amplitudes from σ = ω − k U ([`Sea::doppler`]).
+//!
 //! Above the mean surface (`Stretching`): `wheeler` (default) evaluates the profiles at
 //! z' = d (z + η)/(d + η) (z' = z + η in deep water), so the crest has the values of z = 0;
 //! `vertical` holds the z = 0 values up to the surface; `none` extrapolates the profiles.
@@ -77,6 +80,9 @@ pub struct Sea {
     components: Vec<WaveComponent>,
     /// (cos β, sin β) of each component.
     heading: Vec<(f64, f64)>,
+    /// Each component's intrinsic frequency σ, the frequency in the frame moving with the
+    /// current: ω without `CurrentInteraction`, ω − k U with it ([`Sea::doppler`]).
+    intrinsic: Vec<f64>,
     depth: Option<f64>,
     gravity: f64,
     density: f64,
@@ -91,7 +97,30 @@ impl Sea {
             c.k = dispersion::wave_number(c.omega, gravity, depth);
         }
         let heading = components.iter().map(|c| (math::cos(c.direction), math::sin(c.direction))).collect();
-        Sea { components, heading, depth, gravity, density, ramp: None, stretching: Stretching::default() }
+        let intrinsic = components.iter().map(|c| c.omega).collect();
+        Sea { components, heading, intrinsic, depth, gravity, density, ramp: None, stretching: Stretching::default() }
+    }
+
+    /// `CurrentInteraction="doppler"` on the current `surface` (north, east) at z = 0: each
+    /// component keeps its absolute frequency ω (what a fixed probe records) and takes the
+    /// wave number of the relation with current, (ω − k U)² = g k tanh(k d), U the current
+    /// along its direction; its orbital velocities are those of the intrinsic frequency
+    /// σ = ω − k U, which the current carries past a fixed point at ω. The reason when a
+    /// component is blocked (an opposing current too fast for it).
+    pub fn doppler(mut self, surface: [f64; 2]) -> Result<Self, String> {
+        for (i, c) in self.components.iter_mut().enumerate() {
+            let (cb, sb) = self.heading[i];
+            let u = surface[0] * cb + surface[1] * sb;
+            let Some(k) = dispersion::wave_number_with_current(c.omega, self.gravity, self.depth, u) else {
+                return Err(format!(
+                    "the component of ω = {} rad/s cannot travel against the current of {} m/s along its direction (wave blocking)",
+                    c.omega, -u
+                ));
+            };
+            c.k = k;
+            self.intrinsic[i] = c.omega - k * u;
+        }
+        Ok(self)
     }
 
     /// `Ramp`: the amplitudes rise over the first `t` seconds.
@@ -172,7 +201,7 @@ impl Sea {
             let theta = self.theta(i, x, y, t);
             let (sin, cos) = (math::sin(theta), math::cos(theta));
             let (cb, sb) = self.heading[i];
-            let aw = c.amplitude * c.omega;
+            let aw = c.amplitude * self.intrinsic[i];
             let (uh, wd) = (aw * fc * cos, aw * fs * sin);
             let (duh, dwd) = (-aw * c.omega * fc * sin, aw * c.omega * fs * cos);
             out.velocity[0] += uh * cb;
@@ -319,5 +348,39 @@ mod tests {
         assert_eq!(ramped.elevation(0.0, 0.0, 0.0), 0.0);
         assert!((ramped.elevation(0.0, 0.0, 10.0) - 0.5 * linear.elevation(0.0, 0.0, 10.0)).abs() < 1e-12);
         assert_eq!(ramped.elevation(0.0, 0.0, 24.0), linear.elevation(0.0, 0.0, 24.0));
+    }
+
+    /// With the Doppler shift, a component in deep water is the current-free wave seen from
+    /// a frame moving with the current: its velocity at (x + U t, t) relative to the current
+    /// is the current-free field of σ at x, and the field stays divergence-free.
+    #[test]
+    fn the_doppler_shifted_field_is_the_intrinsic_wave_carried_by_the_current() {
+        let u = [0.6, -0.2];
+        let c = component(1.0, 8.0, 30.0, 0.4);
+        let shifted = Sea::new(vec![c], None, G, RHO).stretching(Stretching::None).doppler(u).unwrap();
+        let k = shifted.components()[0].k;
+        let sigma = shifted.intrinsic[0];
+        let along = u[0] * 30f64.to_radians().cos() + u[1] * 30f64.to_radians().sin();
+        assert!((sigma * sigma / (G * k) - 1.0).abs() < 1e-13 && (c.omega - k * along - sigma).abs() < 1e-14);
+        // The same wave at rest in the water: frequency σ (its k is then σ²/g = k).
+        let intrinsic = Sea::new(vec![WaveComponent { omega: sigma, ..c }], None, G, RHO).stretching(Stretching::None);
+        assert!((intrinsic.components()[0].k / k - 1.0).abs() < 1e-13);
+        for t in [0.0, 3.3, 17.0] {
+            let p = [2.0, -1.0, 3.0];
+            let moved = [p[0] + u[0] * t, p[1] + u[1] * t, p[2]];
+            let (a, b) = (shifted.kinematics(moved, t), intrinsic.kinematics(p, t));
+            for ax in 0..3 {
+                assert!(
+                    (a.velocity[ax] - b.velocity[ax]).abs() < 1e-12,
+                    "t {t}: {:?} against {:?}",
+                    a.velocity,
+                    b.velocity
+                );
+            }
+            assert!((a.elevation - b.elevation).abs() < 1e-12);
+        }
+        // Blocking at g/(4ω) = 3.12 m/s against the waves: 2.60 m/s passes, 3.46 m/s blocks.
+        assert!(Sea::new(vec![c], None, G, RHO).doppler([-3.0, 0.0]).is_ok());
+        assert!(Sea::new(vec![c], None, G, RHO).doppler([-4.0, 0.0]).is_err());
     }
 }

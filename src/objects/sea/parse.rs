@@ -5,7 +5,13 @@
 //! <Waves Type="jonswap" Hs="4" Tp="10" Gamma="3.3" Components="200" Seed="7"
 //!        FrequencyRange="0.3,2.5" Direction="30" Spreading="cos2s" SpreadingExponent="8" Directions="9"/>
 //! <Waves Type="pierson-moskowitz" Hs="4" Tp="10" Seed="7"/>
+//! <Waves Type="components" File="sea.csv"/>
 //! ```
+//!
+//! A components file (relative to the input file) has one component per line,
+//! `omega_rad_s, amplitude_m, phase_rad, direction_deg`, separated by commas (or blanks),
+//! after an optional header line of those names; `#` starts a comment. Each line is one
+//! a·cos(ω t − k (x cos β + y sin β) + φ), taken exactly as written.
 //!
 //! A spectrum's band [ωmin, ωmax] (default: all but 0.5 % of m0 in each tail,
 //! [`Jonswap::default_band`]) is cut into `Components` equal bins; bin i's component has the
@@ -25,7 +31,7 @@ use rand_core::{RngCore, SeedableRng};
 
 use super::spectrum::{cos2s_weights, Jonswap};
 use super::WaveComponent;
-use crate::config::{Element, InputError, ObjectConfig};
+use crate::config::{DataFiles, Element, InputError, ObjectConfig};
 use crate::objects::params::ParamReader;
 
 /// The most components one `<Waves>` may give (components × directions).
@@ -45,7 +51,11 @@ fn generator(seed: u64) -> ChaCha8Rng {
 
 /// The components of one `<Waves>` element of `env` (the Environment's `<Lib>`); `k` is
 /// left for [`super::Sea::new`].
-pub(crate) fn waves(env: &ObjectConfig, el: &Element) -> Result<Vec<WaveComponent>, Vec<InputError>> {
+pub(crate) fn waves(
+    env: &ObjectConfig,
+    el: &Element,
+    files: &DataFiles,
+) -> Result<Vec<WaveComponent>, Vec<InputError>> {
     let cfg = ObjectConfig { params: el.attrs.clone(), span: el.span, children: el.children.clone(), ..env.clone() };
     let mut r = ParamReader::new(&cfg);
     let ty = r.text("Type").map(|a| (a.value.trim().to_ascii_lowercase(), a.value_span));
@@ -139,15 +149,108 @@ pub(crate) fn waves(env: &ObjectConfig, el: &Element) -> Result<Vec<WaveComponen
                 }
             }
         }
-        Some(("components", span)) => {
-            r.text("File");
-            r.error(span, "<Waves Type=\"components\"> (a file of components) is not supported yet");
-        }
-        Some((other, span)) => {
-            r.error(span, format!("<Waves>: unknown Type '{other}'; valid: regular, jonswap, pierson-moskowitz"))
-        }
-        None => r.error(el.span, "<Waves> needs a Type (regular, jonswap, pierson-moskowitz)"),
+        Some(("components", _)) => match r.text("File").map(|a| (a.value.trim().to_string(), a.value_span)) {
+            None => r.error(el.span, "<Waves Type=\"components\"> needs File=\"…\" (a CSV file of components)"),
+            Some((path, span)) => match files.get(&path) {
+                None => r.error(span, DataFiles::missing(&path)),
+                Some(text) => match components_csv(text) {
+                    Ok(c) => out = c,
+                    Err(e) => r.error(span, format!("<Waves File=\"{path}\">: {path}:{e}")),
+                },
+            },
+        },
+        Some((other, span)) => r.error(
+            span,
+            format!("<Waves>: unknown Type '{other}'; valid: regular, jonswap, pierson-moskowitz, components"),
+        ),
+        None => r.error(el.span, "<Waves> needs a Type (regular, jonswap, pierson-moskowitz, components)"),
     }
     r.finish(false)?;
     Ok(out)
+}
+
+/// The columns of a components file, in order.
+const COLUMNS: [&str; 4] = ["omega_rad_s", "amplitude_m", "phase_rad", "direction_deg"];
+
+/// The components of a components file; the error as `LINE:COL: message`.
+pub(crate) fn components_csv(text: &str) -> Result<Vec<WaveComponent>, String> {
+    let mut out = Vec::new();
+    for (i, raw) in text.lines().enumerate() {
+        let line = raw.split('#').next().unwrap_or("");
+        if line.trim().is_empty() {
+            continue;
+        }
+        // Fields with the column (1-based) where each starts.
+        let mut fields = Vec::new();
+        let mut start = None;
+        for (c, ch) in line.char_indices().chain([(line.len(), ',')]) {
+            let sep = ch == ',' || ch.is_whitespace();
+            match (sep, start) {
+                (false, None) => start = Some(c),
+                (true, Some(s)) => {
+                    fields.push((&line[s..c], line[..s].chars().count() + 1));
+                    start = None;
+                }
+                _ => {}
+            }
+        }
+        let at = |col: usize, msg: String| format!("{}:{col}: {msg}", i + 1);
+        if out.is_empty() && fields.iter().map(|f| f.0).eq(COLUMNS) {
+            continue;
+        }
+        if fields.len() != 4 {
+            return Err(at(
+                1,
+                format!("a component has 4 values ({}), this line has {}", COLUMNS.join(", "), fields.len()),
+            ));
+        }
+        let mut v = [0.0; 4];
+        for (k, (field, col)) in fields.iter().enumerate() {
+            v[k] = match field.parse::<f64>() {
+                Ok(x) if x.is_finite() => x,
+                _ => return Err(at(*col, format!("{} must be a finite number, got '{field}'", COLUMNS[k]))),
+            };
+        }
+        if v[0] <= 0.0 {
+            return Err(at(fields[0].1, format!("omega_rad_s must be > 0, got {}", v[0])));
+        }
+        if v[1] < 0.0 {
+            return Err(at(fields[1].1, format!("amplitude_m must be ≥ 0, got {}", v[1])));
+        }
+        if out.len() == MAX_COMPONENTS {
+            return Err(at(1, format!("at most {MAX_COMPONENTS} components")));
+        }
+        out.push(WaveComponent { omega: v[0], amplitude: v[1], k: 0.0, phase: v[2], direction: v[3].to_radians() });
+    }
+    if out.is_empty() {
+        return Err(format!("1:1: no components (one per line: {})", COLUMNS.join(", ")));
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_components_file_is_read_exactly_and_its_errors_are_located() {
+        let text = "omega_rad_s, amplitude_m, phase_rad, direction_deg\n# a comment\n0.6283185307179586, 1.5, 0.25, 30\n\n1.1 0.2 -3 -45  # blanks work too\n";
+        let c = components_csv(text).unwrap();
+        assert_eq!(c.len(), 2);
+        assert_eq!(
+            (c[0].omega, c[0].amplitude, c[0].phase, c[0].direction),
+            (0.6283185307179586, 1.5, 0.25, 30f64.to_radians())
+        );
+        assert_eq!((c[1].omega, c[1].amplitude, c[1].phase, c[1].direction), (1.1, 0.2, -3.0, -45f64.to_radians()));
+        for (bad, expected) in [
+            ("1, 2, 3\n", "1:1: a component has 4 values"),
+            ("0.5, 1, 0, 0\n0.6, x, 0, 0\n", "2:6: amplitude_m must be a finite number, got 'x'"),
+            ("  -0.5, 1, 0, 0\n", "1:3: omega_rad_s must be > 0"),
+            ("0.5, -1, 0, 0\n", "1:6: amplitude_m must be ≥ 0"),
+            ("# nothing\n", "1:1: no components"),
+        ] {
+            let e = components_csv(bad).unwrap_err();
+            assert!(e.starts_with(expected), "{bad:?}: {e}");
+        }
+    }
 }
