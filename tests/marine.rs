@@ -430,3 +430,23 @@ fn a_line_without_initial_points_starts_from_its_connections_at_tstart() {
     let near = given.replace(r#"InitialB="0,0,1""#, r#"InitialB="0,1,1""#);
     assert!(Simulation::from_xml_str(&near).unwrap().warnings().is_empty());
 }
+
+/// A line hanging in the air above calm water (z = 0 is the surface, z down) carries its
+/// weight in air: the vertical end forces sum to w g (L − l), the free nodes' share (the end
+/// half-segments belong to the supports), not the submerged weight (5.4 % less); the same
+/// line under water carries the submerged weight.
+#[test]
+fn a_line_above_the_surface_carries_its_weight_in_air() {
+    let (segments, length) = (20, 40.0);
+    let l = length / segments as f64;
+    for (z, per_metre) in [(-20.0, 150.0 * STANDARD_GRAVITY), (20.0, chain_weight())] {
+        let text = line_model(segments, length, [0.0, 0.0, z], [30.0, 0.0, z], None);
+        let mut sim = Simulation::from_xml_str(&text).unwrap();
+        let mut rec = fhsim::observe::Recorder::new();
+        let out = sim.run(&mut rec).unwrap();
+        let get = |name: &str| out.final_outputs.iter().find(|(n, _)| n == name).unwrap().1;
+        let vertical = get("L.ForceA[2]") + get("L.ForceB[2]");
+        let expected = per_metre * (length - l);
+        assert!((vertical / expected - 1.0).abs() < 1e-6, "z {z}: {vertical} N against {expected} N");
+    }
+}

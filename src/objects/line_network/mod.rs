@@ -15,7 +15,9 @@
 //!                   friction min(μ c_f |v_h|, μ |B_z|) against the horizontal velocity
 //!   waves (the Environment's sea): the drag's fluid velocity is current + waves, plus the
 //!                 fluid inertia ρ V [(1 + Can) a_n + (1 + Cat) a_t] of the waves'
-//!                 acceleration; above the instantaneous surface no buoyancy, drag or inertia.
+//!                 acceleration. Each half's buoyancy, drag, fluid inertia and added mass
+//!                 count in proportion to the part of its segment under the surface (at the
+//!                 node's elevation; z = 0 in calm water), MoorDyn's submerged fraction.
 //!                 The waves' gradient in the node's position is left out of the Jacobian.
 //!   q: an interior node of a line (two segments of one line) uses unit(r_next − r_prev), as
 //!   MoorDyn; a junction (any other count) uses each segment's own direction for its half
@@ -470,32 +472,43 @@ impl LineNetwork {
         }
         f = v3::add(f, self.seabed(&node.halves, r, v));
         // The waves at the node (their gradient in the node's position is left out of the
-        // Jacobian): above the instantaneous surface no buoyancy, drag or fluid inertia.
+        // Jacobian), and how much of each half is under the surface there (calm: z = 0).
         let sea = t.and_then(|t| self.env.sea().map(|s| s.kinematics([r[0].value(), r[1].value(), r[2].value()], t)));
-        let (wave, wave_acc, wet) = match sea {
-            Some(k) => (k.velocity, k.acceleration, r[2].value() >= -k.elevation),
-            None => ([0.0; 3], [0.0; 3], true),
+        let (wave, wave_acc, eta) = match sea {
+            Some(k) => (k.velocity, k.acceleration, k.elevation),
+            None => ([0.0; 3], [0.0; 3], 0.0),
         };
-        if !wet {
-            f[2] -= S::cst(node.halves.iter().map(|h| h.buoyancy).sum::<f64>());
+        let mut wet = [S::cst(1.0); MAX_DEGREE];
+        for (k, h) in node.halves.iter().enumerate() {
+            wet[k] = submerged_fraction(r[2] + eta, local[k + 1].0[2] + eta);
+            if wet[k].value() < 1.0 {
+                // The buoyancy lost above the surface (z down: the weight grows).
+                f[2] += (S::cst(1.0) - wet[k]) * h.buoyancy;
+            }
         }
+        // Drag and fluid inertia of half k, in proportion to its wet part.
+        let fluid = |k: usize, h: &Half, q: V3<S>| {
+            let mut g = self.drag(h, r[2], v, q, &wave);
+            if sea.is_some() {
+                g = v3::add(g, Self::fluid_inertia(h, q, &wave_acc));
+            }
+            if wet[k].value() < 1.0 {
+                g = v3::scale(g, wet[k]);
+            }
+            g
+        };
         if node.interior {
             let (h0, h1) = (&node.halves[0], &node.halves[1]);
             let t = v3::sub(local[2].0, local[1].0);
             let q = unit(t);
-            if wet {
-                f = v3::add(f, self.drag(h0, r[2], v, q, &wave));
-                f = v3::add(f, self.drag(h1, r[2], v, q, &wave));
-                if sea.is_some() {
-                    f = v3::add(f, Self::fluid_inertia(h0, q, &wave_acc));
-                    f = v3::add(f, Self::fluid_inertia(h1, q, &wave_acc));
-                }
-            }
-            // M = a I + b q qᵀ; M⁻¹ f = (f − b/(a + b) q (q·f))/a.
-            let a = h0.mass + h1.mass + h0.added_n + h1.added_n;
-            let b = h0.added_t + h1.added_t - h0.added_n - h1.added_n;
+            f = v3::add(f, fluid(0, h0, q));
+            f = v3::add(f, fluid(1, h1, q));
+            // M = a I + b q qᵀ (the added mass of the wet parts); M⁻¹ f = (f − b/(a + b) q (q·f))/a.
+            let (w0, w1) = (wet[0], wet[1]);
+            let a = S::cst(h0.mass + h1.mass) + w0 * h0.added_n + w1 * h1.added_n;
+            let b = w0 * h0.added_t + w1 * h1.added_t - w0 * h0.added_n - w1 * h1.added_n;
             let corr = v3::scale(q, v3::dot(q, f) * (b / (a + b)));
-            return v3::scale(v3::sub(f, corr), S::cst(1.0 / a));
+            return v3::scale(v3::sub(f, corr), S::cst(1.0) / a);
         }
         // A junction: each half with its own segment's direction.
         let mut m = [[S::cst(0.0); 3]; 3];
@@ -504,17 +517,12 @@ impl LineNetwork {
         }
         for (k, h) in node.halves.iter().enumerate() {
             let q = unit(v3::sub(local[k + 1].0, r));
-            if wet {
-                f = v3::add(f, self.drag(h, r[2], v, q, &wave));
-                if sea.is_some() {
-                    f = v3::add(f, Self::fluid_inertia(h, q, &wave_acc));
-                }
-            }
+            f = v3::add(f, fluid(k, h, q));
             for a in 0..3 {
                 for b in 0..3 {
                     let qq = q[a] * q[b];
-                    let eye = if a == b { h.mass + h.added_n } else { 0.0 };
-                    m[a][b] += qq * (h.added_t - h.added_n) + eye;
+                    let eye = if a == b { S::cst(h.mass) + wet[k] * h.added_n } else { S::cst(0.0) };
+                    m[a][b] += qq * (wet[k] * (h.added_t - h.added_n)) + eye;
                 }
             }
         }
@@ -598,6 +606,23 @@ fn end_force_columns(segments: &[(NodeRef, Half)], spare: &[Option<usize>]) -> V
 pub(crate) type Locals<S> = [(V3<S>, V3<S>); MAX_DEGREE + 1];
 
 #[inline]
+/// The part of a straight segment under the surface whose ends lie `da` and `db` below it
+/// (negative: above), MoorDyn v2's submerged fraction (`Line::calcSubSeg`, without its
+/// padding by the line's radius): 1 or 0 when both ends are on one side, else the wet
+/// end's depth over the depth difference, continuous in both.
+fn submerged_fraction<S: Real>(da: S, db: S) -> S {
+    let (a, b) = (da.value(), db.value());
+    if a >= 0.0 && b >= 0.0 {
+        S::cst(1.0)
+    } else if a <= 0.0 && b <= 0.0 {
+        S::cst(0.0)
+    } else if a > 0.0 {
+        da / (da - db)
+    } else {
+        db / (db - da)
+    }
+}
+
 fn unit<S: Real>(t: V3<S>) -> V3<S> {
     let n = v3::norm(t);
     if n.value() > 0.0 {
