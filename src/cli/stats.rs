@@ -85,6 +85,7 @@ pub fn to_json(info: &RunInfo, out: &Outcome, setup: Duration, wall: Duration) -
         "rhs_evals_explicit": s.rhs_evals_explicit,
         "rhs_evals_implicit": s.rhs_evals_implicit,
         "root_evals": s.root_evals,
+        "stability_order_reductions": s.stability_order_reductions,
         "butcher_table": info.butcher_table,
         "status": out.status,
         "t_final": out.t_final,

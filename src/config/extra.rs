@@ -45,6 +45,8 @@ const KEYS: &[(&str, Family, Kind)] = &[
     ("CVodeSetLSetupFrequency", Family::Cvode, POS),
     ("CVodeSetDeltaGammaMaxLSetup", Family::Cvode, Kind::PositiveReal),
     ("CVodeSetEpsLin", Family::Cvode, Kind::PositiveReal),
+    // CVodeSetStabLimDet: a booleantype, 0 or 1.
+    ("CVodeSetStabLimDet", Family::Cvode, Kind::Int(0, 1)),
     // SUNNonlinSol_FixedPoint(y, m): the Anderson acceleration depth m >= 0.
     ("SUNNonlinSol_FixedPoint", Family::Both, Kind::Int(0, i64::MAX)),
     // ARKODE (arkode.h).

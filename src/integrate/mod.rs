@@ -270,6 +270,8 @@ pub struct IntegratorStats {
     pub rhs_evals_implicit: u64,
     /// Evaluations of the event functions (CVodeGetNumGEvals, `nge`).
     pub root_evals: u64,
+    /// BDF: order reductions by stability limit detection (CVodeGetNumStabLimOrderReds).
+    pub stability_order_reductions: u64,
 }
 
 /// Why a callback of an implicit stage (the Jacobian, the linear setup or solve, the

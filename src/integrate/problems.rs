@@ -2,8 +2,9 @@
 //! runs (`fixtures/reference_runs/README.md`, their `src/problems.c`) as hand-written
 //! [`OdeSystem`]s with analytical Jacobians — Robertson, Van der Pol μ = 1000, the 1-D
 //! Brusselator (N = 500, interleaved, band 2/2, with the runs' IMEX split), the 200-node
-//! hanging chain (written z-up like the reference runs), the Arenstorf orbit — and Kaps'
-//! problem, a smooth nonlinear IMEX problem with an exact solution for order tests.
+//! hanging chain (written z-up like the reference runs), the Arenstorf orbit — a driven stiff
+//! oscillator for stability limit detection, and Kaps' problem, a smooth nonlinear IMEX
+//! problem with an exact solution for order tests.
 //!
 //! Test support, not part of the library's API: compiled for the crate's own tests and with
 //! the `testing` feature (the integration tests and benches turn it on).
@@ -113,6 +114,67 @@ impl OdeSystem for VanDerPol {
     fn jacobian(&mut self, _t: f64, y: &[f64], jac: &mut JacobianStorage) -> Result<(), RhsError> {
         let mu = self.mu;
         let j = [[0.0, 1.0], [-2.0 * mu * y[0] * y[1] - 1.0, mu * (1.0 - y[0] * y[0])]];
+        fill(&self.structure, jac, |r, c| j[r][c]);
+        Ok(())
+    }
+}
+
+/// A stiff, lightly damped oscillator driven slowly, the situation of a mooring line's
+/// axial modes (`fixtures/reference_runs/harness/cvode_stald.c`):
+/// y1' = y2, y2' = −ω² (y1 − sin t) − 2ζω y2, ω = 1000, ζ = 0.01, y(0) = (0, 1), t_final = 20.
+/// Its eigenvalues −ζω ± iω√(1 − ζ²) lie near the imaginary axis, where BDF of order 3 to 5
+/// is not stable.
+pub struct DrivenOscillator {
+    structure: SystemStructure,
+}
+
+impl Default for DrivenOscillator {
+    fn default() -> Self {
+        DrivenOscillator { structure: SystemStructure::single(CsrPattern::dense(2, 2)) }
+    }
+}
+
+impl DrivenOscillator {
+    /// ω, rad/s.
+    pub const OMEGA: f64 = 1000.0;
+    /// ζ.
+    pub const ZETA: f64 = 0.01;
+    /// The final time, 20.
+    pub const T_FINAL: f64 = 20.0;
+    /// y(0) = (0, 1).
+    pub fn y0() -> Vec<f64> {
+        vec![0.0, 1.0]
+    }
+    /// The steady response P sin t + Q cos t (and its rate) that the solution reaches once
+    /// the free oscillation, decaying as e^{−ζωt}, has died out (e^{−200} at t = 20):
+    /// (ω² − 1) P − 2ζω Q = ω², (ω² − 1) Q + 2ζω P = 0.
+    pub fn steady(t: f64) -> [f64; 2] {
+        let (w2, c) = (Self::OMEGA * Self::OMEGA, 2.0 * Self::ZETA * Self::OMEGA);
+        let p = w2 * (w2 - 1.0) / ((w2 - 1.0) * (w2 - 1.0) + c * c);
+        let q = -c * p / (w2 - 1.0);
+        [p * t.sin() + q * t.cos(), p * t.cos() - q * t.sin()]
+    }
+}
+
+impl OdeSystem for DrivenOscillator {
+    fn n_states(&self) -> usize {
+        2
+    }
+    fn structure(&self) -> &SystemStructure {
+        &self.structure
+    }
+    fn rhs(&mut self, t: f64, y: &[f64], f: &mut [f64]) -> Result<(), RhsError> {
+        let w = Self::OMEGA;
+        f[0] = y[1];
+        f[1] = -w * w * (y[0] - t.sin()) - 2.0 * Self::ZETA * w * y[1];
+        Ok(())
+    }
+    fn jacobian_is_analytical(&self) -> bool {
+        true
+    }
+    fn jacobian(&mut self, _t: f64, _y: &[f64], jac: &mut JacobianStorage) -> Result<(), RhsError> {
+        let w = Self::OMEGA;
+        let j = [[0.0, 1.0], [-w * w, -2.0 * Self::ZETA * w]];
         fill(&self.structure, jac, |r, c| j[r][c]);
         Ok(())
     }

@@ -115,6 +115,9 @@ pub(super) fn build_bdf(
     if let Some(v) = extra_real(cfg, "CVodeSetEpsLin") {
         o.eps_lin = v;
     }
+    if let Some(v) = extra_int(cfg, "CVodeSetStabLimDet") {
+        o.stability_limit_detection = v == 1;
+    }
     if let Some(v) = ls.tol {
         // <LinearSolver Tol> on SPGMR is CVODE's linear tolerance factor.
         if extra_real(cfg, "CVodeSetEpsLin").is_some_and(|e| e != v) {

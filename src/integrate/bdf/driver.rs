@@ -276,6 +276,7 @@ impl Integrator for Bdf {
             jtimes_evals: ls.jtimes_evals,
             last_order: c.qu as u32,
             last_step: c.hu,
+            stability_order_reductions: c.stability.as_ref().map_or(0, |s| s.reductions),
             ..IntegratorStats::default()
         }
     }

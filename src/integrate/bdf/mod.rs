@@ -17,6 +17,7 @@
 mod driver;
 mod nls;
 mod options;
+mod stability;
 mod state;
 mod step;
 #[cfg(test)]

@@ -61,6 +61,8 @@ pub struct BdfOptions {
     /// The `pow` of the step-size and order selection (the portable one unless a test
     /// reproduces a run of CVODE on the platform's).
     pub pow: crate::math::Pow,
+    /// CVodeSetStabLimDet: stability limit detection at orders 3 to 5 (off in CVODE).
+    pub stability_limit_detection: bool,
 }
 
 impl Default for BdfOptions {
@@ -85,6 +87,7 @@ impl Default for BdfOptions {
             nonlinear: NonlinearKind::Newton,
             jacobian: JacobianSource::Analytical,
             pow: crate::math::Pow::Portable,
+            stability_limit_detection: false,
         }
     }
 }

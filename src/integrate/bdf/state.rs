@@ -3,6 +3,7 @@
 //! and the initial step (cvHin).
 
 use super::options::BdfOptions;
+use super::stability::StabilityData;
 use super::step::StepFail;
 use super::{ETA_MAX_FS, L_MAX};
 use crate::integrate::dq::wrms_norm;
@@ -77,6 +78,8 @@ pub(super) struct Core {
     pub(super) nls_iter: usize,
     /// Why the last nonlinear solve failed, when it was the RHS.
     pub(super) rhs_fail: Option<RhsError>,
+    /// Stability limit detection's data, when it is on (`CVodeSetStabLimDet`).
+    pub(super) stability: Option<StabilityData>,
 }
 
 impl Core {
@@ -151,6 +154,7 @@ impl Core {
             ls,
             nls_iter: 0,
             rhs_fail: None,
+            stability: o.stability_limit_detection.then(StabilityData::default),
         }
     }
 
@@ -176,6 +180,9 @@ impl Core {
         self.tstopset = true;
         self.initialized = false;
         self.rhs_fail = None;
+        if let Some(s) = self.stability.as_mut() {
+            s.reset();
+        }
         self.ls.restart();
         self.set_ewt_from_zn0()
     }

@@ -51,6 +51,7 @@ impl Core {
         }
         self.complete_step();
         self.prepare_next_step(dsm);
+        self.bdf_stability();
         self.etamax = if self.nst <= SMALL_NST { ETA_MAX_ES } else { ETA_MAX_GS };
         let tq2 = self.tq[2];
         for a in &mut self.acor {

@@ -378,6 +378,7 @@ impl Integrator for Rk {
             rhs_evals_explicit: c.c.nfe,
             rhs_evals_implicit: c.c.nfi,
             root_evals: 0,
+            stability_order_reductions: 0,
         }
     }
 }

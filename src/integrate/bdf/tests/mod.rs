@@ -623,3 +623,4 @@ fn too_much_work_is_reported() {
 }
 
 mod identical;
+mod stald;
