@@ -165,3 +165,62 @@ fn the_elastic_catenary_matches_moordyns_static_lines() {
     assert!(gz <= 1e-6, "1000 segments: a grounded node {gz} m from the catenary's depth + {delta} m");
     assert!(suspended <= 1e-4, "1000 segments: a suspended node {suspended} m from the catenary");
 }
+
+/// MoorDyn's WD0050 chain (410 segments) with its fairlead held still at the surface, in a
+/// regular wave and in a JONSWAP sea of listed components, against MoorDyn 2.7.2's fairlead
+/// tension series in `fixtures/sea/moordyn/` (`tools/moordyn/waves.py --reference` makes
+/// them; `fixtures/sea/moordyn/README.md`): the RMS of the difference at most 10 % of the
+/// RMS of MoorDyn's fluctuation about its mean, the means within 0.2 %.
+#[test]
+fn the_wd0050_line_in_waves_follows_moordyn() {
+    for case in ["regular", "jonswap"] {
+        let path = common::root().join(format!("fixtures/sea/moordyn/wd0050_{case}.csv"));
+        let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        let (md_header, md_rows) = read_csv(&text);
+        let (md_t, md_f) = (column(&md_header, "time"), column(&md_header, "seg_tension"));
+        let dir = common::temp_dir(&format!("moordyn-waves-{case}"));
+        // From MoorDyn's static shape, as tools/moordyn/waves.py runs it (MoorDyn's solver
+        // stops short of the discrete equilibrium; the relaxation would count as a
+        // difference). The model is written beside the fixture, for its components file.
+        let fixture = common::root().join(format!("fixtures/sea/wd0050_{case}.xml"));
+        let text = std::fs::read_to_string(&fixture).unwrap();
+        let (_, nodes) = read_csv(
+            &std::fs::read_to_string(common::root().join("fixtures/sea/moordyn/wd0050_initial_nodes.csv")).unwrap(),
+        );
+        assert_eq!(nodes.len(), 409, "the interior nodes of 410 segments");
+        let values: Vec<String> = nodes.iter().map(|n| format!("{},{},{},0,0,0", n[0], n[1], n[2])).collect();
+        let ic = format!(
+            "  <INITIALIZATION>\n    <InitialCondition Line.Nodes=\"{}\"/>\n  </INITIALIZATION>\n  <SIMULATION>",
+            values.join(",")
+        );
+        let model = dir.join(format!("wd0050_{case}.xml"));
+        std::fs::write(&model, text.replacen("  <SIMULATION>", &ic, 1)).unwrap();
+        if case == "jonswap" {
+            std::fs::copy(common::root().join("fixtures/sea/wd0050_jonswap.csv"), dir.join("wd0050_jonswap.csv"))
+                .unwrap();
+        }
+        let out = common::run_command(&model, &dir, &dir.join("stats.json")).output().expect("run fhsim");
+        assert!(out.status.success(), "{case}: {}", String::from_utf8_lossy(&out.stderr));
+        let (fh_header, fh_rows) = read_csv(&std::fs::read_to_string(dir.join(format!("wd0050_{case}.csv"))).unwrap());
+        let _ = std::fs::remove_dir_all(&dir);
+        let f_cols: Vec<usize> = (0..3).map(|k| column(&fh_header, &format!("Line.ForceB[{k}]"))).collect();
+        assert_eq!(fh_rows.len(), md_rows.len(), "{case}: rows");
+        let md: Vec<f64> = md_rows.iter().map(|r| r[md_f]).collect();
+        let fh: Vec<f64> = fh_rows.iter().map(|r| f_cols.iter().map(|&c| r[c] * r[c]).sum::<f64>().sqrt()).collect();
+        for (a, b) in fh_rows.iter().zip(&md_rows) {
+            assert!((a[column(&fh_header, "Time")] - b[md_t]).abs() < 1e-6);
+        }
+        let n = md.len() as f64;
+        let mean = md.iter().sum::<f64>() / n;
+        let fluctuation = (md.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n).sqrt();
+        let rms = (md.iter().zip(&fh).map(|(a, b)| (a - b).powi(2)).sum::<f64>() / n).sqrt();
+        let fh_mean = fh.iter().sum::<f64>() / n;
+        println!(
+            "{case}: RMS difference {:.2} % of MoorDyn's fluctuation ({fluctuation:.0} N), means {mean:.0} and {fh_mean:.0} N",
+            100.0 * rms / fluctuation
+        );
+        assert!(fluctuation > 1e3, "{case}: the waves move the tension ({fluctuation} N RMS)");
+        assert!(rms <= 0.10 * fluctuation, "{case}: RMS difference {rms} N of a fluctuation of {fluctuation} N");
+        assert!((fh_mean / mean - 1.0).abs() <= 2e-3, "{case}: means {fh_mean} and {mean}");
+    }
+}
