@@ -376,3 +376,33 @@ fn a_free_prism_buoy_heaves_with_long_waves_at_its_hydrostatic_rao() {
     let rao = 1.0 / ((1.0 - r * r).powi(2) + (2.0 * zeta * r).powi(2)).sqrt();
     assert!((amplitude / (a * rao) - 1.0).abs() < 2e-3, "heave {amplitude} m against {} m", a * rao);
 }
+
+/// `<JacobianVerify/>` in waves: the line's analytical blocks agree with central
+/// differences to 1e-3 everywhere but where the left-out waves' gradient lives (the
+/// accelerations against the positions), which the report keeps apart; there the
+/// difference stands well above the differences' rounding that the same state in calm
+/// water shows (measured: 5.7e-4 relative to the stiffness entries, against 3e-8 calm).
+#[test]
+fn jacobian_verify_in_waves_keeps_the_left_out_gradient_apart() {
+    // Softer than the fixture (EA 1e8 stretches a 5 m segment by less than the differences'
+    // step, and they would straddle the kink where it goes slack).
+    let text = common::fixture("sea/line_in_jonswap.xml").replace(r#"EA="1e8""#, r#"EA="1e6""#);
+    assert!(text.contains(r#"EA="1e6""#));
+    let mut sim = Simulation::from_xml_str(&text).unwrap();
+    sim.advance_to(8.0).unwrap();
+    let x = sim.state().values().to_vec();
+    let report = sim.model_mut().verify_jacobian(8.0, &x);
+    assert!(report.blocks_checked > 0);
+    assert!(report.max_rel_error < 1e-3, "{:?}", report.worst.first());
+    let left_out = report.max_left_out;
+    let calm = text
+        .replace(r#"<Waves Type="jonswap" Hs="2" Tp="8" Gamma="3.3" Components="50" Seed="3" Direction="20"/>"#, "")
+        .replace(r#" Ramp="5""#, "");
+    assert_ne!(calm, text);
+    let mut still = Simulation::from_xml_str(&calm).unwrap();
+    let report = still.model_mut().verify_jacobian(8.0, &x);
+    assert_eq!(report.max_left_out, 0.0);
+    assert!(report.max_rel_error < 1e-3, "{:?}", report.worst.first());
+    println!("left out in waves {left_out:e}, calm rounding {:e}", report.max_rel_error);
+    assert!(left_out > 20.0 * report.max_rel_error, "the waves' gradient {left_out} against {}", report.max_rel_error);
+}

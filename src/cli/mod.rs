@@ -152,6 +152,13 @@ fn print_diagnostics(sim: &Simulation, file: &Path) {
             "jacobian verify at t = {t}: {} analytical blocks, worst relative error {:.3e}",
             report.blocks_checked, report.max_rel_error
         );
+        if report.max_left_out > 0.0 {
+            eprintln!(
+                "jacobian verify at t = {t}: the entries the Jacobian leaves out on purpose (the waves' gradient in \
+                 the positions) differ by up to {:.3e} relative, as expected",
+                report.max_left_out
+            );
+        }
         for e in report.worst.iter().filter(|e| e.rel_error > v.tol) {
             eprintln!(
                 "warning: {}:{}:{}: {} {}[{}, {}]: analytical {:e}, central difference {:e}, relative error {:.3e}{}",

@@ -37,8 +37,12 @@ pub struct VerifyReport {
     pub blocks_checked: usize,
     /// The largest `rel_error` found (0 when every entry agrees exactly).
     pub max_rel_error: f64,
-    /// The worst entries, worst first (at most 10).
+    /// The worst entries, worst first (at most 10), those of left-out terms not among them.
     pub worst: Vec<VerifyEntry>,
+    /// The largest `rel_error` of the entries that hold a term an object's Jacobian leaves
+    /// out on purpose ([`crate::objects::SimObject::jacobian_leaves_out`], the waves'
+    /// gradient), reported apart: what the omission amounts to, not an error.
+    pub max_left_out: f64,
 }
 
 fn component_names(specs: &[PortSpec]) -> Vec<String> {
@@ -146,7 +150,10 @@ impl Model {
                 };
                 let d = fd[k];
                 let rel = (a - d).abs() / a.abs().max(d.abs()).max(floor);
-                if rel > 0.0 {
+                let left_out = b.kind == BlockKind::Fx && obj.jacobian_leaves_out(&rows[i], &cols[j]);
+                if left_out {
+                    report.max_left_out = report.max_left_out.max(rel);
+                } else if rel > 0.0 {
                     entries.push(VerifyEntry {
                         object: obj.name().to_string(),
                         block: label,

@@ -249,6 +249,22 @@ pub trait SimObject: Send {
         None
     }
 
+    /// Whether the entry (`row`, `col`) of ∂f/∂x (state components by name, `Nodes[7]`)
+    /// carries a term the object's analytical Jacobian leaves out on purpose (the waves'
+    /// gradient in a node's position): `<JacobianVerify/>` reports such entries apart, as
+    /// what the omission costs, not as errors. None by default.
+    fn jacobian_leaves_out(&self, row: &str, col: &str) -> bool {
+        let _ = (row, col);
+        false
+    }
+
+    /// Whether the object has lightly damped oscillatory modes with eigenvalues near the
+    /// imaginary axis (a lumped-mass line's axial modes), where BDF of order 3 to 5 is not
+    /// stable: BDF's defaults then cap the order at 2 ([`crate::config::RkDefaults`]).
+    fn lightly_damped_modes(&self) -> bool {
+        false
+    }
+
     /// `dxdt ← f(t, x, u)`.
     fn ode(&self, e: &Eval<'_>, dxdt: &mut [f64]);
 

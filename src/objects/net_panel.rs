@@ -164,6 +164,12 @@ impl NetPanel {
 }
 
 impl SimObject for NetPanel {
+    fn lightly_damped_modes(&self) -> bool {
+        true
+    }
+    fn jacobian_leaves_out(&self, row: &str, col: &str) -> bool {
+        self.network.leaves_out(row, col)
+    }
     fn signature(&self) -> &Signature {
         &self.sig
     }

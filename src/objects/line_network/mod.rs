@@ -176,6 +176,17 @@ struct ColumnBlock {
 }
 
 impl LineNetwork {
+    /// Whether ∂f/∂x's entry (`row`, `col`), node states by name (`Nodes[9]`, `EndA[1]`:
+    /// six per node, position then velocity), holds the waves' gradient that the Jacobian
+    /// leaves out: an acceleration against a position, in waves.
+    pub(crate) fn leaves_out(&self, row: &str, col: &str) -> bool {
+        let component = |name: &str| {
+            let k = name.rsplit_once('[').and_then(|(_, k)| k.strip_suffix(']')).and_then(|k| k.parse::<usize>().ok());
+            k.map(|k| k % NODE)
+        };
+        self.env.sea().is_some() && matches!((component(row), component(col)), (Some(r), Some(c)) if r >= 3 && c < 3)
+    }
+
     /// A network of `n_free` free nodes and `n_ends` end points joined by `segments` (each
     /// with a `props` index), with extra point masses `(node, mass kg, weight N)`.
     /// Panics on a node of degree 0 or above [`MAX_DEGREE`] (the objects check first).
@@ -658,6 +669,14 @@ pub(crate) fn port_ends<'a>(e: &'a Eval<'a>, n: usize) -> impl Fn(usize) -> (V3<
 /// forces on the ends (which feed through from the inputs).
 macro_rules! ported_network_methods {
     () => {
+        fn jacobian_leaves_out(&self, row: &str, col: &str) -> bool {
+            self.network.leaves_out(row, col)
+        }
+
+        fn lightly_damped_modes(&self) -> bool {
+            true
+        }
+
         fn ode(&self, e: &Eval<'_>, dxdt: &mut [f64]) {
             let n = self.network.n_ends();
             self.network.rates(e.t, e.x, &port_ends(e, n), dxdt);

@@ -573,6 +573,12 @@ fn state(x: &[f64]) -> [f64; BODY_STATES] {
 }
 
 impl SimObject for RigidBody {
+    fn jacobian_leaves_out(&self, row: &str, col: &str) -> bool {
+        // The waves at the centre of buoyancy move with the body's pose.
+        self.p.env.sea().is_some()
+            && (row.starts_with("LinVel") || row.starts_with("AngVel"))
+            && (col.starts_with("Pos") || col.starts_with("Quat"))
+    }
     fn signature(&self) -> &Signature {
         &self.sig
     }
