@@ -124,6 +124,13 @@ unary! {
     cbrt => cbrt;
 }
 
+/// (sin x, cos x) with one argument reduction, bit for bit [`sin`] and [`cos`] (libm's
+/// `sincos`, musl's: the same reduction and kernels).
+#[inline]
+pub fn sin_cos(x: f64) -> (f64, f64) {
+    libm::sincos(x)
+}
+
 /// `atan(y/x)` in the quadrant of (x, y).
 #[inline]
 pub fn atan2(y: f64, x: f64) -> f64 {

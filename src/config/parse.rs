@@ -359,11 +359,11 @@ fn integrator(cx: &mut Ctx<'_>, el: &XElement) -> Option<IntegratorConfig> {
                     ("SUNDIALS-6.4.1", RkDefaults::Sundials641),
                 ],
             );
-            if let Some(m @ (Method::Bdf | Method::BackwardEulerI)) = method {
+            if let Some(m @ Method::BackwardEulerI) = method {
                 cx.err(
                     a.attr.span,
                     format!(
-                        "<Integrator Defaults> selects the defaults of the Runge–Kutta methods (DIRK, ARK, ERK); Method=\"{}\" has its own",
+                        "<Integrator Defaults> selects the defaults of the Runge–Kutta methods (DIRK, ARK, ERK) and of BDF; Method=\"{}\" has its own",
                         m.keyword()
                     ),
                 );

@@ -553,8 +553,10 @@ pub struct JacobianVerifyConfig {
     pub span: Span,
 }
 
-/// `<Integrator Defaults>`: whose defaults a Runge–Kutta method starts from (keys in
-/// `<SundialsExtra>` then override single values).
+/// `<Integrator Defaults>`: whose defaults a Runge–Kutta method or BDF starts from (keys in
+/// `<SundialsExtra>` then override single values). BDF's differ in one place: with `fhsim`,
+/// a model whose objects have lightly damped oscillatory modes (the line networks) caps the
+/// order at 2 unless `CVodeSetMaxOrd` says otherwise; the SUNDIALS defaults are CVODE's.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum RkDefaults {
     /// fhsim's own (SUNDIALS 7.3's, with deduced implicit stage derivatives and the

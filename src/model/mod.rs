@@ -160,6 +160,11 @@ impl Model {
     pub fn initial_state(&self) -> &[f64] {
         &self.x0
     }
+    /// Whether an object has lightly damped oscillatory modes
+    /// ([`SimObject::lightly_damped_modes`]).
+    pub fn has_lightly_damped_modes(&self) -> bool {
+        self.objects.iter().any(|o| o.lightly_damped_modes())
+    }
     /// Remarks made at assembly, at the objects they concern.
     pub fn warnings(&self) -> &[Warning] {
         &self.warnings

@@ -3,6 +3,10 @@
 
 use super::build::not_supported;
 use super::DEFAULT_MAX_STEPS;
+
+/// BDF's maximum order under fhsim's defaults for a model with lightly damped oscillatory
+/// modes: orders 1 and 2 are A-stable.
+pub(crate) const LIGHTLY_DAMPED_MAX_ORDER: usize = 2;
 use crate::config::diag::did_you_mean;
 use crate::config::{
     ExtraValue, InputError, JacobianPolicy, JacobianType, LinearSolverType, Method, NonlinearSolverKind,
@@ -84,6 +88,13 @@ pub(super) fn build_bdf(
     // rejected the two disagreeing.
     if let Some(q) = ic.max_order {
         o.max_order = q;
+    } else if ic.rk_defaults == RkDefaults::Fhsim && model.has_lightly_damped_modes() {
+        // fhsim's default: lightly damped modes near the imaginary axis (a line's axial
+        // modes) make BDF 3–5 unstable at the steps accuracy allows, and stability limit
+        // detection does not recover the cost (measured on the WD0050 surge case: 56,257
+        // steps at order 5, 48,370 with detection, 18,527 at order 2; the marine fixtures'
+        // total wall time 144 s at order 5 and 54 s at 2).
+        o.max_order = LIGHTLY_DAMPED_MAX_ORDER;
     }
     o.max_steps = sc.max_steps.or(extra_int(cfg, "CVodeSetMaxNumSteps").map(|v| v as u64)).unwrap_or(DEFAULT_MAX_STEPS);
     o.h0 = sc.step0.or(extra_real(cfg, "CVodeSetInitStep"));

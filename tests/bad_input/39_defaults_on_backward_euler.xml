@@ -13,7 +13,8 @@
   </INITIALIZATION>
   <SIMULATION>
     <Timing TStart="0" TEnd="10"/>
-    <Integrator Method="BDF" Defaults="SUNDIALS-6.4.1">
+    <Integrator Method="BackwardEuler_i" Defaults="SUNDIALS-6.4.1">
+      <StepControl FixedStep="0.01"/>
     </Integrator>
   </SIMULATION>
   <OBSERVERS>

@@ -5,6 +5,13 @@
 //! error grows, the step shrinks, and the solver pays for the order it keeps. From the
 //! scaled derivative norms of the last five steps at one order, STALD estimates the
 //! dominant characteristic root of the error's growth; a root above 0.98 lowers the order.
+//!
+//! Off by default, as in CVODE, also under fhsim's own defaults: measured on the reference
+//! problems it changes nothing but the 200-node chain (−14 % steps); on the marine fixtures
+//! it saves up to 24 % of the steps on some and costs 25 % on others (the two buoys), and on
+//! the lines whose axial modes it is for it recovers little (the WD0050 surge case: 56,257
+//! steps at order 5, 48,370 with detection and 9 % more time, 18,527 capped at order 2).
+//! What fhsim's defaults do for those is the order cap (`Defaults` in the configuration).
 
 use super::state::Core;
 use crate::integrate::dq::wrms_norm;

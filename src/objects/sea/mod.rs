@@ -83,6 +83,8 @@ pub struct Sea {
     /// Each component's intrinsic frequency σ, the frequency in the frame moving with the
     /// current: ω without `CurrentInteraction`, ω − k U with it ([`Sea::doppler`]).
     intrinsic: Vec<f64>,
+    /// Each component's constants of the finite-depth profiles (empty in deep water).
+    finite_depth: Vec<FiniteDepth>,
     depth: Option<f64>,
     gravity: f64,
     density: f64,
@@ -98,7 +100,12 @@ impl Sea {
         }
         let heading = components.iter().map(|c| (math::cos(c.direction), math::sin(c.direction))).collect();
         let intrinsic = components.iter().map(|c| c.omega).collect();
-        Sea { components, heading, intrinsic, depth, gravity, density, ramp: None, stretching: Stretching::default() }
+        let finite_depth = Vec::new();
+        let stretching = Stretching::default();
+        let mut sea =
+            Sea { components, heading, intrinsic, finite_depth, depth, gravity, density, ramp: None, stretching };
+        sea.precompute();
+        sea
     }
 
     /// `CurrentInteraction="doppler"` on the current `surface` (north, east) at z = 0: each
@@ -120,6 +127,7 @@ impl Sea {
             c.k = k;
             self.intrinsic[i] = c.omega - k * u;
         }
+        self.precompute();
         Ok(self)
     }
 
@@ -181,25 +189,50 @@ impl Sea {
 
     /// The fluid's kinematics at `p` and time `t` (waves only; the current is the
     /// `Environment`'s).
+    ///
+    /// Two passes over the components: the elevation (Wheeler's stretching needs it), then
+    /// the profiles at the stretched depth. The first pass keeps each phase's sine and
+    /// cosine (on the stack, for the first [`PHASE_BUFFER`] components) for the second, so a
+    /// component costs one `sincos`, one `exp` and a division.
     pub fn kinematics(&self, p: Vec3, t: f64) -> Kinematics {
         let [x, y, z] = p;
-        let eta = self.elevation(x, y, t);
+        let n = self.components.len();
+        let mut phases = [(0.0f64, 0.0f64); PHASE_BUFFER];
+        let kept = n.min(PHASE_BUFFER);
+        let (r, _) = self.ramp_at(t);
+        let mut sum = 0.0;
+        for i in 0..n {
+            let sc = math::sin_cos(self.theta(i, x, y, t));
+            if i < kept {
+                phases[i] = sc;
+            }
+            sum += self.components[i].amplitude * sc.1;
+        }
+        let eta = r * sum;
         let below_bed = self.depth.is_some_and(|d| z > d);
         if z < -eta || below_bed {
             return Kinematics { elevation: eta, ..Kinematics::default() };
         }
-        self.linear(x, y, self.profile_depth(z, eta), t, eta)
+        self.linear_with(x, y, self.profile_depth(z, eta), t, eta, &phases[..kept])
     }
 
     /// The linear profiles' sum at (x, y), profile depth `s`, time `t`, with the elevation
     /// `eta` there: no clipping at the surface.
+    #[cfg(test)]
     fn linear(&self, x: f64, y: f64, s: f64, t: f64, eta: f64) -> Kinematics {
+        self.linear_with(x, y, s, t, eta, &[])
+    }
+
+    /// [`Sea::linear`] with the (sin θ, cos θ) of the first components known.
+    fn linear_with(&self, x: f64, y: f64, s: f64, t: f64, eta: f64, phases: &[(f64, f64)]) -> Kinematics {
         let mut out = Kinematics { elevation: eta, ..Kinematics::default() };
         let (r, dr) = self.ramp_at(t);
         for (i, c) in self.components.iter().enumerate() {
-            let (fc, fs, fp) = self.profiles(c.k, s);
-            let theta = self.theta(i, x, y, t);
-            let (sin, cos) = (math::sin(theta), math::cos(theta));
+            let (fc, fs, fp) = self.profiles(i, s);
+            let (sin, cos) = match phases.get(i) {
+                Some(&sc) => sc,
+                None => math::sin_cos(self.theta(i, x, y, t)),
+            };
             let (cb, sb) = self.heading[i];
             let aw = c.amplitude * self.intrinsic[i];
             let (uh, wd) = (aw * fc * cos, aw * fs * sin);
@@ -220,18 +253,43 @@ impl Sea {
         out
     }
 
-    /// F_c, F_s, F_p of wave number k at profile depth s.
+    /// F_c, F_s, F_p of component `i` at profile depth s: e^{−ks} and e^{−k(2d−s)} =
+    /// e^{−2kd}/e^{−ks} over the precomputed 1 − e^{−2kd} and 1 + e^{−2kd}.
     #[inline]
-    fn profiles(&self, k: f64, s: f64) -> (f64, f64, f64) {
-        let e1 = math::exp(-k * s);
-        match self.depth {
-            None => (e1, e1, e1),
-            Some(d) => {
-                let (e2, e3) = (math::exp(-k * (2.0 * d - s)), math::exp(-2.0 * k * d));
-                ((e1 + e2) / (1.0 - e3), (e1 - e2) / (1.0 - e3), (e1 + e2) / (1.0 + e3))
-            }
-        }
+    fn profiles(&self, i: usize, s: f64) -> (f64, f64, f64) {
+        let e1 = math::exp(-self.components[i].k * s);
+        let Some(p) = self.finite_depth.get(i) else { return (e1, e1, e1) };
+        // e1 = 0: k s beyond 745, and e^{−k(2d−s)} ≤ e1 (s ≤ d), so both terms vanish.
+        let e2 = if e1 > 0.0 { p.e2d / e1 } else { 0.0 };
+        ((e1 + e2) * p.inv_minus, (e1 - e2) * p.inv_minus, (e1 + e2) * p.inv_plus)
     }
+
+    /// The per-component constants of the finite-depth profiles (none in deep water).
+    fn precompute(&mut self) {
+        self.finite_depth = match self.depth {
+            None => Vec::new(),
+            Some(d) => self
+                .components
+                .iter()
+                .map(|c| {
+                    let e2d = math::exp(-2.0 * c.k * d);
+                    FiniteDepth { e2d, inv_minus: 1.0 / (1.0 - e2d), inv_plus: 1.0 / (1.0 + e2d) }
+                })
+                .collect(),
+        };
+    }
+}
+
+/// Components whose phases [`Sea::kinematics`] keeps between its passes.
+pub const PHASE_BUFFER: usize = 256;
+
+/// A component's constants of the finite-depth profiles: e^{−2kd}, 1/(1 − e^{−2kd}) and
+/// 1/(1 + e^{−2kd}).
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct FiniteDepth {
+    e2d: f64,
+    inv_minus: f64,
+    inv_plus: f64,
 }
 
 #[cfg(test)]
@@ -382,5 +440,23 @@ mod tests {
         // Blocking at g/(4ω) = 3.12 m/s against the waves: 2.60 m/s passes, 3.46 m/s blocks.
         assert!(Sea::new(vec![c], None, G, RHO).doppler([-3.0, 0.0]).is_ok());
         assert!(Sea::new(vec![c], None, G, RHO).doppler([-4.0, 0.0]).is_err());
+    }
+
+    /// The phases kept between the passes (and computed again past [`PHASE_BUFFER`]) give
+    /// the kinematics of the profiles summed term by term, to the bit.
+    #[test]
+    fn the_kept_phases_are_the_phases() {
+        let c: Vec<WaveComponent> = (0..300)
+            .map(|i| component(0.01 + 0.001 * i as f64, 4.0 + 0.05 * i as f64, 3.0 * i as f64, 0.1 * i as f64))
+            .collect();
+        for depth in [Some(35.0), None] {
+            let sea = Sea::new(c.clone(), depth, G, RHO);
+            for (p, t) in [([3.0, 1.0, 2.0], 4.5), ([-20.0, 7.0, 12.0], 31.0)] {
+                let eta = sea.elevation(p[0], p[1], t);
+                let k = sea.kinematics(p, t);
+                assert_eq!(k, sea.linear(p[0], p[1], sea.profile_depth(p[2], eta), t, eta));
+                assert!(k.velocity[0] != 0.0);
+            }
+        }
     }
 }
