@@ -12,7 +12,8 @@ use fhsim::fuzz_entry::{self, Outcome};
 /// `(target, file, expected outcome)`. The outcome is written as
 ///
 /// - `rejected LINE:COL TEXT`: the first error is at LINE:COL and its message contains TEXT;
-/// - `accepted` (`xml`), `times N` (`time_list`), `planned N` (`sweep`, N points);
+/// - `accepted` (`xml`), `times N` (`time_list`), `planned N` (`sweep`, N points),
+///   `components N` (`components`);
 /// - `evaluated CHECKED SKIPPED` (`expression`: Jacobian entries compared with differences,
 ///   and left out);
 /// - `reached T` (`run`: reached TEnd = T) or `failed TEXT` (the integrator's reason
@@ -93,6 +94,9 @@ const EXPECTED: &[(&str, &str, &str)] = &[
     // A syntax error after characters of more than one byte: the column was serde_json's,
     // counted in bytes, past the line's end.
     ("sweep", "multibyte-before-error", "rejected 1:25 expected `,` or `}`"),
+    // components
+    ("components", "seed-jonswap.csv", "components 30"),
+    ("components", "seed-bad-value.csv", "rejected 2:6 amplitude_m must be a finite number"),
 ];
 
 fn entry(target: &str) -> fn(&[u8]) -> Outcome {
@@ -102,6 +106,7 @@ fn entry(target: &str) -> fn(&[u8]) -> Outcome {
         "expression" => fuzz_entry::expression,
         "run" => fuzz_entry::run,
         "sweep" => fuzz_entry::sweep,
+        "components" => fuzz_entry::components,
         _ => panic!("no fuzz target '{target}'"),
     }
 }
@@ -118,6 +123,7 @@ fn matches(outcome: &Outcome, expected: &str) -> bool {
         ("accepted", Outcome::Accepted) => rest.is_empty(),
         ("times", Outcome::Times(n)) => number(rest) == Some(*n),
         ("planned", Outcome::Planned(n)) => number(rest) == Some(*n),
+        ("components", Outcome::Components(n)) => number(rest) == Some(*n),
         ("evaluated", Outcome::Evaluated { checked, skipped }) => {
             let (c, s) = rest.split_once(' ').unwrap_or((rest, ""));
             number(c) == Some(*checked) && number(s) == Some(*skipped)

@@ -73,6 +73,8 @@ pub enum Outcome {
     },
     /// `sweep`: planned, with this many points.
     Planned(usize),
+    /// `components`: read, this many wave components.
+    Components(usize),
 }
 
 impl fmt::Display for Outcome {
@@ -88,6 +90,7 @@ impl fmt::Display for Outcome {
             Outcome::Reached(t) => write!(f, "reached t = {t}"),
             Outcome::Failed { t, message } => write!(f, "failed at t = {t}: {message}"),
             Outcome::Planned(n) => write!(f, "planned, {n} points"),
+            Outcome::Components(n) => write!(f, "{n} wave components"),
         }
     }
 }
@@ -154,6 +157,34 @@ pub fn xml(data: &[u8]) -> Outcome {
         }
     }
     Outcome::Accepted
+}
+
+/// A wave-components file (`<Waves Type="components" File>`): accepted, every component is
+/// finite with ω > 0 and a ≥ 0, one per line of numbers; rejected, the error's line and
+/// column lie inside the text.
+pub fn components(data: &[u8]) -> Outcome {
+    let Some(text) = text(data) else { return Outcome::Skipped(TOO_LONG) };
+    match crate::objects::sea::parse::components_csv(&text) {
+        Ok(c) => {
+            assert!(!c.is_empty(), "accepted a file without components");
+            for w in &c {
+                let ok = w.omega > 0.0 && w.omega.is_finite() && w.amplitude >= 0.0 && w.amplitude.is_finite();
+                assert!(ok && w.phase.is_finite() && w.direction.is_finite(), "accepted {w:?}");
+            }
+            assert!(c.len() <= text.lines().count(), "{} components from {} lines", c.len(), text.lines().count());
+            Outcome::Components(c.len())
+        }
+        Err(e) => {
+            let (at, message) = e.split_once(": ").unwrap_or_else(|| panic!("an error without a position: {e}"));
+            let (line, col) = at.split_once(':').unwrap_or_else(|| panic!("not LINE:COL: {e}"));
+            let (line, col): (usize, usize) = (line.parse().unwrap(), col.parse().unwrap());
+            let lines: Vec<&str> = text.lines().collect();
+            assert!(line >= 1 && line <= lines.len().max(1), "line {line} of {}: {e}", lines.len());
+            let len = lines.get(line - 1).map_or(0, |l| l.chars().count());
+            assert!(col >= 1 && col <= len + 1, "column {col} of {len}: {e}");
+            Outcome::Rejected { span: Span { line: line as u32, col: col as u32 }, message: message.to_string() }
+        }
+    }
 }
 
 /// A `TOutput`-style time list, at most [`TIME_LIST_CAP`] times.

@@ -23,6 +23,7 @@
 //! every amplitude by ½(1 − cos(π t/T)) over the first T seconds (its rate enters ∂u/∂t).
 
 pub mod dispersion;
+mod kernels;
 pub(crate) mod parse;
 pub mod spectrum;
 
@@ -83,8 +84,8 @@ pub struct Sea {
     /// Each component's intrinsic frequency σ, the frequency in the frame moving with the
     /// current: ω without `CurrentInteraction`, ω − k U with it ([`Sea::doppler`]).
     intrinsic: Vec<f64>,
-    /// Each component's constants of the finite-depth profiles (empty in deep water).
-    finite_depth: Vec<FiniteDepth>,
+    /// The components as columns, with the profiles' constants, for the loops over them.
+    columns: Columns,
     depth: Option<f64>,
     gravity: f64,
     density: f64,
@@ -100,10 +101,9 @@ impl Sea {
         }
         let heading = components.iter().map(|c| (math::cos(c.direction), math::sin(c.direction))).collect();
         let intrinsic = components.iter().map(|c| c.omega).collect();
-        let finite_depth = Vec::new();
+        let columns = Columns::default();
         let stretching = Stretching::default();
-        let mut sea =
-            Sea { components, heading, intrinsic, finite_depth, depth, gravity, density, ramp: None, stretching };
+        let mut sea = Sea { components, heading, intrinsic, columns, depth, gravity, density, ramp: None, stretching };
         sea.precompute();
         sea
     }
@@ -159,20 +159,54 @@ impl Sea {
         }
     }
 
-    /// The phase θ of component `i` at (x, y, t).
-    #[inline]
-    fn theta(&self, i: usize, x: f64, y: f64, t: f64) -> f64 {
-        let c = &self.components[i];
-        let (cb, sb) = self.heading[i];
-        c.omega * t - c.k * (x * cb + y * sb) + c.phase
+    /// The phases' (sin θ, cos θ) of components `from..from + sin.len()` at (x, y, t),
+    /// θ = ω t − k (x cos β + y sin β) + φ: the branch-free kernels where the phases are
+    /// within their range (checked once for the whole call), libm's beyond.
+    fn phases(&self, x: f64, y: f64, t: f64, from: usize, sin: &mut [f64], cos: &mut [f64]) {
+        let c = &self.columns;
+        let to = from + sin.len();
+        let reach = c.omega_max * t.abs() + c.k_max * (x.abs() + y.abs()) + 2.0 * PI;
+        let cols = c.omega[from..to]
+            .iter()
+            .zip(&c.k[from..to])
+            .zip(&c.cos_dir[from..to])
+            .zip(&c.sin_dir[from..to])
+            .zip(&c.phase[from..to])
+            .zip(sin.iter_mut().zip(cos.iter_mut()));
+        if reach < kernels::SIN_COS_LIMIT {
+            for (((((w, k), cb), sb), phi), (s, co)) in cols {
+                (*s, *co) = kernels::sin_cos(w * t - k * (x * cb + y * sb) + phi);
+            }
+        } else {
+            for (((((w, k), cb), sb), phi), (s, co)) in cols {
+                (*s, *co) = math::sin_cos(w * t - k * (x * cb + y * sb) + phi);
+            }
+        }
+    }
+
+    /// Σ a cos θ over components `from..` in chunks of [`CHUNK`], each chunk's (sin, cos)
+    /// kept in `keep` while it has room.
+    fn elevation_sum(&self, x: f64, y: f64, t: f64, keep: &mut [(f64, f64)]) -> f64 {
+        let n = self.components.len();
+        let mut sum = 0.0;
+        let (mut sin, mut cos) = ([0.0; CHUNK], [0.0; CHUNK]);
+        for from in (0..n).step_by(CHUNK) {
+            let len = CHUNK.min(n - from);
+            self.phases(x, y, t, from, &mut sin[..len], &mut cos[..len]);
+            for j in 0..len {
+                sum += self.columns.amplitude[from + j] * cos[j];
+                if let Some(slot) = keep.get_mut(from + j) {
+                    *slot = (sin[j], cos[j]);
+                }
+            }
+        }
+        sum
     }
 
     /// η at (x, y, t), m, positive up.
     pub fn elevation(&self, x: f64, y: f64, t: f64) -> f64 {
         let (r, _) = self.ramp_at(t);
-        let sum: f64 =
-            (0..self.components.len()).map(|i| self.components[i].amplitude * math::cos(self.theta(i, x, y, t))).sum();
-        r * sum
+        r * self.elevation_sum(x, y, t, &mut [])
     }
 
     /// The depth the profiles are evaluated at for a point at `z` under elevation `eta`.
@@ -193,22 +227,14 @@ impl Sea {
     /// Two passes over the components: the elevation (Wheeler's stretching needs it), then
     /// the profiles at the stretched depth. The first pass keeps each phase's sine and
     /// cosine (on the stack, for the first [`PHASE_BUFFER`] components) for the second, so a
-    /// component costs one `sincos`, one `exp` and a division.
+    /// component costs one `sincos`, one `exp` and a division, in loops the compiler runs on
+    /// several components at once ([`kernels`]).
     pub fn kinematics(&self, p: Vec3, t: f64) -> Kinematics {
         let [x, y, z] = p;
-        let n = self.components.len();
         let mut phases = [(0.0f64, 0.0f64); PHASE_BUFFER];
-        let kept = n.min(PHASE_BUFFER);
+        let kept = self.components.len().min(PHASE_BUFFER);
         let (r, _) = self.ramp_at(t);
-        let mut sum = 0.0;
-        for i in 0..n {
-            let sc = math::sin_cos(self.theta(i, x, y, t));
-            if i < kept {
-                phases[i] = sc;
-            }
-            sum += self.components[i].amplitude * sc.1;
-        }
-        let eta = r * sum;
+        let eta = r * self.elevation_sum(x, y, t, &mut phases[..kept]);
         let below_bed = self.depth.is_some_and(|d| z > d);
         if z < -eta || below_bed {
             return Kinematics { elevation: eta, ..Kinematics::default() };
@@ -223,73 +249,106 @@ impl Sea {
         self.linear_with(x, y, s, t, eta, &[])
     }
 
-    /// [`Sea::linear`] with the (sin θ, cos θ) of the first components known.
-    fn linear_with(&self, x: f64, y: f64, s: f64, t: f64, eta: f64, phases: &[(f64, f64)]) -> Kinematics {
-        let mut out = Kinematics { elevation: eta, ..Kinematics::default() };
+    /// [`Sea::linear`] with the (sin θ, cos θ) of the first components known. Each chunk's
+    /// terms are computed side by side, then summed in order.
+    fn linear_with(&self, x: f64, y: f64, s: f64, t: f64, eta: f64, known: &[(f64, f64)]) -> Kinematics {
+        let c = &self.columns;
+        let n = self.components.len();
+        let mut sums = [0.0f64; 7];
+        let (mut sin, mut cos) = ([0.0; CHUNK], [0.0; CHUNK]);
+        let mut terms = [[0.0f64; CHUNK]; 5];
+        for from in (0..n).step_by(CHUNK) {
+            let len = CHUNK.min(n - from);
+            if from + len <= known.len() {
+                for j in 0..len {
+                    (sin[j], cos[j]) = known[from + j];
+                }
+            } else {
+                self.phases(x, y, t, from, &mut sin[..len], &mut cos[..len]);
+            }
+            let [uh, wd, duh, dwd, pr] = &mut terms;
+            for j in 0..len {
+                let i = from + j;
+                // F_c, F_s, F_p: e^{−ks} and e^{−k(2d−s)} = e^{−2kd}/e^{−ks} (0 in deep water),
+                // over 1 ∓ e^{−2kd} (1 in deep water).
+                let e1 = kernels::exp(-c.k[i] * s);
+                let e2 = if e1 > 0.0 { c.e2d[i] / e1 } else { 0.0 };
+                let (fc, fs, fp) = ((e1 + e2) * c.inv_minus[i], (e1 - e2) * c.inv_minus[i], (e1 + e2) * c.inv_plus[i]);
+                let (aw, w) = (c.velocity[i], c.omega[i]);
+                uh[j] = aw * fc * cos[j];
+                wd[j] = aw * fs * sin[j];
+                duh[j] = -aw * w * fc * sin[j];
+                dwd[j] = aw * w * fs * cos[j];
+                pr[j] = c.pressure[i] * fp * cos[j];
+            }
+            for j in 0..len {
+                let (cb, sb) = (c.cos_dir[from + j], c.sin_dir[from + j]);
+                sums[0] += uh[j] * cb;
+                sums[1] += uh[j] * sb;
+                sums[2] += wd[j];
+                sums[3] += duh[j] * cb;
+                sums[4] += duh[j] * sb;
+                sums[5] += dwd[j];
+                sums[6] += pr[j];
+            }
+        }
         let (r, dr) = self.ramp_at(t);
-        for (i, c) in self.components.iter().enumerate() {
-            let (fc, fs, fp) = self.profiles(i, s);
-            let (sin, cos) = match phases.get(i) {
-                Some(&sc) => sc,
-                None => math::sin_cos(self.theta(i, x, y, t)),
-            };
-            let (cb, sb) = self.heading[i];
-            let aw = c.amplitude * self.intrinsic[i];
-            let (uh, wd) = (aw * fc * cos, aw * fs * sin);
-            let (duh, dwd) = (-aw * c.omega * fc * sin, aw * c.omega * fs * cos);
-            out.velocity[0] += uh * cb;
-            out.velocity[1] += uh * sb;
-            out.velocity[2] += wd;
-            out.acceleration[0] += duh * cb;
-            out.acceleration[1] += duh * sb;
-            out.acceleration[2] += dwd;
-            out.pressure += self.density * self.gravity * c.amplitude * fp * cos;
-        }
+        let mut out = Kinematics { elevation: eta, ..Kinematics::default() };
         for a in 0..3 {
-            out.acceleration[a] = r * out.acceleration[a] + dr * out.velocity[a];
-            out.velocity[a] *= r;
+            out.velocity[a] = r * sums[a];
+            out.acceleration[a] = r * sums[3 + a] + dr * sums[a];
         }
-        out.pressure *= r;
+        out.pressure = r * sums[6];
         out
     }
 
-    /// F_c, F_s, F_p of component `i` at profile depth s: e^{−ks} and e^{−k(2d−s)} =
-    /// e^{−2kd}/e^{−ks} over the precomputed 1 − e^{−2kd} and 1 + e^{−2kd}.
-    #[inline]
-    fn profiles(&self, i: usize, s: f64) -> (f64, f64, f64) {
-        let e1 = math::exp(-self.components[i].k * s);
-        let Some(p) = self.finite_depth.get(i) else { return (e1, e1, e1) };
-        // e1 = 0: k s beyond 745, and e^{−k(2d−s)} ≤ e1 (s ≤ d), so both terms vanish.
-        let e2 = if e1 > 0.0 { p.e2d / e1 } else { 0.0 };
-        ((e1 + e2) * p.inv_minus, (e1 - e2) * p.inv_minus, (e1 + e2) * p.inv_plus)
-    }
-
-    /// The per-component constants of the finite-depth profiles (none in deep water).
+    /// The components as columns, with the profiles' constants.
     fn precompute(&mut self) {
-        self.finite_depth = match self.depth {
-            None => Vec::new(),
-            Some(d) => self
-                .components
-                .iter()
-                .map(|c| {
-                    let e2d = math::exp(-2.0 * c.k * d);
-                    FiniteDepth { e2d, inv_minus: 1.0 / (1.0 - e2d), inv_plus: 1.0 / (1.0 + e2d) }
-                })
-                .collect(),
+        let comps = &self.components;
+        let col = |f: &dyn Fn(usize) -> f64| (0..comps.len()).map(f).collect::<Vec<f64>>();
+        let e2d = col(&|i| self.depth.map_or(0.0, |d| math::exp(-2.0 * comps[i].k * d)));
+        self.columns = Columns {
+            omega: col(&|i| comps[i].omega),
+            k: col(&|i| comps[i].k),
+            cos_dir: col(&|i| self.heading[i].0),
+            sin_dir: col(&|i| self.heading[i].1),
+            phase: col(&|i| comps[i].phase),
+            amplitude: col(&|i| comps[i].amplitude),
+            velocity: col(&|i| comps[i].amplitude * self.intrinsic[i]),
+            pressure: col(&|i| self.density * self.gravity * comps[i].amplitude),
+            inv_minus: e2d.iter().map(|e| 1.0 / (1.0 - e)).collect(),
+            inv_plus: e2d.iter().map(|e| 1.0 / (1.0 + e)).collect(),
+            e2d,
+            omega_max: comps.iter().map(|c| c.omega.abs()).fold(0.0, f64::max),
+            k_max: comps.iter().map(|c| c.k.abs()).fold(0.0, f64::max),
         };
     }
 }
 
+/// The components the loops take at a time.
+const CHUNK: usize = 64;
+
 /// Components whose phases [`Sea::kinematics`] keeps between its passes.
 pub const PHASE_BUFFER: usize = 256;
 
-/// A component's constants of the finite-depth profiles: e^{−2kd}, 1/(1 − e^{−2kd}) and
-/// 1/(1 + e^{−2kd}).
-#[derive(Clone, Copy, Debug, PartialEq)]
-struct FiniteDepth {
-    e2d: f64,
-    inv_minus: f64,
-    inv_plus: f64,
+/// The components as columns: ω, k, cos β, sin β, φ, a; a σ (the velocity amplitude), ρ g a
+/// (the pressure's); e^{−2kd}, 1/(1 − e^{−2kd}), 1/(1 + e^{−2kd}) (0, 1, 1 in deep water);
+/// the largest ω and k, which bound the phases.
+#[derive(Clone, Debug, Default, PartialEq)]
+struct Columns {
+    omega: Vec<f64>,
+    k: Vec<f64>,
+    cos_dir: Vec<f64>,
+    sin_dir: Vec<f64>,
+    phase: Vec<f64>,
+    amplitude: Vec<f64>,
+    velocity: Vec<f64>,
+    pressure: Vec<f64>,
+    e2d: Vec<f64>,
+    inv_minus: Vec<f64>,
+    inv_plus: Vec<f64>,
+    omega_max: f64,
+    k_max: f64,
 }
 
 #[cfg(test)]
