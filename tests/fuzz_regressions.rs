@@ -166,7 +166,7 @@ fn every_stored_input_gives_its_recorded_outcome() {
 
 #[test]
 fn every_stored_input_has_an_entry_and_every_target_its_inputs() {
-    let targets = ["xml", "time_list", "expression", "run", "sweep"];
+    let targets = ["xml", "time_list", "expression", "run", "sweep", "components"];
     let mut stored = Vec::new();
     for dir in std::fs::read_dir(regressions()).unwrap() {
         let dir = dir.unwrap();

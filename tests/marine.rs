@@ -265,7 +265,8 @@ fn small_cage(linear_solver: &str) -> String {
     let m = 10;
     let top = |j: usize| {
         let th = 2.0 * std::f64::consts::PI * j as f64 / m as f64;
-        format!("{},{},0", 5.0 * fhsim::math::cos(th), 5.0 * fhsim::math::sin(th))
+        // The top ring 1 m under the surface: the estimate counts every bar wet.
+        format!("{},{},1", 5.0 * fhsim::math::cos(th), 5.0 * fhsim::math::sin(th))
     };
     let pos: Vec<String> = (0..m).map(|j| format!(r#"Cage.PositionTop{j}="{}""#, top(j))).collect();
     let vel: Vec<String> = (0..m).map(|j| format!(r#"Cage.VelocityTop{j}="0,0,0""#)).collect();
@@ -356,7 +357,7 @@ fn a_net_cage_in_a_current_settles_to_its_morison_drag_with_every_linear_solver(
     let node = |ring: usize, j: usize| -> [f64; 3] {
         if ring == 0 {
             let th = 2.0 * std::f64::consts::PI * j as f64 / m as f64;
-            [radius * fhsim::math::cos(th), radius * fhsim::math::sin(th), 0.0]
+            [radius * fhsim::math::cos(th), radius * fhsim::math::sin(th), 1.0]
         } else {
             let i = 6 * ((ring - 1) * m + j);
             [x[i], x[i + 1], x[i + 2]]
@@ -373,7 +374,7 @@ fn a_net_cage_in_a_current_settles_to_its_morison_drag_with_every_linear_solver(
     let h = 5.0 / 4.0;
     let undeformed = cage_morison_drag(|ring, j| {
         let th = 2.0 * std::f64::consts::PI * j as f64 / m as f64;
-        [radius * th.cos(), radius * th.sin(), ring as f64 * h]
+        [radius * th.cos(), radius * th.sin(), 1.0 + ring as f64 * h]
     });
     // Measured 2026-12-23: the drag (1,999 N) is the settled estimate to 1.6e-12 (bound 1e-9)
     // and 0.647 of the undeformed one (3,089 N; bounds 0.62 to 0.67).

@@ -7,7 +7,7 @@
 
 use std::collections::BTreeMap;
 
-use super::types::{Element, InputError, SimConfig, Span};
+use super::types::{Element, SimConfig, Span};
 
 /// The text of each data file, by its path as written in the input.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
@@ -56,7 +56,7 @@ pub fn data_file_refs(cfg: &SimConfig) -> Vec<(String, Span)> {
 /// unless absolute, into `cfg.data_files`. An unreadable file is an error at its `File`
 /// attribute.
 #[cfg(not(target_arch = "wasm32"))]
-pub fn load_data_files(cfg: &mut SimConfig, dir: &std::path::Path) -> Result<(), Vec<InputError>> {
+pub fn load_data_files(cfg: &mut SimConfig, dir: &std::path::Path) -> Result<(), Vec<super::InputError>> {
     let mut errors = Vec::new();
     for (path, span) in data_file_refs(cfg) {
         if cfg.data_files.get(&path).is_some() {
@@ -65,7 +65,7 @@ pub fn load_data_files(cfg: &mut SimConfig, dir: &std::path::Path) -> Result<(),
         let full = dir.join(&path);
         match std::fs::read_to_string(&full) {
             Ok(text) => cfg.data_files.insert(path, text),
-            Err(e) => errors.push(InputError::new(
+            Err(e) => errors.push(super::InputError::new(
                 span,
                 format!("cannot read the data file '{path}' (looked for {}): {e}", full.display()),
             )),

@@ -88,7 +88,7 @@ impl Model {
         let t = spec.t_start;
         let before = self.x0.clone();
         self.evaluate_ports(t, &before);
-        for o in 0..self.objects.len() {
+        for (o, given) in given.iter().enumerate() {
             let range = self.state_range[o].clone();
             let base = self.input_base[o];
             let len = *self.input_offsets[o].last().unwrap();
@@ -103,7 +103,7 @@ impl Model {
             self.warnings.extend(remarks.into_iter().map(|message| Warning { span, message }));
             let mut start = range.start;
             for (g, group) in obj.states().iter().enumerate() {
-                if !given[o][g] {
+                if !given[g] {
                     obj.default_initial_state(g, &mut self.x0[start..start + group.width]);
                 }
                 start += group.width;

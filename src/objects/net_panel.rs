@@ -304,11 +304,14 @@ mod tests {
     #[test]
     fn flat_panel_at_rest_falls_with_its_weight_in_water() {
         let env = Environment::default().gravity(9.8);
-        let p = panel("3", "4", &env);
+        // 3 m under the surface (z down), every bar wet.
+        let mut params = NET.to_vec();
+        params.extend([("Rows", "3"), ("Cols", "4"), ("Origin", "0,0,3")]);
+        let p = NetPanel::from_config(&object_config(NetPanel::TYPE_NAME, "N", &params), &env).unwrap();
         let mut x = vec![0.0; p.n_states()];
         p.default_initial_state(0, &mut x);
         let k = p.node_offset(1, 1).unwrap();
-        assert_eq!(&x[k..k + 3], &[0.5, 0.5, 0.0]);
+        assert_eq!(&x[k..k + 3], &[0.5, 0.5, 3.0]);
         let mut dx = vec![1.0; x.len()];
         p.ode(&Eval { t: 0.0, x: &x, u: Inputs::none() }, &mut dx);
         // Unstretched and at rest: only the weight less the buoyancy of nylon (1140 kg/m³).

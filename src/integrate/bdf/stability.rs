@@ -13,6 +13,10 @@
 //! steps at order 5, 48,370 with detection and 9 % more time, 18,527 capped at order 2).
 //! What fhsim's defaults do for those is the order cap (`Defaults` in the configuration).
 
+// cvode.c's loops over its 1-based arrays, kept index for index so that the port reads
+// against the C line by line.
+#![allow(clippy::needless_range_loop)]
+
 use super::state::Core;
 use crate::integrate::dq::wrms_norm;
 

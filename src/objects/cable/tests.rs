@@ -143,8 +143,10 @@ fn a_towed_line_feels_the_morison_drag() {
     ] {
         let mut x = vec![0.0; c.n_states()];
         c.default_initial_state(0, &mut x);
-        let mut u = vec![0.0, 0.0, 0.0, 30.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+        // 10 m under the surface (z down), every segment wet.
+        let mut u = vec![0.0, 0.0, 10.0, 30.0, 0.0, 10.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
         for node in x.chunks_mut(NODE) {
+            node[2] += 10.0;
             node[3 + direction] = v;
         }
         u[6 + direction] = v;

@@ -17,7 +17,8 @@
 //!                 fluid inertia ρ V [(1 + Can) a_n + (1 + Cat) a_t] of the waves'
 //!                 acceleration. Each half's buoyancy, drag, fluid inertia and added mass
 //!                 count in proportion to the part of its segment under the surface (at the
-//!                 node's elevation; z = 0 in calm water), MoorDyn's submerged fraction.
+//!                 node's elevation; z = 0 in calm water), within the line's radius of it
+//!                 continuously (`submerged_fraction`).
 //!                 The waves' gradient in the node's position is left out of the Jacobian.
 //!   q: an interior node of a line (two segments of one line) uses unit(r_next − r_prev), as
 //!   MoorDyn; a junction (any other count) uses each segment's own direction for its half
@@ -120,6 +121,8 @@ struct Half {
     buoyancy: f64,
     /// Its displaced mass ρ V (kg), for the fluid inertia force.
     displaced: f64,
+    /// The line's radius d/2 (m): the band around the surface over which a segment wets.
+    radius: f64,
     drag_n: f64,
     drag_t: f64,
     mass: f64,
@@ -226,6 +229,7 @@ impl LineNetwork {
                 weight: (p.mass_per_length - rho * p.volume_per_length) * env.gravity * h,
                 buoyancy: rho * p.volume_per_length * env.gravity * h,
                 displaced: rho * p.volume_per_length * h,
+                radius: 0.5 * p.diameter,
                 drag_n: 0.5 * rho * p.cdn * p.diameter * h,
                 drag_t: 0.5 * rho * p.cdt * PI * p.diameter * h,
                 mass: p.mass_per_length * h,
@@ -491,7 +495,7 @@ impl LineNetwork {
         };
         let mut wet = [S::cst(1.0); MAX_DEGREE];
         for (k, h) in node.halves.iter().enumerate() {
-            wet[k] = submerged_fraction(r[2] + eta, local[k + 1].0[2] + eta);
+            wet[k] = submerged_fraction(r[2] + eta, local[k + 1].0[2] + eta, h.radius);
             if wet[k].value() < 1.0 {
                 // The buoyancy lost above the surface (z down: the weight grows).
                 f[2] += (S::cst(1.0) - wet[k]) * h.buoyancy;
@@ -617,21 +621,49 @@ fn end_force_columns(segments: &[(NodeRef, Half)], spare: &[Option<usize>]) -> V
 pub(crate) type Locals<S> = [(V3<S>, V3<S>); MAX_DEGREE + 1];
 
 #[inline]
-/// The part of a straight segment under the surface whose ends lie `da` and `db` below it
-/// (negative: above), MoorDyn v2's submerged fraction (`Line::calcSubSeg`, without its
-/// padding by the line's radius): 1 or 0 when both ends are on one side, else the wet
-/// end's depth over the depth difference, continuous in both.
-fn submerged_fraction<S: Real>(da: S, db: S) -> S {
+/// The part of a straight segment of radius `radius` under the surface, its ends' axes
+/// `da` and `db` below it (negative: above): the mean along the segment of its cross
+/// section's wet part, taken as (depth + radius)/(2 radius) clamped to [0, 1]. Continuous
+/// in both depths, a floating line included (MoorDyn v2's `Line::calcSubSeg` pads the
+/// crossing segment by the radius but jumps from 1 to 0 for one lying at the surface):
+/// 1 with both ends a radius deep or more, 0 a radius above, and for a segment crossing the
+/// surface steeply the wet end's depth over the depth difference, as MoorDyn's.
+fn submerged_fraction<S: Real>(da: S, db: S, radius: f64) -> S {
     let (a, b) = (da.value(), db.value());
-    if a >= 0.0 && b >= 0.0 {
-        S::cst(1.0)
-    } else if a <= 0.0 && b <= 0.0 {
-        S::cst(0.0)
-    } else if a > 0.0 {
-        da / (da - db)
-    } else {
-        db / (db - da)
+    if a >= radius && b >= radius {
+        return S::cst(1.0);
     }
+    if a <= -radius && b <= -radius {
+        return S::cst(0.0);
+    }
+    // u(s) = α + β s, s ∈ [0, 1], the wet part (d + r)/(2r) along the segment; its clamp's
+    // antiderivative H: 0, u²/2, u − ½.
+    let w = 0.5 / radius;
+    let alpha = (da + radius) * w;
+    let beta = (db - da) * w;
+    let clamp = |u: S| {
+        if u.value() <= 0.0 {
+            S::cst(0.0)
+        } else if u.value() >= 1.0 {
+            S::cst(1.0)
+        } else {
+            u
+        }
+    };
+    if beta.value().abs() < 1e-7 {
+        // A segment level with the surface: the mean is the middle's (to O(β²)).
+        return clamp(alpha + beta * 0.5);
+    }
+    let antiderivative = |u: S| {
+        if u.value() <= 0.0 {
+            S::cst(0.0)
+        } else if u.value() >= 1.0 {
+            u - 0.5
+        } else {
+            u * u * 0.5
+        }
+    };
+    (antiderivative(alpha + beta) - antiderivative(alpha)) / beta
 }
 
 fn unit<S: Real>(t: V3<S>) -> V3<S> {

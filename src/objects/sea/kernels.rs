@@ -9,6 +9,10 @@
 //! within 2e-20 absolute for a sine or cosine near its zeros (1e-21 below |x| = 1e5), for
 //! |x| ≤ [`SIN_COS_LIMIT`]; e^x for x in [−700, 700] (below −700 it gives e^−700 ≈ 1e−304).
 
+// The coefficients as musl writes them (more digits than an f64 holds; each rounds to the
+// kernel's bits).
+#![allow(clippy::excessive_precision)]
+
 /// 1.5·2⁵²: (x + MAGIC) − MAGIC rounds x to the nearest integer for |x| < 2⁵¹, and the low
 /// bits of x + MAGIC hold that integer.
 const MAGIC: f64 = 6755399441055744.0;
@@ -18,7 +22,7 @@ const MAGIC: f64 = 6755399441055744.0;
 pub const SIN_COS_LIMIT: f64 = 1.6e6;
 
 // __rem_pio2.c (musl): 2/π, π/2 in a 33-bit leading part and its tail.
-const INV_PIO2: f64 = 6.36619772367581382433e-01;
+const INV_PIO2: f64 = std::f64::consts::FRAC_2_PI;
 const PIO2_1: f64 = 1.57079632673412561417e+00;
 const PIO2_1T: f64 = 6.07710050650619224932e-11;
 
