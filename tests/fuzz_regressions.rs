@@ -95,8 +95,8 @@ const EXPECTED: &[(&str, &str, &str)] = &[
     // counted in bytes, past the line's end.
     ("sweep", "multibyte-before-error", "rejected 1:25 expected `,` or `}`"),
     // components
-    ("components", "seed-jonswap.csv", "components 30"),
-    ("components", "seed-bad-value.csv", "rejected 2:6 amplitude_m must be a finite number"),
+    ("components", "seed-jonswap", "components 30"),
+    ("components", "seed-bad-value", "rejected 2:6 amplitude_m must be a finite number"),
 ];
 
 fn entry(target: &str) -> fn(&[u8]) -> Outcome {
