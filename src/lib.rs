@@ -89,6 +89,7 @@
 
 #![warn(missing_docs)]
 
+pub mod checkpoint;
 pub mod compare;
 pub mod config;
 #[cfg(feature = "testing")]

@@ -97,6 +97,11 @@ const EXPECTED: &[(&str, &str, &str)] = &[
     // components
     ("components", "seed-jonswap", "components 30"),
     ("components", "seed-bad-value", "rejected 2:6 amplitude_m must be a finite number"),
+    // checkpoint: a checkpoint of fuzz_entry::CHECKPOINT_MODEL at t = 0.7, its body alone,
+    // and its first half. (Written by this fhsim version: a new version refuses the first.)
+    ("checkpoint", "seed-two-masses", "checkpoint read and restored"),
+    ("checkpoint", "seed-two-masses-body", "checkpoint restored"),
+    ("checkpoint", "seed-truncated", "checkpoint refused: truncated"),
 ];
 
 fn entry(target: &str) -> fn(&[u8]) -> Outcome {
@@ -107,6 +112,7 @@ fn entry(target: &str) -> fn(&[u8]) -> Outcome {
         "run" => fuzz_entry::run,
         "sweep" => fuzz_entry::sweep,
         "components" => fuzz_entry::components,
+        "checkpoint" => fuzz_entry::checkpoint,
         _ => panic!("no fuzz target '{target}'"),
     }
 }
@@ -124,6 +130,7 @@ fn matches(outcome: &Outcome, expected: &str) -> bool {
         ("times", Outcome::Times(n)) => number(rest) == Some(*n),
         ("planned", Outcome::Planned(n)) => number(rest) == Some(*n),
         ("components", Outcome::Components(n)) => number(rest) == Some(*n),
+        ("checkpoint", Outcome::Checkpoint(what)) => what.starts_with(rest),
         ("evaluated", Outcome::Evaluated { checked, skipped }) => {
             let (c, s) = rest.split_once(' ').unwrap_or((rest, ""));
             number(c) == Some(*checked) && number(s) == Some(*skipped)
@@ -166,7 +173,7 @@ fn every_stored_input_gives_its_recorded_outcome() {
 
 #[test]
 fn every_stored_input_has_an_entry_and_every_target_its_inputs() {
-    let targets = ["xml", "time_list", "expression", "run", "sweep", "components"];
+    let targets = ["xml", "time_list", "expression", "run", "sweep", "components", "checkpoint"];
     let mut stored = Vec::new();
     for dir in std::fs::read_dir(regressions()).unwrap() {
         let dir = dir.unwrap();

@@ -1,6 +1,7 @@
 //! The command line: argument parsing, file I/O, timing, progress and exit codes
 //! (0 success, 1 solver failure, 2 bad input or configuration). No numerics here.
 
+mod checkpoint;
 mod compare;
 mod plot;
 mod stats;
@@ -40,6 +41,19 @@ enum Command {
         /// Let observer `File` names leave the output directory (absolute paths, `..`).
         #[arg(long)]
         allow_outside_output: bool,
+        /// Write a checkpoint to this file as the run goes (and on SIGINT/SIGTERM), so that
+        /// `--resume` can continue it.
+        #[arg(long)]
+        checkpoint: Option<PathBuf>,
+        /// How often: wall-clock seconds (`60s`, the default), steps (`5000steps`) or
+        /// simulated time (`10.0t`).
+        #[arg(long, value_name = "INTERVAL")]
+        checkpoint_every: Option<checkpoint::Every>,
+        /// Continue the run saved in this checkpoint (written for this model by this fhsim);
+        /// the output files are cut back to what it counts and extended, and checkpoints
+        /// go on into it (or into --checkpoint's file).
+        #[arg(long, value_name = "FILE")]
+        resume: Option<PathBuf>,
     },
     /// Parse, assemble and validate an input file and print the resolved configuration.
     Check {
@@ -85,9 +99,10 @@ impl From<anyhow::Error> for Failure {
 pub fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Run { file, output_dir, stats, quiet, allow_outside_output } => {
+        Command::Run { file, output_dir, stats, quiet, allow_outside_output, checkpoint, checkpoint_every, resume } => {
             let paths = OutputPaths { dir: output_dir, stats, allow_outside: allow_outside_output };
-            run(&file, &paths, quiet)
+            let restart = Restart { checkpoint, every: checkpoint_every, resume };
+            run(&file, &paths, &restart, quiet)
         }
         Command::Check { file, json } => check(&file, json),
         Command::Jacobian { file, mtx, time } => jacobian(&file, &mtx, time),
@@ -279,39 +294,137 @@ fn check_observer_paths(sim: &Simulation, input: &Path, dir: &Path, allow_outsid
     errors
 }
 
-fn run(file: &Path, paths: &OutputPaths, quiet: bool) -> Result<(), Failure> {
+/// `--checkpoint`, `--checkpoint-every`, `--resume`.
+struct Restart {
+    checkpoint: Option<PathBuf>,
+    every: Option<checkpoint::Every>,
+    resume: Option<PathBuf>,
+}
+
+/// One observer's file: where, which columns, when, and whether it has event rows.
+struct OutputFile {
+    path: PathBuf,
+    columns: Option<Vec<usize>>,
+    times: Vec<f64>,
+    at_events: bool,
+}
+
+/// The CSV files a run writes, in observer order; a file without observers writes every
+/// state to FILE.csv.
+fn output_files(sim: &Simulation, file: &Path, dir: &Path) -> Vec<OutputFile> {
+    let mut files = Vec::new();
+    if sim.outputs().is_empty() {
+        let stem = file.file_stem().map_or("out".into(), |s| s.to_string_lossy().into_owned());
+        let path = dir.join(format!("{stem}.csv"));
+        files.push(OutputFile {
+            path,
+            columns: None,
+            times: default_output_times(sim.t_start(), sim.t_end()),
+            at_events: false,
+        });
+    }
+    for out in sim.outputs() {
+        let ObserverKind::Csv { file: name } = &sim.config().observers[out.observer].kind;
+        files.push(OutputFile {
+            path: dir.join(name),
+            columns: Some(out.columns.clone()),
+            times: out.times.clone(),
+            at_events: out.at_events,
+        });
+    }
+    files
+}
+
+/// The observers over the files: created, or (resuming) cut back to the checkpoint's
+/// positions and appended to. Formatting and writing run beside the integration (see
+/// `observe::Threaded`).
+fn open_observers(
+    files: &[OutputFile],
+    resume: Option<&[fhsim::observe::OutputPosition]>,
+) -> Result<ObserverSet<'static>, Failure> {
+    let mut observers = ObserverSet::new();
+    for (k, f) in files.iter().enumerate() {
+        let name = f.path.display().to_string();
+        let csv = match resume {
+            Some(at) => {
+                let out = checkpoint::reopen(&f.path, &at[k]).with_context(|| format!("cannot reopen {name}"))?;
+                CsvObserver::resuming(name.clone(), BufWriter::new(out), f.columns.clone(), &at[k])
+            }
+            None => {
+                let out = std::fs::File::create(&f.path).with_context(|| format!("cannot create {name}"))?;
+                CsvObserver::new(name.clone(), BufWriter::new(out), f.columns.clone())
+            }
+        };
+        let observer = Threaded::new(name, csv);
+        if f.at_events {
+            observers.add_at_events(observer, f.times.clone());
+        } else {
+            observers.add(observer, f.times.clone());
+        }
+    }
+    Ok(observers)
+}
+
+/// `--resume`: the checkpoint read and restored into `sim`, and the output files checked
+/// against it; nothing on disk is changed here.
+fn resume_from(
+    sim: &mut Simulation,
+    path: &Path,
+    files: &[OutputFile],
+) -> Result<fhsim::checkpoint::Checkpoint, Failure> {
+    let fail = |e: checkpoint::ResumeError| {
+        eprintln!("error: {}: {e}", path.display());
+        Failure::Input
+    };
+    let cp = checkpoint::read(path).map_err(fail)?;
+    sim.restore(&cp).map_err(|e| fail(checkpoint::ResumeError::Checkpoint(e)))?;
+    let paths: Vec<PathBuf> = files.iter().map(|f| f.path.clone()).collect();
+    checkpoint::check_outputs(&cp.state.outputs, &paths).map_err(fail)?;
+    Ok(cp)
+}
+
+/// The statistics of a run that ended, and the failure to exit with (its message printed).
+fn outcome_of(
+    result: Result<fhsim::simulation::RunOutcome, RunError>,
+    file: &Path,
+) -> Result<(stats::Outcome, Option<Failure>), Failure> {
+    match result {
+        Ok(out) => Ok((stats::Outcome::from_run(&out), None)),
+        Err(RunError::Integration(e)) => {
+            eprintln!("error: {}: {e}", file.display());
+            eprintln!("hint: {}", e.reason.hint());
+            eprintln!("{}", stats::summary_line(&e.stats));
+            let f = if e.reason == fhsim::integrate::FailReason::Interrupted {
+                Failure::Interrupted
+            } else {
+                Failure::Solver
+            };
+            Ok((stats::Outcome::from_failure(&e), Some(f)))
+        }
+        Err(e) => Err(Failure::Other(anyhow::Error::new(e))),
+    }
+}
+
+fn run(file: &Path, paths: &OutputPaths, restart: &Restart, quiet: bool) -> Result<(), Failure> {
     let (mut sim, setup) = load(file, quiet)?;
+    if restart.every.is_some() && restart.checkpoint.is_none() && restart.resume.is_none() {
+        eprintln!("error: --checkpoint-every needs --checkpoint FILE");
+        return Err(Failure::Input);
+    }
     let stats_path = paths.stats.as_deref();
     let dir = paths.dir.clone().unwrap_or_else(|| PathBuf::from("."));
-    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let path_errors = check_observer_paths(&sim, file, &dir, paths.allow_outside);
     if !path_errors.is_empty() {
         print_input_errors(file, &path_errors);
         return Err(Failure::Input);
     }
-
-    // One CSV file per observer; a file without observers writes every state to FILE.csv.
-    let mut observers = ObserverSet::new();
-    let create = |path: &Path, columns: Option<Vec<usize>>| {
-        let f = std::fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
-        let name = path.display().to_string();
-        // Formatting and writing run beside the integration (see `observe::Threaded`).
-        Ok::<_, anyhow::Error>(Threaded::new(name.clone(), CsvObserver::new(name, BufWriter::new(f), columns)))
+    let files = output_files(&sim, file, &dir);
+    let resumed = match &restart.resume {
+        Some(p) => Some(resume_from(&mut sim, p, &files)?),
+        None => None,
     };
-    if sim.outputs().is_empty() {
-        let stem = file.file_stem().map_or("out".into(), |s| s.to_string_lossy().into_owned());
-        let path = dir.join(format!("{stem}.csv"));
-        observers.add(create(&path, None)?, default_output_times(sim.t_start(), sim.t_end()));
-    }
-    for out in sim.outputs() {
-        let ObserverKind::Csv { file: name } = &sim.config().observers[out.observer].kind;
-        let csv = create(&dir.join(name), Some(out.columns.clone()))?;
-        if out.at_events {
-            observers.add_at_events(csv, out.times.clone());
-        } else {
-            observers.add(csv, out.times.clone());
-        }
-    }
+    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let observers = open_observers(&files, resumed.as_ref().map(|c| c.state.outputs.as_slice()))?;
     sim.set_output_times(observers.timeline());
 
     let show_bar = !quiet && std::io::stderr().is_terminal();
@@ -330,28 +443,22 @@ fn run(file: &Path, paths: &OutputPaths, quiet: bool) -> Result<(), Failure> {
     for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         signal_hook::flag::register(signal, stop.clone()).context("cannot install the signal handler")?;
     }
-    sim.set_stop_flag(stop);
-    let result = sim.run(&mut (observers, progress));
+    sim.set_stop_flag(stop.clone());
+    let mut sink = restart.checkpoint.as_ref().or(restart.resume.as_ref()).map(|p| {
+        let every = restart.every.unwrap_or(checkpoint::Every::Wall(Duration::from_secs(60)));
+        let outputs = files.iter().map(|f| f.path.clone()).collect();
+        checkpoint::FileSink::new(p.clone(), every, stop.clone(), outputs, sim.t())
+    });
+    let sink_ref = sink.as_mut().map(|s| s as &mut dyn fhsim::simulation::CheckpointSink);
+    let result = sim.run_with_checkpoints(&mut (observers, progress), sink_ref);
     let wall = started.elapsed();
     bar.finish_and_clear();
 
-    let (outcome, failure) = match result {
-        Ok(out) => (stats::Outcome::from_run(&out), None),
-        Err(RunError::Integration(e)) => {
-            eprintln!("error: {}: {e}", file.display());
-            eprintln!("hint: {}", e.reason.hint());
-            eprintln!("{}", stats::summary_line(&e.stats));
-            let f = if e.reason == fhsim::integrate::FailReason::Interrupted {
-                Failure::Interrupted
-            } else {
-                Failure::Solver
-            };
-            (stats::Outcome::from_failure(&e), Some(f))
-        }
-        Err(e) => return Err(Failure::Other(anyhow::Error::new(e))),
-    };
+    let (outcome, failure) = outcome_of(result, file)?;
     if let Some(p) = stats_path {
-        let json = stats::to_json(sim.info(), &outcome, setup, wall);
+        let resumed_at = resumed.as_ref().map(|c| c.state.t);
+        let checkpoints = sink.as_ref().map_or(serde_json::Value::Null, |s| s.written.to_json(resumed_at));
+        let json = stats::to_json(sim.info(), &outcome, setup, wall, checkpoints);
         std::fs::write(p, json).with_context(|| format!("cannot write {}", p.display()))?;
     }
     if !quiet {

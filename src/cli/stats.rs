@@ -52,7 +52,7 @@ pub fn summary_line(s: &IntegratorStats) -> String {
     )
 }
 
-pub fn to_json(info: &RunInfo, out: &Outcome, setup: Duration, wall: Duration) -> String {
+pub fn to_json(info: &RunInfo, out: &Outcome, setup: Duration, wall: Duration, checkpoints: Value) -> String {
     let s = &out.stats;
     let v: Value = json!({
         "method": info.method,
@@ -103,5 +103,6 @@ pub fn to_json(info: &RunInfo, out: &Outcome, setup: Duration, wall: Duration) -
     let mut v = v;
     v["events"] = serde_json::to_value(&out.events).expect("JSON of plain values");
     v["stopped_by"] = Value::from(out.stopped_by.clone());
+    v["checkpoints"] = checkpoints;
     serde_json::to_string_pretty(&v).expect("JSON of plain values")
 }

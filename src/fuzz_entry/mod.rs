@@ -75,6 +75,8 @@ pub enum Outcome {
     Planned(usize),
     /// `components`: read, this many wave components.
     Components(usize),
+    /// `checkpoint`: what became of the bytes (`read`, `restored`, or why not).
+    Checkpoint(String),
 }
 
 impl fmt::Display for Outcome {
@@ -91,6 +93,7 @@ impl fmt::Display for Outcome {
             Outcome::Failed { t, message } => write!(f, "failed at t = {t}: {message}"),
             Outcome::Planned(n) => write!(f, "planned, {n} points"),
             Outcome::Components(n) => write!(f, "{n} wave components"),
+            Outcome::Checkpoint(what) => write!(f, "checkpoint {what}"),
         }
     }
 }
@@ -157,6 +160,55 @@ pub fn xml(data: &[u8]) -> Outcome {
         }
     }
     Outcome::Accepted
+}
+
+/// The model a fuzzed checkpoint is restored into: two masses on springs under BDF.
+pub const CHECKPOINT_MODEL: &str = r#"<Contents>
+  <OBJECTS>
+    <Lib LibName="base" SimObject="Body/Mass" Name="M1" Mass="1.0"/>
+    <Lib LibName="base" SimObject="Body/Mass" Name="M2" Mass="2.0"/>
+    <Lib LibName="base" SimObject="Spring" Name="S0" Stiffness="100.0" Damping="2.0" RestLength="1.0"/>
+    <Lib LibName="base" SimObject="Spring" Name="S1" Stiffness="50.0" Damping="1.0" RestLength="1.0"/>
+  </OBJECTS>
+  <INTERCONNECTIONS>
+    <Connection S0.PosA="0,0,0" S0.VelA="0,0,0" S0.PosB="M1.Pos" S0.VelB="M1.Vel"/>
+    <Connection S1.PosA="M1.Pos" S1.VelA="M1.Vel" S1.PosB="M2.Pos" S1.VelB="M2.Vel"/>
+    <Connection M1.Force="S1.ForceA + S0.ForceB" M2.Force="S1.ForceB"/>
+  </INTERCONNECTIONS>
+  <INITIALIZATION>
+    <InitialCondition M1.Pos="0,0,1.5" M2.Pos="0,0,2.2"/>
+  </INITIALIZATION>
+  <SIMULATION>
+    <Timing TStart="0" TEnd="2"/>
+    <Integrator Method="BDF"><Tolerances RelTol="1e-6" AbsTol="1e-8"/></Integrator>
+  </SIMULATION>
+</Contents>"#;
+
+/// A checkpoint file: read, its bytes are exactly what writing it back gives. Whether or not
+/// it reads, its bytes taken as a bare body (as if its checksum had been forged) restore into
+/// [`CHECKPOINT_MODEL`] or are refused with a reason, never a panic.
+pub fn checkpoint(data: &[u8]) -> Outcome {
+    use crate::checkpoint::{Checkpoint, RunState, FHSIM_VERSION};
+    if data.len() > MAX_INPUT {
+        return Outcome::Skipped(TOO_LONG);
+    }
+    let file = Checkpoint::from_bytes(data);
+    if let Ok(c) = &file {
+        assert!(c.to_bytes() == data, "a checkpoint read does not write back to its bytes");
+    }
+    let body = postcard::from_bytes::<RunState>(data);
+    let (state, read) = match (file, body) {
+        (Ok(c), _) => (c.state, true),
+        (Err(_), Ok(state)) => (state, false),
+        (Err(e), Err(_)) => return Outcome::Checkpoint(format!("refused: {e}")),
+    };
+    let mut sim = crate::Simulation::from_xml_str(CHECKPOINT_MODEL).expect("the checkpoint model builds");
+    let c = Checkpoint { fhsim_version: FHSIM_VERSION.into(), model_hash: sim.model_hash(), state };
+    match (sim.restore(&c), read) {
+        (Ok(()), true) => Outcome::Checkpoint("read and restored".into()),
+        (Ok(()), false) => Outcome::Checkpoint("restored".into()),
+        (Err(e), _) => Outcome::Checkpoint(format!("not restored: {e}")),
+    }
 }
 
 /// A wave-components file (`<Waves Type="components" File>`): accepted, every component is

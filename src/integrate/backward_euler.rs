@@ -152,6 +152,9 @@ pub struct BackwardEuler {
     steps_before: u64,
 }
 
+// The step size and limits are options; `rhs_failure` lives within one attempt.
+crate::persist_fields!(BackwardEuler { t, x, t_prev, x_prev, x1, f, ycor, ewt, ls, newton, stats, steps_before });
+
 impl BackwardEuler {
     /// Start at `(t0, x0)` with stop time `t_stop`, solving the Newton systems with `lin`
     /// (J from [`OdeSystem::jacobian`], the Engine's reuse policy).
@@ -363,6 +366,19 @@ impl Integrator for BackwardEuler {
 
     fn failure(&self, reason: FailReason) -> IntegrationError {
         self.fail(reason)
+    }
+
+    fn save_state(&self) -> crate::checkpoint::Value {
+        crate::checkpoint::Persist::save(self)
+    }
+
+    fn restore_state(
+        &mut self,
+        sys: &mut dyn OdeSystem,
+        saved: &crate::checkpoint::Value,
+    ) -> Result<(), crate::checkpoint::PersistError> {
+        crate::checkpoint::Persist::load(self, saved)?;
+        self.ls.after_load(sys).map_err(|e| e.within("ls"))
     }
 
     fn stats(&self) -> IntegratorStats {

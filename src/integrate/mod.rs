@@ -16,6 +16,7 @@ pub mod problems;
 pub mod rk;
 pub mod roots;
 
+use crate::checkpoint::{PersistError, Value};
 use crate::linalg::{DenseMat, Jacobian, SystemStructure};
 use serde::Serialize;
 use thiserror::Error;
@@ -274,6 +275,28 @@ pub struct IntegratorStats {
     pub stability_order_reductions: u64,
 }
 
+crate::persist_fields!(IntegratorStats {
+    steps,
+    rhs_evals,
+    rhs_evals_jac,
+    jac_evals,
+    lin_setups,
+    newton_iters,
+    newton_conv_fails,
+    err_test_fails,
+    lin_iters,
+    lin_conv_fails,
+    prec_solves,
+    jtimes_evals,
+    last_order,
+    last_step,
+    step_attempts,
+    rhs_evals_explicit,
+    rhs_evals_implicit,
+    root_evals,
+    stability_order_reductions,
+});
+
 /// Why a callback of an implicit stage (the Jacobian, the linear setup or solve, the
 /// right-hand side) failed. Typed so that a failure reaches the caller as what it is.
 #[derive(Clone, Debug, Error, PartialEq)]
@@ -455,6 +478,18 @@ pub trait Integrator: Send {
 
     /// A failure at the current point, with the statistics so far.
     fn failure(&self, reason: FailReason) -> IntegrationError;
+
+    /// The method's whole history between two steps, for a checkpoint: what the next step
+    /// reads (BDF: the Nordsieck array, step size and order, the waiting counter, the error-test
+    /// and convergence history; Runge–Kutta: the step, the controller's history, the last
+    /// stage and the interpolant), the Jacobian-reuse state with the kept J and γ, and the
+    /// counters.
+    fn save_state(&self) -> Value;
+
+    /// Take a history [`Integrator::save_state`] saved from this method built from the same
+    /// configuration. The Newton matrix is factorized again from the saved J and γ, so the
+    /// next step does what the saved run's did. After an error the integrator is unusable.
+    fn restore_state(&mut self, sys: &mut dyn OdeSystem, saved: &Value) -> Result<(), PersistError>;
 }
 
 /// CVODE's and ARKODE's output test, `(t_n − tout)·h ≥ 0`: the last step reached `tout`

@@ -130,7 +130,30 @@ pub struct RootFinder {
     started: bool,
 }
 
+// The directions come from the events; the rest is the search's memory between steps.
+crate::persist_fields!(RootFinder {
+    active,
+    iroots,
+    glo,
+    ghi,
+    grout,
+    tlo,
+    thi,
+    trout,
+    ttol,
+    irfnd,
+    tretlast,
+    evals,
+    y,
+    started
+});
+
 impl RootFinder {
+    /// The number of root functions.
+    pub fn n_functions(&self) -> usize {
+        self.direction.len()
+    }
+
     /// A finder for `direction.len()` functions over `n` states.
     pub fn new(n: usize, direction: Vec<Direction>) -> Self {
         let m = direction.len();

@@ -89,6 +89,16 @@ impl LinearSolver for IterativeWithFallback {
         }
     }
 
+    /// Whether the fallback was taken: it holds for the rest of the run.
+    fn save_history(&self) -> crate::checkpoint::Value {
+        use crate::checkpoint::Persist;
+        crate::checkpoint::Value::Record(vec![("fallen_back".into(), self.fallen_back.save())])
+    }
+
+    fn load_history(&mut self, saved: &crate::checkpoint::Value) -> Result<(), crate::checkpoint::PersistError> {
+        crate::checkpoint::persist::Fields::of(saved, &["fallen_back"])?.load_into(&mut self.fallen_back)
+    }
+
     fn factorize(&mut self, gamma: f64, jac: &Jacobian<'_>) -> Result<(), LinearSolverError> {
         self.stats.factorizations += 1;
         if self.fallen_back {

@@ -232,6 +232,17 @@ pub trait LinearSolver: Send {
 
     /// The counters accumulated since construction.
     fn stats(&self) -> LinearSolverStats;
+
+    /// What the solver carries from one factorization to the next besides the factors (a
+    /// fallback it took), for checkpoints: nothing unless a solver says so.
+    fn save_history(&self) -> crate::checkpoint::Value {
+        crate::checkpoint::Value::empty()
+    }
+
+    /// Take what [`LinearSolver::save_history`] saved, before the factors are rebuilt.
+    fn load_history(&mut self, saved: &crate::checkpoint::Value) -> Result<(), crate::checkpoint::PersistError> {
+        crate::checkpoint::persist::Fields::of(saved, &[]).map(|_| ())
+    }
 }
 
 /// `y ← (I − γJ) x` from the CSR values; shared by iterative solvers and tests.

@@ -143,6 +143,38 @@ pub(crate) struct FdScratch {
     x: Vec<f64>,
 }
 
+/// The Jacobian's difference-quotient count and what each object changed in itself.
+impl crate::checkpoint::Persist for Model {
+    fn save(&self) -> crate::checkpoint::Value {
+        use crate::checkpoint::Value;
+        let objects = self.objects.iter().map(|o| o.save_run_state()).collect();
+        Value::Record(vec![("fd_rhs_evals".into(), self.fd_rhs_evals.save()), ("objects".into(), Value::List(objects))])
+    }
+
+    fn load(&mut self, v: &crate::checkpoint::Value) -> Result<(), crate::checkpoint::PersistError> {
+        use crate::checkpoint::{persist::Fields, PersistError, Value};
+        let mut f = Fields::of(v, &["fd_rhs_evals", "objects"])?;
+        f.load_into(&mut self.fd_rhs_evals)?;
+        let (_, objects) = f.next_value();
+        let Value::List(saved) = objects else {
+            return Err(PersistError::new("expected the objects").within("objects"));
+        };
+        if saved.len() != self.objects.len() {
+            return Err(PersistError::new(format!(
+                "{} objects where this model has {}",
+                saved.len(),
+                self.objects.len()
+            ))
+            .within("objects"));
+        }
+        for (o, v) in self.objects.iter_mut().zip(saved) {
+            let name = o.name().to_string();
+            o.load_run_state(v).map_err(|e| e.within(&name).within("objects"))?;
+        }
+        Ok(())
+    }
+}
+
 impl Model {
     /// The size N of the state vector.
     pub fn n_states(&self) -> usize {

@@ -363,6 +363,17 @@ pub trait SimObject: Send {
         false
     }
 
+    /// What changed inside the object during the run and is not in its states (ends that
+    /// parted, parameters an event set), for checkpoints. Nothing by default.
+    fn save_run_state(&self) -> crate::checkpoint::Value {
+        crate::checkpoint::Value::empty()
+    }
+
+    /// Take what [`SimObject::save_run_state`] saved from the same object.
+    fn load_run_state(&mut self, saved: &crate::checkpoint::Value) -> Result<(), crate::checkpoint::PersistError> {
+        crate::checkpoint::persist::Fields::of(saved, &[]).map(|_| ())
+    }
+
     /// The parameters that may change during a run (`set Obj.Param = expr` in an event),
     /// by their names in the input file. None by default.
     fn changeable_params(&self) -> &'static [&'static str] {

@@ -136,6 +136,27 @@ impl SimObject for Spring {
         e
     }
 
+    /// The two parameters an event may have set.
+    fn save_run_state(&self) -> crate::checkpoint::Value {
+        use crate::checkpoint::{Persist, Value};
+        Value::Record(vec![
+            ("rest_length".into(), self.law.rest_length.save()),
+            ("stiffness".into(), self.law.stiffness.save()),
+        ])
+    }
+
+    fn load_run_state(&mut self, saved: &crate::checkpoint::Value) -> Result<(), crate::checkpoint::PersistError> {
+        let mut f = crate::checkpoint::persist::Fields::of(saved, &["rest_length", "stiffness"])?;
+        let mut law = self.law;
+        f.load_into(&mut law.rest_length)?;
+        f.load_into(&mut law.stiffness)?;
+        if law.stiffness_structure() != self.law.stiffness_structure() {
+            return Err(crate::checkpoint::PersistError::new("a stiffness of 0 in one run only"));
+        }
+        self.law = law;
+        Ok(())
+    }
+
     /// A winch pays out or hauls in (`RestLength`); a stiffness may change too.
     fn changeable_params(&self) -> &'static [&'static str] {
         &["RestLength", "Stiffness"]

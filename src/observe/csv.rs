@@ -1,7 +1,13 @@
 //! CSV output: `Time,` then one column per observed state; numbers printed with the
 //! shortest representation that reads back to the same f64.
+//!
+//! Each row is formatted whole and handed to the writer in one `write_all`. Over a
+//! `BufWriter` that keeps rows whole in the file, whatever their width: the buffer is
+//! flushed before a row that does not fit in it, and a row wider than the buffer goes to
+//! the operating system in one write of its own. So a killed run's file is a prefix of
+//! whole rows.
 
-use super::{ObserveError, Observer, StateView};
+use super::{ObserveError, Observer, OutputPosition, StateView};
 use crate::config::write_f64;
 use std::io::Write;
 
@@ -11,13 +17,26 @@ pub struct CsvObserver<W: Write> {
     out: W,
     columns: Option<Vec<usize>>,
     line: String,
+    /// Rows and bytes written (with those of the file it resumes).
+    rows: u64,
+    bytes: u64,
+    /// The file holds its header already (a resumed run).
+    resumed: bool,
 }
 
 impl<W: Write> CsvObserver<W> {
     /// `name` names the observer in errors (the file it writes); `columns` are the state
     /// indices written, in this order (`None`: all states).
     pub fn new(name: impl Into<String>, out: W, columns: Option<Vec<usize>>) -> Self {
-        CsvObserver { name: name.into(), out, columns, line: String::new() }
+        CsvObserver { name: name.into(), out, columns, line: String::new(), rows: 0, bytes: 0, resumed: false }
+    }
+
+    /// An observer that appends to a file truncated to `at` (a resumed run): no header,
+    /// and its position counts on from `at`.
+    pub fn resuming(name: impl Into<String>, out: W, columns: Option<Vec<usize>>, at: &OutputPosition) -> Self {
+        let mut o = CsvObserver::new(name, out, columns);
+        (o.rows, o.bytes, o.resumed) = (at.rows, at.bytes, true);
+        o
     }
 
     fn err(&self, e: std::io::Error) -> ObserveError {
@@ -33,13 +52,18 @@ impl<W: Write> CsvObserver<W> {
 impl<W: Write> Observer for CsvObserver<W> {
     fn start(&mut self, names: &[String]) -> Result<(), ObserveError> {
         let columns = self.columns.get_or_insert_with(|| (0..names.len()).collect());
+        if self.resumed {
+            return Ok(());
+        }
         let mut line = String::from("Time");
         for &i in columns.iter() {
             line.push(',');
             line.push_str(&names[i]);
         }
         line.push('\n');
-        self.out.write_all(line.as_bytes()).map_err(|e| self.err(e))
+        self.out.write_all(line.as_bytes()).map_err(|e| self.err(e))?;
+        self.bytes += line.len() as u64;
+        Ok(())
     }
 
     fn observe(&mut self, t: f64, view: &StateView<'_>) -> Result<(), ObserveError> {
@@ -52,12 +76,22 @@ impl<W: Write> Observer for CsvObserver<W> {
         }
         self.line.push('\n');
         let r = self.out.write_all(self.line.as_bytes());
-        r.map_err(|e| self.err(e))
+        r.map_err(|e| self.err(e))?;
+        self.rows += 1;
+        self.bytes += self.line.len() as u64;
+        Ok(())
     }
 
     fn finish(&mut self) -> Result<(), ObserveError> {
         let r = self.out.flush();
         r.map_err(|e| self.err(e))
+    }
+
+    fn sync(&mut self, positions: &mut Vec<OutputPosition>) -> Result<(), ObserveError> {
+        let r = self.out.flush();
+        r.map_err(|e| self.err(e))?;
+        positions.push(OutputPosition { name: self.name.clone(), rows: self.rows, bytes: self.bytes });
+        Ok(())
     }
 }
 

@@ -31,6 +31,18 @@ pub struct ObserveError {
     pub source: io::Error,
 }
 
+/// Where one output file stands: its rows and its bytes, header included (a checkpoint
+/// keeps them; a resumed run truncates the file to `bytes` and goes on from `rows`).
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct OutputPosition {
+    /// The observer's name (its file).
+    pub name: String,
+    /// Rows written after the header.
+    pub rows: u64,
+    /// Bytes written, header included.
+    pub bytes: u64,
+}
+
 /// The model's states at one time, with their names.
 #[derive(Clone, Copy, Debug)]
 pub struct StateView<'a> {
@@ -84,6 +96,12 @@ pub trait Observer {
     fn finish(&mut self) -> Result<(), ObserveError> {
         Ok(())
     }
+    /// Hand every row so far to the writer, flush it, and push where each output file
+    /// stands (a checkpoint counts them). An observer that writes no file pushes nothing.
+    fn sync(&mut self, positions: &mut Vec<OutputPosition>) -> Result<(), ObserveError> {
+        let _ = positions;
+        Ok(())
+    }
 }
 
 /// A borrowed observer is one (so that `(&mut a, &mut b)` pairs observers kept by the caller).
@@ -99,6 +117,9 @@ impl<O: Observer + ?Sized> Observer for &mut O {
     }
     fn finish(&mut self) -> Result<(), ObserveError> {
         (**self).finish()
+    }
+    fn sync(&mut self, positions: &mut Vec<OutputPosition>) -> Result<(), ObserveError> {
+        (**self).sync(positions)
     }
 }
 
@@ -121,6 +142,10 @@ impl<A: Observer, B: Observer> Observer for (A, B) {
         let a = self.0.finish();
         let b = self.1.finish();
         a.and(b)
+    }
+    fn sync(&mut self, positions: &mut Vec<OutputPosition>) -> Result<(), ObserveError> {
+        self.0.sync(positions)?;
+        self.1.sync(positions)
     }
 }
 
@@ -236,6 +261,10 @@ impl Observer for ObserverSet<'_> {
             s.event_row_at = Some(t);
             s.observer.observe(t, view)
         })
+    }
+
+    fn sync(&mut self, positions: &mut Vec<OutputPosition>) -> Result<(), ObserveError> {
+        self.items.iter_mut().try_for_each(|s| s.observer.sync(positions))
     }
 
     fn finish(&mut self) -> Result<(), ObserveError> {

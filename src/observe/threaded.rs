@@ -12,7 +12,7 @@
 //! output later than a direct observer would report it); `finish` waits for every row to
 //! be written and flushed, so a failed run keeps its output up to the failure as before.
 
-use super::{ObserveError, Observer, StateView};
+use super::{ObserveError, Observer, OutputPosition, StateView};
 use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
 use std::thread::JoinHandle;
 
@@ -21,6 +21,8 @@ pub const POOL: usize = 8;
 
 enum Row {
     At(f64, Vec<f64>),
+    /// Every row before has been written: sync the inner observer and send back where it stands.
+    Sync(SyncSender<Result<Vec<OutputPosition>, ObserveError>>),
     Finish,
 }
 
@@ -73,10 +75,27 @@ fn serve<O: Observer>(
     free: SyncSender<Vec<f64>>,
 ) -> Result<O, ObserveError> {
     inner.start(&names)?;
-    while let Ok(Row::At(t, values)) = rows.recv() {
-        inner.observe(t, &StateView::new(&names, &values))?;
-        // The run loop may have stopped waiting for buffers; nothing to return them to.
-        let _ = free.send(values);
+    loop {
+        match rows.recv() {
+            Ok(Row::At(t, values)) => {
+                inner.observe(t, &StateView::new(&names, &values))?;
+                // The run loop may have stopped waiting for buffers; nothing to return them to.
+                let _ = free.send(values);
+            }
+            Ok(Row::Sync(reply)) => {
+                let mut positions = Vec::new();
+                let r = inner.sync(&mut positions);
+                let failed = r.as_ref().err().map(|e| ObserveError {
+                    name: e.name.clone(),
+                    source: std::io::Error::new(e.source.kind(), e.source.to_string()),
+                });
+                let _ = reply.send(r.map(|()| positions));
+                if let Some(e) = failed {
+                    return Err(e);
+                }
+            }
+            Ok(Row::Finish) | Err(_) => break,
+        }
     }
     inner.finish()?;
     Ok(inner)
@@ -106,6 +125,22 @@ impl<O: Observer + Send + 'static> Observer for Threaded<O> {
             return self.join();
         }
         Ok(())
+    }
+
+    fn sync(&mut self, positions: &mut Vec<OutputPosition>) -> Result<(), ObserveError> {
+        let Some(running) = &self.running else { return Ok(()) };
+        let (reply, answer) = sync_channel(1);
+        if running.rows.send(Row::Sync(reply)).is_err() {
+            return self.join();
+        }
+        match answer.recv() {
+            Ok(Ok(mut p)) => {
+                positions.append(&mut p);
+                Ok(())
+            }
+            Ok(Err(e)) => Err(e),
+            Err(_) => self.join(),
+        }
     }
 
     fn finish(&mut self) -> Result<(), ObserveError> {

@@ -16,6 +16,10 @@ pub enum Reached {
     /// A root of the event functions at or before the output time; the state at the root is
     /// in `y`.
     Root(Root),
+    /// After a step, because the caller's `pause` asked (a checkpoint is due); `y` is left
+    /// as it was. Calling again with the same output time goes on as if there had been no
+    /// pause.
+    Paused,
 }
 
 /// The loop's own state between calls: the stop flag, and the root search with a root it
@@ -25,6 +29,48 @@ pub struct Driver {
     stop: Option<StopFlag>,
     roots: Option<RootFinder>,
     pending: Option<Root>,
+    /// Steps taken toward the current output time (for `MaxSteps`), kept over a pause.
+    steps: u64,
+    /// The last call returned [`Reached::Paused`].
+    paused: bool,
+}
+
+/// The root search's memory, a root found past the last output time, and the steps toward
+/// the current one.
+impl crate::checkpoint::Persist for Driver {
+    fn save(&self) -> crate::checkpoint::Value {
+        use crate::checkpoint::Value;
+        let pending = self.pending.as_ref().map_or(Value::None, |r| {
+            Value::Some(Box::new(Value::Record(vec![("t".into(), r.t.save()), ("signs".into(), r.signs.save())])))
+        });
+        Value::Record(vec![
+            ("roots".into(), self.roots.save()),
+            ("pending".into(), pending),
+            ("steps".into(), self.steps.save()),
+            ("paused".into(), self.paused.save()),
+        ])
+    }
+
+    fn load(&mut self, v: &crate::checkpoint::Value) -> Result<(), crate::checkpoint::PersistError> {
+        use crate::checkpoint::{persist::Fields, PersistError, Value};
+        let mut f = Fields::of(v, &["roots", "pending", "steps", "paused"])?;
+        f.load_into(&mut self.roots)?;
+        let (name, pending) = f.next_value();
+        self.pending = match pending {
+            Value::None => None,
+            Value::Some(root) => {
+                let functions = self.roots.as_ref().map_or(0, |r| r.n_functions());
+                let mut r = Root { t: 0.0, signs: vec![0; functions] };
+                let mut parts = Fields::of(root, &["t", "signs"]).map_err(|e| e.within(name))?;
+                parts.load_into(&mut r.t).map_err(|e| e.within(name))?;
+                parts.load_into(&mut r.signs).map_err(|e| e.within(name))?;
+                Some(r)
+            }
+            _ => return Err(PersistError::new("expected an optional root").within(name)),
+        };
+        f.load_into(&mut self.steps)?;
+        f.load_into(&mut self.paused)
+    }
 }
 
 impl Driver {
@@ -45,6 +91,11 @@ impl Driver {
         self.stop = Some(flag);
     }
 
+    /// Whether the stop flag is set.
+    pub fn stop_requested(&self) -> bool {
+        stop_requested(&self.stop)
+    }
+
     /// The root search, when there are events.
     pub fn roots(&self) -> Option<&RootFinder> {
         self.roots.as_ref()
@@ -54,6 +105,7 @@ impl Driver {
     /// again at its new point (`cvRcheck1` after `CVodeReInit`), and no root is pending.
     pub fn restart(&mut self) {
         self.pending = None;
+        self.paused = false;
         if let Some(r) = &mut self.roots {
             r.restart();
         }
@@ -61,7 +113,9 @@ impl Driver {
 
     /// Advance `integ` so that the state at `tout` (clamped to its stop time) is known, and
     /// write it into `y`, unless a root of `g` comes first (then the state at the root).
-    /// `g` must be given exactly when the driver was built with roots.
+    /// `g` must be given exactly when the driver was built with roots. After each step,
+    /// `pause` (when given) is asked with the time reached whether to return
+    /// [`Reached::Paused`] there.
     pub fn advance<'g, S: AsOde + ?Sized>(
         &mut self,
         integ: &mut dyn Integrator,
@@ -69,6 +123,7 @@ impl Driver {
         mut g: Option<&mut (dyn RootFunctions<S> + 'g)>,
         tout: f64,
         y: &mut [f64],
+        mut pause: Option<&mut dyn FnMut(f64) -> bool>,
     ) -> Result<Reached, IntegrationError> {
         let tstop = integ.stop_time();
         let dir = if tstop >= integ.t() { 1.0 } else { -1.0 };
@@ -86,7 +141,7 @@ impl Driver {
             }
         }
         let max_steps = integ.max_steps();
-        let mut steps = 0u64;
+        let mut steps = if std::mem::take(&mut self.paused) { self.steps } else { 0 };
         loop {
             if let Some(root) = self.next_root(integ, sys, g.as_deref_mut())? {
                 if dir * (root.t - tout) <= 0.0 {
@@ -108,6 +163,10 @@ impl Driver {
                 return Err(e);
             }
             steps += 1;
+            if pause.as_mut().is_some_and(|p| p(integ.t())) {
+                (self.steps, self.paused) = (steps, true);
+                return Ok(Reached::Paused);
+            }
             if stop_requested(&self.stop) {
                 integ.state(y);
                 return Err(integ.failure(FailReason::Interrupted));
@@ -147,5 +206,5 @@ pub fn advance(
     tout: f64,
     y: &mut [f64],
 ) -> Result<(), IntegrationError> {
-    Driver::new().advance::<dyn crate::integrate::OdeSystem>(integ, sys, None, tout, y).map(|_| ())
+    Driver::new().advance::<dyn crate::integrate::OdeSystem>(integ, sys, None, tout, y, None).map(|_| ())
 }

@@ -97,6 +97,15 @@ pub enum RunError {
         /// What is wrong, with the event's name.
         message: String,
     },
+    /// A checkpoint could not be stored (the run stops there; the last stored one stays).
+    #[error("cannot store the checkpoint at t = {t}: {source}")]
+    Checkpoint {
+        /// The time of the checkpoint.
+        t: f64,
+        /// What the sink reported.
+        #[source]
+        source: std::io::Error,
+    },
 }
 
 /// Any failure of the library's front door: reading, building or running a simulation.

@@ -354,7 +354,7 @@ pub(crate) fn directions(events: &[Event]) -> Vec<Direction> {
 }
 
 /// An event that occurred, for the statistics.
-#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct EventRecord {
     /// The event's name.
     pub name: String,

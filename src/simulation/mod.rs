@@ -29,6 +29,7 @@
 
 mod build;
 mod builder;
+mod checkpoints;
 pub mod driver;
 mod error;
 mod event_config;
@@ -41,6 +42,7 @@ pub use builder::{
     BackwardEulerSettings, BdfSettings, Connection, EngineSolver, MethodOptions, ModelBuilder, RungeKuttaSettings,
     SimulationBuilder, SundialsLinearSolver,
 };
+pub use checkpoints::CheckpointSink;
 pub use driver::{advance, Driver, Reached};
 pub use error::{Error, InputErrors, RunError};
 pub use events::{Event, EventAction, EventRecord};
@@ -155,6 +157,8 @@ pub struct Simulation {
     t: f64,
     x: Vec<f64>,
     moved: bool,
+    /// The hash of the resolved configuration (checkpoints name their model by it).
+    model_hash: [u8; 32],
 }
 
 impl std::fmt::Debug for Simulation {
@@ -225,6 +229,7 @@ impl Simulation {
             merge_times(outputs.iter().map(|o| o.times.as_slice()))
         };
         let x = model.initial_state().to_vec();
+        let model_hash = crate::checkpoint::hash_without_spans(&format!("{config:?}"));
         let mut sim = Simulation {
             model,
             integrator: built.integrator,
@@ -241,6 +246,7 @@ impl Simulation {
             output_times,
             x,
             moved: false,
+            model_hash,
         };
         for event in events {
             sim.watch(event);
@@ -338,15 +344,16 @@ impl Simulation {
 
     /// Integrate to `t` (≤ `TEnd`): afterwards [`Simulation::state`] is the state at `t`.
     pub fn advance_to(&mut self, t: f64) -> Result<(), RunError> {
-        self.advance_observing(t, None)
+        self.advance_observing(t, None, None)
     }
 
     /// [`Simulation::advance_to`], giving `observer` a row at each event
-    /// ([`Observer::at_event`]).
-    fn advance_observing<'o>(
+    /// ([`Observer::at_event`]) and `sink` the checkpoints it asks for.
+    fn advance_observing<'o, 's>(
         &mut self,
         t: f64,
         mut observer: Option<&mut (dyn Observer + 'o)>,
+        mut sink: Option<&mut (dyn CheckpointSink + 's)>,
     ) -> Result<(), RunError> {
         let t_end = self.t_end();
         let dir = if t_end >= self.t_start() { 1.0 } else { -1.0 };
@@ -366,8 +373,17 @@ impl Simulation {
             let mut watched = events::Events { events: &mut self.events };
             let g: Option<&mut dyn crate::integrate::roots::RootFunctions<Model>> =
                 if self.driver.roots().is_some() { Some(&mut watched) } else { None };
-            let result = self.driver.advance::<Model>(&mut *self.integrator, &mut self.model, g, target, &mut self.x);
+            let checkpointing = sink.is_some();
+            let mut pause = |t: f64| sink.as_mut().is_some_and(|s| s.due(t));
+            let pause: Option<&mut dyn FnMut(f64) -> bool> = if checkpointing { Some(&mut pause) } else { None };
+            let result =
+                self.driver.advance::<Model>(&mut *self.integrator, &mut self.model, g, target, &mut self.x, pause);
             match result {
+                Ok(Reached::Paused) => {
+                    if let (Some(s), Some(o)) = (sink.as_deref_mut(), observer.as_deref_mut()) {
+                        self.take_checkpoint(s, o)?;
+                    }
+                }
                 Ok(Reached::Time) => {
                     self.t = t;
                     return Ok(());
@@ -393,12 +409,44 @@ impl Simulation {
     /// still ahead (the start time included on a fresh simulation). After a failure the
     /// observer is still finished, so its output up to the failure is kept.
     pub fn run(&mut self, observer: &mut dyn Observer) -> Result<RunOutcome, RunError> {
+        self.run_with_checkpoints(observer, None)
+    }
+
+    /// [`Simulation::run`] that ends at `t` (≤ `TEnd`) instead: the observer gets the output
+    /// times up to `t`, and a later run goes on from there with the rest (a run in parts, or
+    /// up to a checkpoint).
+    pub fn run_to(&mut self, observer: &mut dyn Observer, t: f64) -> Result<RunOutcome, RunError> {
+        let t_end = self.t_end();
+        let dir = if t_end >= self.t_start() { 1.0 } else { -1.0 };
+        if !t.is_finite() || dir * (t - t_end) > 0.0 || dir * (t - self.t) < 0.0 {
+            return Err(RunError::OutsideInterval { t, t_now: self.t, t_end });
+        }
+        self.run_parts(observer, None, t)
+    }
+
+    /// [`Simulation::run`], handing `sink` a checkpoint after each step it asks for one at
+    /// (with the observers' files synced first, so that the checkpoint counts only rows on
+    /// disk). When the stop flag is set at a checkpoint the run ends there, interrupted.
+    pub fn run_with_checkpoints(
+        &mut self,
+        observer: &mut dyn Observer,
+        sink: Option<&mut dyn CheckpointSink>,
+    ) -> Result<RunOutcome, RunError> {
+        self.run_parts(observer, sink, self.t_end())
+    }
+
+    fn run_parts(
+        &mut self,
+        observer: &mut dyn Observer,
+        sink: Option<&mut dyn CheckpointSink>,
+        t_stop: f64,
+    ) -> Result<RunOutcome, RunError> {
         if self.observed.ports.is_empty() {
             observer.start(self.model.state_names())?;
         } else {
             observer.start(&self.observed.names)?;
         }
-        let result = self.run_loop(observer);
+        let result = self.run_loop(observer, sink, t_stop);
         let finished = observer.finish();
         result?;
         finished?;
@@ -427,13 +475,18 @@ impl Simulation {
         self.model.output_values(self.t, &self.x, ports, &mut values[n..]);
     }
 
-    fn run_loop(&mut self, observer: &mut dyn Observer) -> Result<(), RunError> {
-        let (t0, t_end) = (self.t, self.t_end());
+    fn run_loop<'s>(
+        &mut self,
+        observer: &mut dyn Observer,
+        mut sink: Option<&mut (dyn CheckpointSink + 's)>,
+        t_end: f64,
+    ) -> Result<(), RunError> {
+        let t0 = self.t;
         let fresh = !self.moved;
         let times: Vec<f64> =
             self.output_times.iter().copied().filter(|&t| (t > t0 || (fresh && t == t0)) && t <= t_end).collect();
         for &t in &times {
-            self.advance_observing(t, Some(&mut *observer))?;
+            self.advance_observing(t, Some(&mut *observer), sink.as_deref_mut())?;
             if self.stopped_by.is_some() {
                 // The run ends at the event: a last row there.
                 self.observe_now(observer)?;
@@ -447,7 +500,7 @@ impl Simulation {
             }
         }
         if self.t < t_end || !self.moved {
-            self.advance_observing(t_end, Some(&mut *observer))?;
+            self.advance_observing(t_end, Some(&mut *observer), sink)?;
             if self.stopped_by.is_some() {
                 self.observe_now(observer)?;
             }

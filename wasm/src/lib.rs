@@ -4,18 +4,25 @@
 //! `Error`s carrying what the CLI prints, with the line and column of each input error.
 //!
 //! ```text
-//! simulate(xml, { states?: string[] })
+//! simulate(xml, { states?: string[], resume?: Uint8Array, until?: number })
 //!   → { times: Float64Array, names: string[], states: Float64Array (row-major,
 //!       times.length × names.length), stats: {...}, info: {...},
-//!       events: [{ name, t, sign, actions, values }], stoppedBy: string | null }
-//! thrown: Error { message, kind: "input" | "options" | "solver" | "observer",
+//!       events: [{ name, t, sign, actions, values }], stoppedBy: string | null,
+//!       checkpoint?: Uint8Array }
+//! thrown: Error { message, kind: "input" | "options" | "checkpoint" | "solver" | "observer",
 //!                 errors?: [{ line, col, message }], t?, stats?, partial? }
 //! ```
+//!
+//! A run in parts: `until` ends the run there and returns its checkpoint (the bytes of
+//! `fhsim run --checkpoint`'s file); `resume` continues from such a checkpoint, with the
+//! output times after it. The parts together give the rows, state and statistics of the
+//! run in one go, to the bit.
 //!
 //! The output times are the input's `<Observer TOutput>` times (their union), or 101 evenly
 //! spaced times when it has no observer; they never change the step sequence, so the
 //! numbers are the native `fhsim run`'s.
 
+use fhsim::checkpoint::Checkpoint;
 use fhsim::config::InputError;
 use fhsim::integrate::{FailReason, IntegratorStats};
 use fhsim::observe::{ObserveError, Observer, Recorder, StateView};
@@ -135,6 +142,37 @@ fn run_error(e: RunError, partial: Option<Object>) -> JsValue {
     }
 }
 
+/// An option of `options`, when given.
+fn option(options: &JsValue, key: &str) -> Option<JsValue> {
+    if options.is_undefined() || options.is_null() {
+        return None;
+    }
+    Reflect::get(options, &JsValue::from_str(key)).ok().filter(|v| !v.is_undefined() && !v.is_null())
+}
+
+/// `options.resume`: the simulation restored from the checkpoint's bytes.
+fn resume(sim: &mut Simulation, options: &JsValue) -> Result<(), JsValue> {
+    let Some(bytes) = option(options, "resume") else { return Ok(()) };
+    let Some(bytes) = bytes.dyn_ref::<js_sys::Uint8Array>() else {
+        return Err(js_error("options", "options.resume must be a Uint8Array (a checkpoint)").into());
+    };
+    let checkpoint = Checkpoint::from_bytes(&bytes.to_vec())
+        .map_err(|e| JsValue::from(js_error("checkpoint", &format!("cannot resume from this checkpoint: {e}"))))?;
+    sim.restore(&checkpoint)
+        .map_err(|e| js_error("checkpoint", &format!("cannot resume from this checkpoint: {e}")).into())
+}
+
+/// `options.until`: where this part of the run ends (`TEnd` when absent).
+fn until(sim: &Simulation, options: &JsValue) -> Result<Option<f64>, JsValue> {
+    let Some(t) = option(options, "until") else { return Ok(None) };
+    match t.as_f64() {
+        Some(t) if t.is_finite() && t >= sim.t() && t <= sim.t_end() => Ok(Some(t)),
+        _ => {
+            Err(js_error("options", &format!("options.until must be a time in [{}, {}]", sim.t(), sim.t_end())).into())
+        }
+    }
+}
+
 /// Run `xml` to its end and return the outputs (see the crate documentation).
 #[wasm_bindgen]
 pub fn simulate(xml: &str, options: JsValue) -> Result<JsValue, JsValue> {
@@ -143,8 +181,21 @@ pub fn simulate(xml: &str, options: JsValue) -> Result<JsValue, JsValue> {
         Some(c) => Recorder::with_columns(c),
         None => Recorder::new(),
     };
-    match sim.run(&mut rec) {
-        Ok(out) => Ok(result_js(&rec, &out.stats, "ok", &sim).into()),
+    resume(&mut sim, &options)?;
+    let until = until(&sim, &options)?;
+    let result = match until {
+        Some(t) => sim.run_to(&mut rec, t),
+        None => sim.run(&mut rec),
+    };
+    match result {
+        Ok(out) => {
+            let obj = result_js(&rec, &out.stats, "ok", &sim);
+            if until.is_some() {
+                let bytes = sim.checkpoint().to_bytes();
+                set(&obj, "checkpoint", &js_sys::Uint8Array::from(bytes.as_slice()).into());
+            }
+            Ok(obj.into())
+        }
         Err(e) => {
             let partial = result_js(&rec, &sim.stats(), "failed", &sim);
             Err(run_error(e, Some(partial)))

@@ -181,3 +181,26 @@ test('fixtures/sea/line_in_jonswap.xml: one seed is one sea, to the last bit', (
   }
   assert.ok(waves > 10, 'the sea is not calm');
 });
+
+test('a run in parts through a checkpoint is the run in one go, to the bit', () => {
+  const xml = fixture('fixtures/marine/moored_buoy.xml');
+  const whole = wasm.simulate(xml);
+  const first = wasm.simulate(xml, { until: 21.5 });
+  assert.ok(first.checkpoint instanceof Uint8Array && first.checkpoint.length > 0, 'until returns a checkpoint');
+  assert.equal(whole.checkpoint, undefined, 'no checkpoint without until');
+  const second = wasm.simulate(xml, { resume: first.checkpoint });
+  assert.deepStrictEqual([...first.times, ...second.times], Array.from(whole.times), 'the output times');
+  assert.deepStrictEqual([...first.states, ...second.states], Array.from(whole.states), 'every value');
+  for (const key of ['steps', 'rhs_evals', 'jac_evals', 'lin_setups', 'newton_iters', 'err_test_fails']) {
+    assert.equal(second.stats[key], whole.stats[key], `stats.${key}`);
+  }
+  assert.throws(
+    () => wasm.simulate(xml, { resume: first.checkpoint.slice(0, 100) }),
+    (e) => e.kind === 'checkpoint' && /truncated/.test(e.message),
+  );
+  assert.throws(
+    () => wasm.simulate(fixture('fixtures/quickstart.xml'), { resume: first.checkpoint }),
+    (e) => e.kind === 'checkpoint' && /another model/.test(e.message),
+  );
+  assert.throws(() => wasm.simulate(xml, { until: 1e9 }), (e) => e.kind === 'options');
+});

@@ -4,6 +4,8 @@
 use super::options::{BdfOptions, NonlinearKind};
 use super::state::{Core, RhsBuf};
 use super::step::StepFail;
+use crate::checkpoint::persist::Fields;
+use crate::checkpoint::{Persist, PersistError, Value};
 use crate::integrate::linsys::{LinearMethod, LinearSystem, ReusePolicy};
 use crate::integrate::nonlinear::{FixedPoint, FixedPointParams, Newton, NewtonParams, Nls};
 use crate::integrate::options::{opt_err, OptionError};
@@ -254,6 +256,27 @@ impl Integrator for Bdf {
 
     fn failure(&self, reason: FailReason) -> IntegrationError {
         self.fail(reason)
+    }
+
+    fn save_state(&self) -> Value {
+        Value::Record(vec![("core".into(), self.core.save()), ("nls".into(), self.nls.save())])
+    }
+
+    fn restore_state(&mut self, sys: &mut dyn OdeSystem, saved: &Value) -> Result<(), PersistError> {
+        let mut f = Fields::of(saved, &["core", "nls"])?;
+        f.load_into(&mut self.core)?;
+        f.load_into(&mut self.nls)?;
+        let c = &self.core;
+        // The indices the next step reads must be in range (a well-formed file of this
+        // model has them so).
+        if c.q == 0 || c.q > c.qmax || c.qprime > c.qmax || c.big_l != c.q + 1 || c.qwait > c.qmax + 1 {
+            return Err(PersistError::new(format!(
+                "order {} (next {}, L {}, wait {}) outside 1..={}",
+                c.q, c.qprime, c.big_l, c.qwait, c.qmax
+            ))
+            .within("core"));
+        }
+        self.core.ls.after_load(sys).map_err(|e| e.within("core.ls"))
     }
 
     fn stats(&self) -> IntegratorStats {

@@ -33,6 +33,8 @@ pub(super) struct StabilityData {
     pub(super) reductions: u64,
 }
 
+crate::persist_fields!(StabilityData { ssdat, reductions });
+
 impl StabilityData {
     /// CVodeReInit: no data (the count of reductions goes on, as fhsim's counters do across
     /// re-initialisations).

@@ -82,6 +82,56 @@ pub(super) struct Core {
     pub(super) stability: Option<StabilityData>,
 }
 
+// Everything that changes from step to step; the options (tolerances, limits, the power
+// function) come from the configuration, and `rhs_fail` lives within one attempt.
+crate::persist_fields!(Core {
+    zn,
+    ewt,
+    acor,
+    y,
+    ftemp,
+    tempv,
+    tn,
+    h,
+    hprime,
+    hscale,
+    eta,
+    etamax,
+    etaq,
+    etaqm1,
+    etaqp1,
+    q,
+    qprime,
+    qwait,
+    big_l,
+    tau,
+    tq,
+    l,
+    rl1,
+    gamma,
+    crate_,
+    delp,
+    acnrm,
+    nst,
+    steps_before,
+    nscon,
+    hu,
+    qu,
+    saved_tq5,
+    convfail,
+    tstop,
+    tstopset,
+    initialized,
+    tau_first,
+    nfe,
+    nni,
+    ncfn,
+    netf,
+    ls,
+    nls_iter,
+    stability,
+});
+
 impl Core {
     /// The state at `t0` before the first step, from validated options (the caller writes
     /// y0 into zn[0]).

@@ -12,6 +12,7 @@
 //! attempt failed) and never names a solver.
 
 mod krylov;
+mod persist;
 
 use crate::integrate::dq::{wrms_norm, DqJacobian};
 use crate::integrate::nonlinear::SysFail;
@@ -204,7 +205,16 @@ pub struct LinearSystem {
     nstlp: u64,
     nstlj: u64,
     jcur: bool,
+    /// Whether `M = I − γ_p J` is factorized (or the preconditioner set up) from the kept J:
+    /// a restored checkpoint factorizes it again.
+    factored: bool,
     stats: LinearStats,
+    /// Added to the solver's own counters: what a restored checkpoint's run had counted
+    /// before this solver was built.
+    solver_stats_base: LinearSolverStats,
+    /// The solver's counters of a state being loaded, until [`LinearSystem::restore`]
+    /// factorizes again.
+    pending_solver_stats: Option<LinearSolverStats>,
     /// Why the last setup or solve failed, when it was the right-hand side.
     rhs_fail: Option<RhsError>,
     warnings: Vec<String>,
@@ -286,7 +296,10 @@ impl LinearSystem {
             nstlp: 0,
             nstlj: 0,
             jcur: false,
+            factored: false,
             stats: LinearStats::default(),
+            solver_stats_base: LinearSolverStats::default(),
+            pending_solver_stats: None,
             rhs_fail: None,
             warnings: Vec::new(),
         })
@@ -295,7 +308,7 @@ impl LinearSystem {
     /// After a re-initialisation of the integrator (`cvLsInitialize` from `CVodeReInit`'s
     /// next first call): no setup or Jacobian is reused, whatever the step count.
     pub fn restart(&mut self) {
-        (self.gammap, self.nstlp, self.nstlj, self.jcur) = (0.0, 0, 0, false);
+        (self.gammap, self.nstlp, self.nstlj, self.jcur, self.factored) = (0.0, 0, 0, false, false);
     }
 
     /// False for the fixed-point iteration (no linear solver at all).
@@ -423,6 +436,7 @@ impl LinearSystem {
         self.jcur = jcur;
         self.gammap = p.gamma;
         self.nstlp = nst;
+        self.factored = result.is_ok();
         result.map(|()| jcur)
     }
 
@@ -581,10 +595,11 @@ impl LinearSystem {
 
     /// The direct solver's own counters (an Engine iterative solver's Krylov iterations).
     pub fn solver_stats(&self) -> LinearSolverStats {
-        match &self.linear {
+        let own = match &self.linear {
             Linear::Direct(s) => s.stats(),
             _ => LinearSolverStats::default(),
-        }
+        };
+        persist::add_solver_stats(own, self.solver_stats_base, 1)
     }
 
     /// The right-hand-side failure behind the last failed setup or solve, if it was one.

@@ -51,6 +51,25 @@ pub struct FixedPoint {
     pub last_iters: usize,
 }
 
+crate::persist_fields!(FixedPoint {
+    gy,
+    yprev,
+    delta,
+    fv,
+    gold,
+    fold,
+    vtemp,
+    df,
+    dg,
+    q,
+    r,
+    gamma,
+    imap,
+    iters,
+    conv_fails,
+    last_iters
+});
+
 impl FixedPoint {
     /// A solver for systems of size `n`, with the Anderson work space for `params.depth`.
     pub fn new(n: usize, params: FixedPointParams) -> Self {

@@ -104,6 +104,24 @@ pub(crate) enum Nls {
     FixedPoint(FixedPoint),
 }
 
+impl crate::checkpoint::Persist for Nls {
+    fn save(&self) -> crate::checkpoint::Value {
+        let (name, v) = match self {
+            Nls::Newton(n) => ("newton", n.save()),
+            Nls::FixedPoint(f) => ("fixed_point", f.save()),
+        };
+        crate::checkpoint::Value::Record(vec![(name.into(), v)])
+    }
+
+    fn load(&mut self, v: &crate::checkpoint::Value) -> Result<(), crate::checkpoint::PersistError> {
+        use crate::checkpoint::persist::Fields;
+        match self {
+            Nls::Newton(n) => Fields::of(v, &["newton"])?.load_into(n),
+            Nls::FixedPoint(f) => Fields::of(v, &["fixed_point"])?.load_into(f),
+        }
+    }
+}
+
 /// What one solve added to the nonlinear solver's counters.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub(crate) struct NlsCounts {

@@ -31,6 +31,9 @@ pub struct Newton {
     pub last_iters: usize,
 }
 
+// Its vectors are written before they are read within each solve.
+crate::persist_fields!(Newton { iters, conv_fails, last_iters });
+
 impl Newton {
     /// A solver for systems of size `n`.
     pub fn new(n: usize, params: NewtonParams) -> Self {

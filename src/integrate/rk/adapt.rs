@@ -21,6 +21,8 @@ pub struct Adapt {
     order: f64,
 }
 
+crate::persist_fields!(Adapt { ehist, hhist, order });
+
 /// What `arkAdapt` needs beyond the history.
 #[derive(Clone, Copy, Debug)]
 pub struct AdaptInput {

@@ -355,6 +355,33 @@ impl Integrator for Rk {
         self.fail(reason)
     }
 
+    fn save_state(&self) -> crate::checkpoint::Value {
+        use crate::checkpoint::{Persist, Value};
+        Value::Record(vec![("core".into(), self.core.save()), ("nls".into(), self.nls.save())])
+    }
+
+    fn restore_state(
+        &mut self,
+        sys: &mut dyn OdeSystem,
+        saved: &crate::checkpoint::Value,
+    ) -> Result<(), crate::checkpoint::PersistError> {
+        use crate::checkpoint::PersistError;
+        let mut f = crate::checkpoint::persist::Fields::of(saved, &["core", "nls"])?;
+        f.load_into(&mut self.core)?;
+        f.load_into(&mut self.nls)?;
+        if self.core.istage > self.core.s || self.core.interp.degree > 5 {
+            return Err(PersistError::new(format!(
+                "stage {} of {} or interpolant degree {} out of range",
+                self.core.istage, self.core.s, self.core.interp.degree
+            ))
+            .within("core"));
+        }
+        match self.core.ls.as_mut() {
+            Some(ls) => ls.after_load(sys).map_err(|e| e.within("core.ls")),
+            None => Ok(()),
+        }
+    }
+
     fn stats(&self) -> IntegratorStats {
         let c = &self.core;
         let ls = c.ls.as_ref().map(|l| l.stats()).unwrap_or_default();

@@ -22,6 +22,8 @@ pub struct Hermite {
     yquartic: Vec<f64>,
 }
 
+crate::persist_fields!(Hermite { degree, yold, fold, told, tnew, h, fa, fb, ytmp, yquartic });
+
 /// The right-hand side the interpolant may need (degree ≥ 4).
 pub trait FullRhs {
     fn full_rhs(&mut self, t: f64, y: &[f64], f: &mut [f64]) -> Result<(), crate::integrate::RhsError>;

@@ -81,6 +81,44 @@ pub(super) struct Core {
     pub(super) rhs_fail: Option<RhsError>,
 }
 
+crate::persist_fields!(Counters { nst, steps_before, nst_attempts, nfe, nfi, netf, ncfn, nni, nnf });
+
+// Everything that changes from step to step; the tables and options come from the
+// configuration, and `rhs_fail` lives within one attempt.
+crate::persist_fields!(Core {
+    yn,
+    ycur,
+    fnv,
+    fe,
+    fi,
+    sdata,
+    zpred,
+    zcor,
+    yerr,
+    ewt,
+    ftmp,
+    interp,
+    adapt,
+    ls,
+    tn,
+    tcur,
+    h,
+    hprime,
+    hold,
+    eta,
+    etamax,
+    tstop,
+    gamma,
+    crate_,
+    delp,
+    istage,
+    firststage,
+    initsetup,
+    convfail,
+    initialized,
+    c,
+});
+
 /// Which part of f a call evaluates.
 #[derive(Clone, Copy)]
 pub(super) enum Part {

@@ -371,6 +371,27 @@ impl LinearSolver for ComponentSolver {
         Ok(())
     }
 
+    /// Each component's solver's history, in component order.
+    fn save_history(&self) -> crate::checkpoint::Value {
+        crate::checkpoint::Value::List(self.components.iter().map(|c| c.solver.save_history()).collect())
+    }
+
+    fn load_history(&mut self, saved: &crate::checkpoint::Value) -> Result<(), crate::checkpoint::PersistError> {
+        use crate::checkpoint::{PersistError, Value};
+        let Value::List(parts) = saved else { return Err(PersistError::new("expected a list of components")) };
+        if parts.len() != self.components.len() {
+            return Err(PersistError::new(format!(
+                "{} components where this run has {}",
+                parts.len(),
+                self.components.len()
+            )));
+        }
+        for (k, (c, v)) in self.components.iter_mut().zip(parts).enumerate() {
+            c.solver.load_history(v).map_err(|e| e.within(&k.to_string()))?;
+        }
+        Ok(())
+    }
+
     fn stats(&self) -> LinearSolverStats {
         self.stats
     }

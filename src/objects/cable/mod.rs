@@ -594,6 +594,16 @@ impl SimObject for Cable {
         (0..2).map(|k| BreakingLoad { end: END_NAMES[k].into(), port: k, load }).collect()
     }
 
+    fn save_run_state(&self) -> crate::checkpoint::Value {
+        use crate::checkpoint::{Persist, Value};
+        Value::Record(vec![("released".into(), self.network.released().to_vec().save())])
+    }
+
+    fn load_run_state(&mut self, saved: &crate::checkpoint::Value) -> Result<(), crate::checkpoint::PersistError> {
+        let (name, v) = crate::checkpoint::persist::Fields::of(saved, &["released"])?.next_value();
+        self.network.load_released(v).map_err(|e| e.within(name))
+    }
+
     fn release(&mut self, end: &str, e: &Eval<'_>, x: &mut [f64]) -> bool {
         let Some(k) = END_NAMES.iter().position(|&n| n == end) else { return false };
         let at = port_ends(e, self.network.n_ends())(k);

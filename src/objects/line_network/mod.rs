@@ -330,6 +330,16 @@ impl LineNetwork {
         true
     }
 
+    /// Which ends have parted (a checkpoint's part of the object).
+    pub fn released(&self) -> &[bool] {
+        &self.released
+    }
+
+    /// Take the parted ends of a checkpoint (the spares' states come with the state).
+    pub fn load_released(&mut self, saved: &crate::checkpoint::Value) -> Result<(), crate::checkpoint::PersistError> {
+        crate::checkpoint::Persist::load(&mut self.released, saved)
+    }
+
     /// Whether free node `i` is a spare whose end has not parted (its rates are zero).
     #[inline]
     fn dormant(&self, i: usize) -> bool {

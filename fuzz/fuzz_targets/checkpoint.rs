@@ -1,0 +1,6 @@
+//! Fuzz target `checkpoint`: see `fhsim::fuzz_entry::checkpoint`, which panics when an invariant breaks.
+#![no_main]
+
+libfuzzer_sys::fuzz_target!(|data: &[u8]| {
+    fhsim::fuzz_entry::checkpoint(data);
+});
