@@ -446,3 +446,78 @@ fn a_signal_writes_a_checkpoint_that_resumes_exactly() {
     }
     let _ = std::fs::remove_dir_all(&base);
 }
+
+/// Every method, backend and linear solver through the round trip: each quick fixture (and
+/// variants for SPGMR with the Jacobi preconditioner, matrix-free SPGMR, the fixed-point
+/// iteration and difference-quotient Jacobians) checkpointed at 40 % of its interval,
+/// restored into a fresh simulation and run on gives the uninterrupted run's rows, counters,
+/// final state and events to the bit.
+#[test]
+fn every_method_and_solver_restores_to_the_uninterrupted_run() {
+    let fixtures = [
+        "bdf/brusselator1d.xml",
+        "bdf/chain200.xml",
+        "bdf/hires.xml",
+        "bdf/orego.xml",
+        "bdf/robertson.xml",
+        "bdf/robertson_classic.xml",
+        "bdf/vdp1000.xml",
+        "rk/arenstorf_erk.xml",
+        "rk/brusselator1d_ark.xml",
+        "rk/robertson_dirk.xml",
+        "rk/vdp1000_dirk.xml",
+        "topology/cable.xml",
+        "topology/cable_ring.xml",
+        "topology/chain12.xml",
+        "topology/dense5.xml",
+        "topology/groups.xml",
+        "topology/net6x6.xml",
+        "topology/psijunction.xml",
+        "topology/ring12.xml",
+        "topology/tjunction.xml",
+        "events/bouncing_ball.xml",
+        "sea/line_in_jonswap.xml",
+        "marine/body_chain10.xml",
+        "marine/cable_ring.xml",
+        "marine/mooring_ring6.xml",
+        "marine/two_buoys.xml",
+        "quickstart.xml",
+    ];
+    let dense = r#"<Jacobian Type="dense"/>
+      <LinearSolver Type="DENSE"/>"#;
+    let variants = [
+        ("bdf/robertson.xml", dense, r#"<Jacobian Type="dense"/><LinearSolver Type="SPGMR" Preconditioner="jacobi"/>"#),
+        ("bdf/vdp1000.xml", dense, r#"<Jacobian Type="none"/><LinearSolver Type="SPGMR"/>"#),
+        ("bdf/vdp1000.xml", dense, r#"<Jacobian Type="none"/><LinearSolver NonlinearSolver="fixed_point"/>"#),
+        ("bdf/brusselator1d.xml", r#"<Jacobian Type="band"/>"#, r#"<Jacobian Type="band" Policy="fd"/>"#),
+    ];
+    let mut cases: Vec<(String, String)> = fixtures
+        .iter()
+        .map(|f| (f.to_string(), std::fs::read_to_string(root().join("fixtures").join(f)).unwrap()))
+        .collect();
+    for (f, from, to) in variants {
+        let text = std::fs::read_to_string(root().join("fixtures").join(f)).unwrap();
+        assert!(text.contains(from), "{f}: the fixture changed");
+        cases.push((format!("{f} with {to}"), text.replace(from, to)));
+    }
+    for (name, text) in &cases {
+        let build = || match Simulation::from_xml_str(text) {
+            Ok(sim) => sim,
+            Err(e) => panic!("{name}: {e}"),
+        };
+        let full = run_on(&mut build());
+        let mut first = build();
+        let t = first.t_start() + 0.4 * (first.t_end() - first.t_start());
+        first.advance_to(t).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let checkpoint = Checkpoint::from_bytes(&first.checkpoint().to_bytes()).unwrap();
+        let mut second = build();
+        second.restore(&checkpoint).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let got = run_on(&mut second);
+        let skip = full.times.iter().take_while(|&&s| s <= t).count();
+        assert_eq!(&full.times[skip..], &got.times[..], "{name}: output times");
+        assert!(full.rows[skip..] == got.rows[..], "{name}: the rows after the checkpoint differ");
+        assert_eq!(full.stats, got.stats, "{name}: statistics");
+        assert_eq!(full.final_state, got.final_state, "{name}: final state");
+        assert_eq!(full.events, got.events, "{name}: events");
+    }
+}
