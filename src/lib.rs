@@ -92,6 +92,8 @@
 pub mod checkpoint;
 pub mod compare;
 pub mod config;
+#[cfg(not(target_arch = "wasm32"))]
+pub mod ensemble;
 #[cfg(feature = "testing")]
 pub mod fuzz_entry;
 pub mod integrate;

@@ -21,7 +21,7 @@
 
 mod common;
 
-use fhsim::config::{self, IntegratorOverrides};
+use fhsim::config::{self, Overrides};
 use fhsim::observe::Recorder;
 use fhsim::simulation::Simulation;
 
@@ -42,7 +42,7 @@ const RTOL_FACTORS: [f64; 5] = [0.98, 0.99, 1.0, 1.01, 1.02];
 /// takes 200,000 steps for its 100 s.
 const MARINE_T_END: f64 = 10.0;
 
-fn run(text: &str, overrides: &IntegratorOverrides) -> Outcome {
+fn run(text: &str, overrides: &Overrides) -> Outcome {
     let cfg = config::parse_str_with(text, overrides).unwrap_or_else(|e| panic!("input errors: {e:#?}"));
     let mut sim = Simulation::new(&cfg).unwrap_or_else(|e| panic!("setup errors: {e}"));
     let t_end = sim.t_end();
@@ -59,8 +59,8 @@ fn run(text: &str, overrides: &IntegratorOverrides) -> Outcome {
 }
 
 /// BDF with no solver settings at all.
-fn no_settings() -> IntegratorOverrides {
-    let mut o = IntegratorOverrides::new();
+fn no_settings() -> Overrides {
+    let mut o = Overrides::new();
     o.set("Integrator", "Method", "BDF");
     for e in ["Jacobian", "LinearSolver", "SundialsExtra", "Newton"] {
         o.remove_element(e);
@@ -70,7 +70,7 @@ fn no_settings() -> IntegratorOverrides {
 }
 
 /// BDF with a direct solver: DENSE, or BAND with the model's bandwidths.
-fn direct(n: usize) -> IntegratorOverrides {
+fn direct(n: usize) -> Overrides {
     let mut o = no_settings();
     if n <= DENSE_LIMIT {
         o.set("Jacobian", "Type", "dense").set("LinearSolver", "Type", "DENSE");
@@ -81,7 +81,7 @@ fn direct(n: usize) -> IntegratorOverrides {
 }
 
 /// The mean steps over [`RTOL_FACTORS`], and the last run's outcome.
-fn mean_steps(text: &str, rtol: f64, overrides: &IntegratorOverrides) -> (f64, Outcome) {
+fn mean_steps(text: &str, rtol: f64, overrides: &Overrides) -> (f64, Outcome) {
     let mut sum = 0.0;
     let mut last = None;
     for f in RTOL_FACTORS {

@@ -3,6 +3,7 @@
 
 mod checkpoint;
 mod compare;
+mod ensemble;
 mod plot;
 mod stats;
 
@@ -76,6 +77,9 @@ enum Command {
     /// Compare methods, linear solvers and tolerances on one model: work-precision tables
     /// and plots.
     Compare(compare::CompareArgs),
+    /// Run a model over a grid or a sample of parameters on every core, each case reduced to
+    /// the statistics of chosen outputs (one JSON line per case); `merge` joins shards.
+    Ensemble(ensemble::EnsembleArgs),
 }
 
 /// A failure with its exit code.
@@ -107,6 +111,7 @@ pub fn main() -> ExitCode {
         Command::Check { file, json } => check(&file, json),
         Command::Jacobian { file, mtx, time } => jacobian(&file, &mtx, time),
         Command::Compare(args) => compare::compare(&args),
+        Command::Ensemble(args) => ensemble::ensemble(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

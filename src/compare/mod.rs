@@ -19,7 +19,7 @@ pub mod sweep;
 pub use metrics::{mescd, scd, Accuracy, Metric, ReferenceValues};
 pub use sweep::{AttrValue, Point, Reference, Setup, Sweep, SweepError};
 
-use crate::config::{self, IntegratorOverrides, Method, SimConfig};
+use crate::config::{self, Method, Overrides, SimConfig};
 use crate::integrate::IntegratorStats;
 use crate::observe::Recorder;
 use crate::simulation::{default_output_times, InputErrors, RunError, Simulation};
@@ -152,8 +152,8 @@ pub struct Plan<'m> {
 }
 
 /// The settings a setup at a point applies to the model's `<Integrator>`.
-fn overrides(base: Method, setup: &Setup, point: Point) -> IntegratorOverrides {
-    let mut o = IntegratorOverrides::new();
+fn overrides(base: Method, setup: &Setup, point: Point) -> Overrides {
+    let mut o = Overrides::new();
     let family = |m: Method| match m {
         Method::Bdf => 0,
         Method::Dirk | Method::Ark | Method::Erk => 1,

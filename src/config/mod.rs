@@ -24,7 +24,7 @@ mod xml;
 pub use data_files::load_data_files;
 pub use data_files::{data_file_refs, DataFiles};
 pub use number::{format_f64, write_f64};
-pub use overrides::IntegratorOverrides;
+pub use overrides::Overrides;
 pub use parse::{parse_str, parse_str_with};
 pub use times::{parse_time_list, parse_time_list_with_limit, MAX_TIMES};
 pub use types::*;

@@ -5,7 +5,7 @@
 use std::collections::HashMap;
 
 use super::diag::{did_you_mean, is_identifier, split_port_ref, Ctx};
-use super::overrides::IntegratorOverrides;
+use super::overrides::Overrides;
 use super::times::{split_items, trim_with_offset};
 use super::types::*;
 use super::validate::{self, IntegratorRaw, JacobianRaw, LinearSolverRaw, NewtonRaw, StepControlRaw};
@@ -14,12 +14,12 @@ use super::xml::{self, LineIndex, XAttr, XElement};
 /// Parses and validates a whole input file, collecting every error it can find; the errors
 /// come back sorted by position.
 pub fn parse_str(text: &str) -> Result<SimConfig, Vec<InputError>> {
-    parse_str_with(text, &IntegratorOverrides::default())
+    parse_str_with(text, &Overrides::default())
 }
 
 /// [`parse_str`] with `overrides` applied to the document's `<Integrator>` before it is
 /// read. Errors about an overridden attribute have no position (line 0).
-pub fn parse_str_with(text: &str, overrides: &IntegratorOverrides) -> Result<SimConfig, Vec<InputError>> {
+pub fn parse_str_with(text: &str, overrides: &Overrides) -> Result<SimConfig, Vec<InputError>> {
     let lines = LineIndex::new(text);
     let mut cx = Ctx::new(&lines);
     let mut root = xml::parse_tree(&lines, &mut cx.errors);

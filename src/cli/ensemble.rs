@@ -1,0 +1,230 @@
+//! `fhsim ensemble MODEL --cases CASES.json [--jobs N] [--shard K/N] [--out FILE] [--resume]`
+//! and `fhsim ensemble merge PART… --out ALL`: the cases checked, run on threads (the
+//! library's `ensemble::pool`), one JSON line per case written and flushed as it finishes,
+//! the summary printed at the end.
+
+use super::Failure;
+use anyhow::Context;
+use fhsim::ensemble::{merge_rows, pool, shard_of, CaseRow, Cases, Plan, PlanError};
+use std::collections::BTreeSet;
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+
+/// The subcommand's arguments.
+#[derive(clap::Args)]
+#[command(args_conflicts_with_subcommands = true)]
+pub struct EnsembleArgs {
+    #[command(subcommand)]
+    merge: Option<MergeCommand>,
+    /// The model (FhSim XML); every case starts from it.
+    model: Option<PathBuf>,
+    /// The cases file (JSON; its schema is in docs/ensembles.md).
+    #[arg(long)]
+    cases: Option<PathBuf>,
+    /// Cases run at once (default: the machine's cores).
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Run only the K-th of N shards (1-based), as one task of a job array: the cases whose
+    /// index is K − 1 modulo N.
+    #[arg(long, value_name = "K/N")]
+    shard: Option<String>,
+    /// The rows, one JSON line per case (default: stdout).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Skip the cases whose rows --out holds already, and append the others.
+    #[arg(long)]
+    resume: bool,
+    /// No progress bar and no summary.
+    #[arg(long)]
+    quiet: bool,
+}
+
+#[derive(clap::Subcommand)]
+enum MergeCommand {
+    /// Join the rows of several runs (the shards of a job array) in case order.
+    Merge {
+        /// The parts (JSON lines).
+        parts: Vec<PathBuf>,
+        /// The joined rows.
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+/// `K/N` with 1 ≤ K ≤ N.
+fn parse_shard(s: &str) -> Option<(usize, usize)> {
+    let (k, n) = s.split_once('/')?;
+    let (k, n) = (k.trim().parse().ok()?, n.trim().parse().ok()?);
+    (1..=n).contains(&k).then_some((k, n))
+}
+
+fn input_error(file: &Path, e: &fhsim::config::InputError) {
+    eprintln!("error: {}:{}:{}: {}", file.display(), e.span.line, e.span.col, e.message);
+}
+
+pub fn ensemble(args: &EnsembleArgs) -> Result<(), Failure> {
+    if let Some(MergeCommand::Merge { parts, out }) = &args.merge {
+        return merge(parts, out);
+    }
+    let (Some(model), Some(cases_path)) = (&args.model, &args.cases) else {
+        eprintln!("error: fhsim ensemble MODEL.xml --cases CASES.json (or fhsim ensemble merge PART… --out ALL)");
+        return Err(Failure::Input);
+    };
+    let shard = match &args.shard {
+        Some(s) => Some(parse_shard(s).ok_or_else(|| {
+            eprintln!("error: --shard {s}: write K/N with 1 ≤ K ≤ N (the K-th of N shards)");
+            Failure::Input
+        })?),
+        None => None,
+    };
+    if args.resume && args.out.is_none() {
+        eprintln!("error: --resume needs --out FILE (the rows to go on from)");
+        return Err(Failure::Input);
+    }
+    let text = std::fs::read_to_string(model).with_context(|| format!("cannot read {}", model.display()))?;
+    let cases_text =
+        std::fs::read_to_string(cases_path).with_context(|| format!("cannot read {}", cases_path.display()))?;
+    let objects = Plan::object_names(&text).map_err(|e| {
+        e.errors.iter().for_each(|e| input_error(model, e));
+        Failure::Input
+    })?;
+    let cases = Cases::parse(&cases_text, &objects).map_err(|e| {
+        eprintln!("error: {}:{}:{}: {}", cases_path.display(), e.span.line, e.span.col, e.message);
+        Failure::Input
+    })?;
+    let plan = Plan::new(&text, model.parent(), cases).map_err(|e| {
+        match e {
+            PlanError::Model(errors) => errors.errors.iter().for_each(|e| input_error(model, e)),
+            PlanError::Case { index, values, errors } => {
+                for e in &errors.errors {
+                    eprintln!(
+                        "error: case {index} ({values}): {}:{}:{}: {}",
+                        model.display(),
+                        e.span.line,
+                        e.span.col,
+                        e.message
+                    );
+                }
+            }
+        }
+        Failure::Input
+    })?;
+    let done = match (&args.out, args.resume) {
+        (Some(out), true) => done_cases(out)?,
+        _ => BTreeSet::new(),
+    };
+    let indices: Vec<usize> = (0..plan.len())
+        .filter(|&i| shard.is_none_or(|(k, n)| shard_of(i, n) == k - 1))
+        .filter(|i| !done.contains(i))
+        .collect();
+    let mut out: Box<dyn Write> = match &args.out {
+        Some(p) => {
+            let f =
+                std::fs::OpenOptions::new().create(true).append(args.resume).write(true).truncate(!args.resume).open(p);
+            Box::new(f.with_context(|| format!("cannot write {}", p.display()))?)
+        }
+        None => Box::new(std::io::stdout()),
+    };
+    let stop = fhsim::integrate::StopFlag::default();
+    #[cfg(unix)]
+    for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(signal, stop.clone()).context("cannot install the signal handler")?;
+    }
+    let jobs = args.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let bar = progress(indices.len(), args.quiet);
+    let mut rows: Vec<CaseRow> = Vec::new();
+    let mut write_error = None;
+    pool::run_cases(&plan, &indices, jobs, Some(&stop), |row| {
+        // Each row reaches the file whole, at once.
+        let line = format!("{}\n", row.json_line());
+        if let Err(e) = out.write_all(line.as_bytes()).and_then(|()| out.flush()) {
+            write_error.get_or_insert(e);
+        }
+        if row.status != "ok" {
+            bar.set_message(format!("{} failed", rows.iter().filter(|r| r.status != "ok").count() + 1));
+        }
+        bar.inc(1);
+        rows.push(row);
+    });
+    bar.finish_and_clear();
+    if let Some(e) = write_error {
+        return Err(Failure::Other(anyhow::Error::new(e).context("cannot write the rows")));
+    }
+    if !args.quiet {
+        eprint!("{}", summary(&rows, indices.len()));
+    }
+    if stop.load(std::sync::atomic::Ordering::Relaxed) {
+        return Err(Failure::Interrupted);
+    }
+    Ok(())
+}
+
+/// The cases whose rows `out` holds (for `--resume`); a file that does not exist holds none.
+fn done_cases(out: &Path) -> Result<BTreeSet<usize>, Failure> {
+    let Ok(text) = std::fs::read_to_string(out) else { return Ok(BTreeSet::new()) };
+    let mut done = BTreeSet::new();
+    for (k, line) in text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty()) {
+        let v: serde_json::Value = serde_json::from_str(line).map_err(|e| {
+            eprintln!(
+                "error: {}:{}: not a row ({e}); an interrupted write? remove the line to resume",
+                out.display(),
+                k + 1
+            );
+            Failure::Input
+        })?;
+        if let Some(i) = v.get("index").and_then(serde_json::Value::as_u64) {
+            done.insert(i as usize);
+        }
+    }
+    Ok(done)
+}
+
+fn progress(len: usize, quiet: bool) -> indicatif::ProgressBar {
+    if quiet || !std::io::stderr().is_terminal() {
+        return indicatif::ProgressBar::hidden();
+    }
+    let bar = indicatif::ProgressBar::new(len as u64);
+    let style = indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} cases {msg}, {eta} left")
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar());
+    bar.set_style(style);
+    bar
+}
+
+/// For each statistic of each column, its least, mean and largest value over the cases that
+/// ran to their end.
+fn summary(rows: &[CaseRow], planned: usize) -> String {
+    use std::collections::BTreeMap;
+    use std::fmt::Write as _;
+    let ok: Vec<&CaseRow> = rows.iter().filter(|r| r.status == "ok").collect();
+    let mut s = format!("{} of {planned} cases ran, {} to their end\n", rows.len(), ok.len());
+    let mut by: BTreeMap<(String, String), Vec<f64>> = BTreeMap::new();
+    for r in &ok {
+        for (col, stats) in &r.statistics {
+            for (k, v) in stats {
+                by.entry((col.clone(), k.clone())).or_default().push(*v);
+            }
+        }
+    }
+    for ((col, k), v) in by {
+        let (lo, hi) = v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
+        let mean = v.iter().sum::<f64>() / v.len() as f64;
+        let _ = writeln!(s, "  {col} {k}: min {lo:.6e}  mean {mean:.6e}  max {hi:.6e}");
+    }
+    s
+}
+
+fn merge(parts: &[PathBuf], out: &Path) -> Result<(), Failure> {
+    let mut lines = Vec::new();
+    for p in parts {
+        let text = std::fs::read_to_string(p).with_context(|| format!("cannot read {}", p.display()))?;
+        lines.extend(text.lines().map(String::from));
+    }
+    let rows = merge_rows(&lines).map_err(|e| {
+        eprintln!("error: {e}");
+        Failure::Input
+    })?;
+    let mut text = rows.join("\n");
+    text.push('\n');
+    std::fs::write(out, text).with_context(|| format!("cannot write {}", out.display()))?;
+    Ok(())
+}

@@ -1,0 +1,52 @@
+//! Cases run on threads (native targets only): each worker takes the next case, runs it,
+//! times it and hands its row to the caller's thread as it finishes. A case that panics is a
+//! row with the panic's message; a stop flag ends the scheduling, and the cases running then
+//! finish.
+
+use super::run::{CaseRow, Plan};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::mpsc;
+use std::time::Instant;
+
+/// Run the cases `indices` of `plan` on `jobs` threads, calling `on_row` on this thread with
+/// each row as it finishes (in the order they finish). Returns when every case taken has
+/// given its row; with `stop` set, no case is taken after it.
+pub fn run_cases(
+    plan: &Plan,
+    indices: &[usize],
+    jobs: usize,
+    stop: Option<&AtomicBool>,
+    mut on_row: impl FnMut(CaseRow),
+) {
+    let next = AtomicUsize::new(0);
+    let (tx, rx) = mpsc::channel();
+    std::thread::scope(|scope| {
+        for _ in 0..jobs.max(1) {
+            let (tx, next) = (tx.clone(), &next);
+            scope.spawn(move || loop {
+                if stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
+                    break;
+                }
+                let Some(&index) = indices.get(next.fetch_add(1, Ordering::Relaxed)) else { break };
+                let started = Instant::now();
+                let row = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| plan.run_case(index)));
+                let mut row = row.unwrap_or_else(|p| {
+                    let message = p
+                        .downcast_ref::<&str>()
+                        .map(|s| s.to_string())
+                        .or_else(|| p.downcast_ref::<String>().cloned())
+                        .unwrap_or_else(|| "a panic without a message".into());
+                    CaseRow::panicked(plan.case(index), message)
+                });
+                row.wall_s = started.elapsed().as_secs_f64();
+                if tx.send(row).is_err() {
+                    break;
+                }
+            });
+        }
+        drop(tx);
+        for row in rx {
+            on_row(row);
+        }
+    });
+}

@@ -1,0 +1,248 @@
+//! `fhsim ensemble`: the shards cover every case once and merge back to the unsharded rows;
+//! the rows do not depend on `--jobs`; a failing case is a row and the others complete;
+//! `--resume` after SIGINT completes the set; the statistics are those of the recorded
+//! series, computed here from `fhsim run`'s CSV of the same case.
+
+mod common;
+
+use common::{fhsim, root, temp_dir};
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+
+const MODEL: &str = "fixtures/sea/line_in_jonswap.xml";
+
+fn cases_file(dir: &Path, text: &str) -> PathBuf {
+    let p = dir.join("cases.json");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+const GRID: &str = r#"{"vary": {"Sea.Waves.Seed": {"from": 1, "to": 4}, "Sea.Waves.Direction": [0, 30, 60]},
+ "outputs": ["Line.ForceB", "Probe.Elevation"],
+ "statistics": ["max", "min", "mean", "std", "p50", "p99", "t_max"],
+ "after": 5}"#;
+
+fn ensemble(args: &[&str]) -> std::process::Output {
+    let out = fhsim(&[&["ensemble"], args].concat());
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    out
+}
+
+/// The rows of a JSON-lines file by case index, without the wall time.
+fn rows(path: &Path) -> Vec<Value> {
+    let mut rows: Vec<Value> = std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .map(|l| {
+            let mut v: Value = serde_json::from_str(l).unwrap();
+            v.as_object_mut().unwrap().remove("wall_s");
+            v
+        })
+        .collect();
+    rows.sort_by_key(|r| r["index"].as_u64().unwrap());
+    rows
+}
+
+#[test]
+fn shards_cover_every_case_once_and_merge_back_to_the_unsharded_rows() {
+    let dir = temp_dir("ensemble-shards");
+    let cases = cases_file(&dir, GRID);
+    let model = root().join(MODEL);
+    let (m, c) = (model.to_str().unwrap(), cases.to_str().unwrap());
+    let all = dir.join("all.jsonl");
+    ensemble(&[m, "--cases", c, "--jobs", "1", "--out", all.to_str().unwrap(), "--quiet"]);
+    let reference = rows(&all);
+    assert_eq!(reference.len(), 12);
+    for n in [1usize, 2, 5, 12, 13] {
+        let mut parts = Vec::new();
+        for k in 1..=n {
+            let part = dir.join(format!("part{k}of{n}.jsonl"));
+            ensemble(&[m, "--cases", c, "--shard", &format!("{k}/{n}"), "--out", part.to_str().unwrap(), "--quiet"]);
+            parts.push(part);
+        }
+        let mut seen: Vec<u64> = parts.iter().flat_map(|p| rows(p)).map(|r| r["index"].as_u64().unwrap()).collect();
+        seen.sort();
+        assert_eq!(seen, (0..12).collect::<Vec<u64>>(), "{n} shards: every case exactly once");
+        let merged = dir.join(format!("merged{n}.jsonl"));
+        let mut args: Vec<&str> = vec!["merge"];
+        args.extend(parts.iter().map(|p| p.to_str().unwrap()));
+        args.extend(["--out", merged.to_str().unwrap()]);
+        ensemble(&args);
+        assert_eq!(rows(&merged), reference, "{n} shards merged");
+        // Merged rows are in case order.
+        let order: Vec<u64> = std::fs::read_to_string(&merged)
+            .unwrap()
+            .lines()
+            .map(|l| serde_json::from_str::<Value>(l).unwrap()["index"].as_u64().unwrap())
+            .collect();
+        assert_eq!(order, (0..12).collect::<Vec<u64>>());
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn rows_do_not_depend_on_the_number_of_jobs() {
+    let dir = temp_dir("ensemble-jobs");
+    let cases = cases_file(&dir, GRID);
+    let model = root().join(MODEL);
+    let (m, c) = (model.to_str().unwrap(), cases.to_str().unwrap());
+    let (one, two) = (dir.join("one.jsonl"), dir.join("two.jsonl"));
+    ensemble(&[m, "--cases", c, "--jobs", "1", "--out", one.to_str().unwrap(), "--quiet"]);
+    ensemble(&[m, "--cases", c, "--jobs", "2", "--out", two.to_str().unwrap(), "--quiet"]);
+    assert_eq!(rows(&one), rows(&two));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn a_failing_case_is_a_row_and_the_others_complete() {
+    let dir = temp_dir("ensemble-failure");
+    let text =
+        r#"{"vary": {"step_control.MaxSteps": [100000, 3, 100000]}, "combine": "zip", "outputs": ["Line.ForceB"]}"#;
+    let cases = cases_file(&dir, text);
+    let model = root().join(MODEL);
+    let out = dir.join("rows.jsonl");
+    ensemble(&[model.to_str().unwrap(), "--cases", cases.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]);
+    let rows = rows(&out);
+    let status: Vec<&str> = rows.iter().map(|r| r["status"].as_str().unwrap()).collect();
+    assert_eq!(status, ["ok", "failed", "ok"]);
+    assert!(rows[1]["reason"].as_str().unwrap().contains("too much work"), "{}", rows[1]);
+    assert!(rows[1]["t_reached"].as_f64().unwrap() < 20.0);
+    assert_eq!(rows[0]["statistics"], rows[2]["statistics"]);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A statistic of `series` after `after`, computed directly (numpy's definitions: the
+/// population standard deviation, linear-interpolation quantiles).
+fn direct(times: &[f64], series: &[f64], after: f64) -> (f64, f64, f64, f64, f64, Vec<f64>) {
+    let kept: Vec<(f64, f64)> = times.iter().zip(series).filter(|(t, _)| **t >= after).map(|(t, x)| (*t, *x)).collect();
+    let n = kept.len() as f64;
+    let mean = kept.iter().map(|p| p.1).sum::<f64>() / n;
+    let std = (kept.iter().map(|p| (p.1 - mean).powi(2)).sum::<f64>() / n).sqrt();
+    let (t_max, max) = kept.iter().fold((f64::NAN, f64::NEG_INFINITY), |a, p| if p.1 > a.1 { *p } else { a });
+    let min = kept.iter().map(|p| p.1).fold(f64::INFINITY, f64::min);
+    let mut sorted: Vec<f64> = kept.iter().map(|p| p.1).collect();
+    sorted.sort_by(f64::total_cmp);
+    (max, min, mean, std, t_max, sorted)
+}
+
+#[test]
+fn the_statistics_are_those_of_the_recorded_series() {
+    let dir = temp_dir("ensemble-statistics");
+    let text = r#"{"vary": {"Sea.Waves.Seed": [7]}, "outputs": ["Line.ForceB", "Probe.Elevation"],
+        "statistics": ["max", "min", "mean", "std", "t_max", "p50", "p99"], "after": 5}"#;
+    let cases = cases_file(&dir, text);
+    let model_text = std::fs::read_to_string(root().join(MODEL)).unwrap();
+    let model = dir.join("model.xml");
+    std::fs::write(&model, &model_text).unwrap();
+    let out = dir.join("rows.jsonl");
+    ensemble(&[model.to_str().unwrap(), "--cases", cases.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]);
+    let row = rows(&out).remove(0);
+    // The same case through `fhsim run`: the seed written into the file.
+    assert!(model_text.contains(r#"Seed="3""#));
+    let case = dir.join("case.xml");
+    std::fs::write(&case, model_text.replace(r#"Seed="3""#, r#"Seed="7""#)).unwrap();
+    let run = fhsim(&["run", case.to_str().unwrap(), "-o", dir.to_str().unwrap(), "--quiet"]);
+    assert!(run.status.success());
+    let csv = std::fs::read_to_string(dir.join("line_in_jonswap.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let data: Vec<Vec<f64>> = lines.map(|l| l.split(',').map(|x| x.parse().unwrap()).collect()).collect();
+    let times: Vec<f64> = data.iter().map(|r| r[0]).collect();
+    let column = |name: &str| -> Vec<f64> {
+        let j = header.iter().position(|h| *h == name).unwrap_or_else(|| panic!("no column {name}"));
+        data.iter().map(|r| r[j]).collect()
+    };
+    let f: Vec<Vec<f64>> = (0..3).map(|k| column(&format!("Line.ForceB[{k}]"))).collect();
+    let norm: Vec<f64> =
+        (0..times.len()).map(|i| (f[0][i].powi(2) + f[1][i].powi(2) + f[2][i].powi(2)).sqrt()).collect();
+    let mut checked = 0;
+    for (name, series) in [
+        ("Line.ForceB[2]", f[2].clone()),
+        ("Probe.Elevation[0]", column("Probe.Elevation[0]")),
+        ("|Line.ForceB|", norm),
+    ] {
+        let s = &row["statistics"][name];
+        let (max, min, mean, std, t_max, sorted) = direct(&times, &series, 5.0);
+        assert_eq!(s["max"].as_f64().unwrap(), max, "{name} max");
+        assert_eq!(s["min"].as_f64().unwrap(), min, "{name} min");
+        assert_eq!(s["t_max"].as_f64().unwrap(), t_max, "{name} t_max");
+        let close = |a: f64, b: f64, scale: f64| (a - b).abs() <= 1e-12 * scale.max(1e-300);
+        assert!(close(s["mean"].as_f64().unwrap(), mean, mean.abs().max(std)), "{name} mean");
+        assert!((s["std"].as_f64().unwrap() - std).abs() <= 1e-9 * std, "{name} std");
+        // numpy's quantiles (linear interpolation), exact for a series this short.
+        for (key, p) in [("p50", 0.5), ("p99", 0.99)] {
+            let h = p * (sorted.len() - 1) as f64;
+            let (lo, frac) = (h.floor() as usize, h - h.floor());
+            let exact = sorted[lo] + frac * (sorted[(lo + 1).min(sorted.len() - 1)] - sorted[lo]);
+            let got = s[key].as_f64().unwrap();
+            assert!((got - exact).abs() <= 1e-12 * exact.abs(), "{name} {key}: {got} against {exact}");
+        }
+        checked += 1;
+    }
+    assert_eq!(checked, 3);
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[cfg(unix)]
+#[test]
+fn resume_after_sigint_completes_the_set_with_the_same_rows() {
+    let dir = temp_dir("ensemble-resume");
+    let text = r#"{"vary": {"Sea.Waves.Seed": {"from": 1, "to": 40}}, "outputs": ["Line.ForceB"], "after": 5}"#;
+    let cases = cases_file(&dir, text);
+    let model = root().join(MODEL);
+    let (m, c) = (model.to_str().unwrap(), cases.to_str().unwrap());
+    let full = dir.join("full.jsonl");
+    ensemble(&[m, "--cases", c, "--jobs", "1", "--out", full.to_str().unwrap(), "--quiet"]);
+    let out = dir.join("rows.jsonl");
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_fhsim"))
+        .args(["ensemble", m, "--cases", c, "--jobs", "1", "--out", out.to_str().unwrap(), "--quiet"])
+        .spawn()
+        .unwrap();
+    // Interrupted once some rows are written.
+    let start = std::time::Instant::now();
+    while std::fs::read_to_string(&out).map_or(0, |t| t.lines().count()) < 3 {
+        assert!(start.elapsed().as_secs() < 60, "no rows");
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    std::process::Command::new("kill").args(["-INT", &child.id().to_string()]).status().unwrap();
+    assert_eq!(child.wait().unwrap().code(), Some(130));
+    let partial = rows(&out).len();
+    assert!((3..40).contains(&partial), "{partial} rows before the interrupt");
+    ensemble(&[m, "--cases", c, "--jobs", "2", "--out", out.to_str().unwrap(), "--resume", "--quiet"]);
+    assert_eq!(rows(&out), rows(&full));
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn bad_cases_are_located_and_nothing_runs() {
+    let dir = temp_dir("ensemble-bad");
+    let model = root().join(MODEL);
+    let out = dir.join("rows.jsonl");
+    for (text, expected) in [
+        (
+            "{\"vary\": {\"Sea.Waves.Seed\": [1]},\n \"outputs\": [\"Line.ForceB\"], \"after\": \"x\"}",
+            ":2:30: \"after\" must be a time",
+        ),
+        (
+            "{\"vary\": {\"Se.Mass\": [1]}, \"outputs\": [\"Line.ForceB\"]}",
+            ":1:11: \"Se.Mass\": the model has no object 'Se'",
+        ),
+        ("{\"vary\": {\"Line.EA\": [1e8, -5]}, \"outputs\": [\"Line.ForceB\"]}", "case 1 (Line.EA = -5)"),
+        ("{\"vary\": {\"Line.EA\": [1e8]}, \"outputs\": [\"Line.Nothing\"]}", "case 0 (Line.EA = 100000000)"),
+    ] {
+        let cases = cases_file(&dir, text);
+        let r = fhsim(&[
+            "ensemble",
+            model.to_str().unwrap(),
+            "--cases",
+            cases.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        let stderr = String::from_utf8_lossy(&r.stderr);
+        assert_eq!(r.status.code(), Some(2), "{text}: {stderr}");
+        assert!(stderr.contains(expected), "{text}: {stderr}");
+        assert!(!out.exists(), "{text}: rows were written");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
