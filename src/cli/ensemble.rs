@@ -92,7 +92,8 @@ pub fn ensemble(args: &EnsembleArgs) -> Result<(), Failure> {
         eprintln!("error: {}:{}:{}: {}", cases_path.display(), e.span.line, e.span.col, e.message);
         Failure::Input
     })?;
-    let plan = Plan::new(&text, model.parent(), cases).map_err(|e| {
+    let jobs = args.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let plan = Plan::new(&text, model.parent(), cases, jobs).map_err(|e| {
         match e {
             PlanError::Model(errors) => errors.errors.iter().for_each(|e| input_error(model, e)),
             PlanError::Case { index, values, errors } => {
@@ -130,9 +131,8 @@ pub fn ensemble(args: &EnsembleArgs) -> Result<(), Failure> {
     for signal in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         signal_hook::flag::register(signal, stop.clone()).context("cannot install the signal handler")?;
     }
-    let jobs = args.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     let bar = progress(indices.len(), args.quiet);
-    let mut rows: Vec<CaseRow> = Vec::new();
+    let mut summary = Summary::default();
     let mut write_error = None;
     pool::run_cases(&plan, &indices, jobs, Some(&stop), |row| {
         // Each row reaches the file whole, at once.
@@ -140,18 +140,18 @@ pub fn ensemble(args: &EnsembleArgs) -> Result<(), Failure> {
         if let Err(e) = out.write_all(line.as_bytes()).and_then(|()| out.flush()) {
             write_error.get_or_insert(e);
         }
+        summary.add(&row);
         if row.status != "ok" {
-            bar.set_message(format!("{} failed", rows.iter().filter(|r| r.status != "ok").count() + 1));
+            bar.set_message(format!("{} failed", summary.ran - summary.ok));
         }
         bar.inc(1);
-        rows.push(row);
     });
     bar.finish_and_clear();
     if let Some(e) = write_error {
         return Err(Failure::Other(anyhow::Error::new(e).context("cannot write the rows")));
     }
     if !args.quiet {
-        eprint!("{}", summary(&rows, indices.len()));
+        eprint!("{}", summary.text(indices.len()));
     }
     if stop.load(std::sync::atomic::Ordering::Relaxed) {
         return Err(Failure::Interrupted);
@@ -191,26 +191,39 @@ fn progress(len: usize, quiet: bool) -> indicatif::ProgressBar {
 }
 
 /// For each statistic of each column, its least, mean and largest value over the cases that
-/// ran to their end.
-fn summary(rows: &[CaseRow], planned: usize) -> String {
-    use std::collections::BTreeMap;
-    use std::fmt::Write as _;
-    let ok: Vec<&CaseRow> = rows.iter().filter(|r| r.status == "ok").collect();
-    let mut s = format!("{} of {planned} cases ran, {} to their end\n", rows.len(), ok.len());
-    let mut by: BTreeMap<(String, String), Vec<f64>> = BTreeMap::new();
-    for r in &ok {
-        for (col, stats) in &r.statistics {
+/// ran to their end, kept as running values (the rows themselves are not kept).
+#[derive(Default)]
+struct Summary {
+    ran: usize,
+    ok: usize,
+    /// (column, statistic) → (least, sum, largest, count).
+    by: std::collections::BTreeMap<(String, String), (f64, f64, f64, usize)>,
+}
+
+impl Summary {
+    fn add(&mut self, row: &CaseRow) {
+        self.ran += 1;
+        if row.status != "ok" {
+            return;
+        }
+        self.ok += 1;
+        for (col, stats) in &row.statistics {
             for (k, v) in stats {
-                by.entry((col.clone(), k.clone())).or_default().push(*v);
+                let e = self.by.entry((col.clone(), k.clone())).or_insert((f64::INFINITY, 0.0, f64::NEG_INFINITY, 0));
+                *e = (e.0.min(*v), e.1 + v, e.2.max(*v), e.3 + 1);
             }
         }
     }
-    for ((col, k), v) in by {
-        let (lo, hi) = v.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &x| (a.min(x), b.max(x)));
-        let mean = v.iter().sum::<f64>() / v.len() as f64;
-        let _ = writeln!(s, "  {col} {k}: min {lo:.6e}  mean {mean:.6e}  max {hi:.6e}");
+
+    fn text(&self, planned: usize) -> String {
+        use std::fmt::Write as _;
+        let mut s = format!("{} of {planned} cases ran, {} to their end\n", self.ran, self.ok);
+        for ((col, k), (lo, sum, hi, n)) in &self.by {
+            let mean = sum / *n as f64;
+            let _ = writeln!(s, "  {col} {k}: min {lo:.6e}  mean {mean:.6e}  max {hi:.6e}");
+        }
+        s
     }
-    s
 }
 
 fn merge(parts: &[PathBuf], out: &Path) -> Result<(), Failure> {

@@ -96,19 +96,39 @@ pub struct Plan {
 }
 
 impl Plan {
-    /// The model `text` (its data files relative to `dir`, native targets only) with the
-    /// cases of `cases_text`; every case is built once here.
-    pub fn new(text: &str, dir: Option<&std::path::Path>, cases: Cases) -> Result<Plan, PlanError> {
+    /// The model `text` (its data files relative to `dir`) with `cases`; every case is built
+    /// once here, on `jobs` threads, and the error of the first case (by index) that does not
+    /// build is returned.
+    pub fn new(text: &str, dir: Option<&std::path::Path>, cases: Cases, jobs: usize) -> Result<Plan, PlanError> {
         let mut plan = Plan { text: text.to_string(), dir: dir.map(|d| d.to_path_buf()), cases, times: Vec::new() };
         let base = plan.read(&Overrides::new()).map_err(InputErrors::new)?;
         plan.times = match base.observers.first().and_then(|o| o.times.clone()) {
             Some(t) => t,
             None => crate::simulation::default_output_times(base.timing.t_start, base.timing.t_end),
         };
-        for index in 0..plan.len() {
-            plan.build(index)?;
+        let next = std::sync::atomic::AtomicUsize::new(0);
+        let first_error = std::sync::Mutex::new(None::<PlanError>);
+        std::thread::scope(|scope| {
+            for _ in 0..jobs.max(1) {
+                scope.spawn(|| loop {
+                    let index = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    if index >= plan.len() {
+                        break;
+                    }
+                    if let Err(e) = plan.build(index) {
+                        let mut first = first_error.lock().unwrap_or_else(|p| p.into_inner());
+                        let earlier = matches!(&*first, Some(PlanError::Case { index: i, .. }) if *i < index);
+                        if !earlier {
+                            *first = Some(e);
+                        }
+                    }
+                });
+            }
+        });
+        match first_error.into_inner().unwrap_or_else(|p| p.into_inner()) {
+            Some(e) => Err(e),
+            None => Ok(plan),
         }
-        Ok(plan)
     }
 
     /// The names of the model's objects (what a cases file may vary).
