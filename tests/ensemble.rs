@@ -88,8 +88,20 @@ fn rows_do_not_depend_on_the_number_of_jobs() {
     let (m, c) = (model.to_str().unwrap(), cases.to_str().unwrap());
     let (one, two) = (dir.join("one.jsonl"), dir.join("two.jsonl"));
     ensemble(&[m, "--cases", c, "--jobs", "1", "--out", one.to_str().unwrap(), "--quiet"]);
-    ensemble(&[m, "--cases", c, "--jobs", "2", "--out", two.to_str().unwrap(), "--quiet"]);
+    let printed = ensemble(&[m, "--cases", c, "--jobs", "2", "--out", two.to_str().unwrap()]);
     assert_eq!(rows(&one), rows(&two));
+    // The summary's Gumbel fit over the seeds of one direction is the fit of the rows' maxima.
+    let maxima: Vec<f64> = rows(&one)
+        .iter()
+        .filter(|r| r["overrides"]["Sea.Waves.Direction"] == 30)
+        .map(|r| r["statistics"]["|Line.ForceB|"]["max"].as_f64().unwrap())
+        .collect();
+    assert_eq!(maxima.len(), 4);
+    let mpm = fhsim::ensemble::Gumbel::fit(&maxima).unwrap().most_probable_maximum();
+    let stderr = String::from_utf8_lossy(&printed.stderr);
+    let line =
+        format!("Gumbel of |Line.ForceB| max over 4 seeds (Sea.Waves.Direction = 30): most probable maximum {mpm:.6e}");
+    assert!(stderr.contains(&line), "{line}\nnot in\n{stderr}");
     let _ = std::fs::remove_dir_all(&dir);
 }
 

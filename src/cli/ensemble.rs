@@ -198,16 +198,62 @@ struct Summary {
     ok: usize,
     /// (column, statistic) → (least, sum, largest, count).
     by: std::collections::BTreeMap<(String, String), (f64, f64, f64, usize)>,
+    /// The cases' values but their seeds → column → the maxima over the seeds (when a seed
+    /// varies).
+    maxima: std::collections::BTreeMap<String, std::collections::BTreeMap<String, Vec<f64>>>,
+}
+
+/// A varied key that is a sea's seed (`…Seed`).
+fn is_seed(key: &str) -> bool {
+    key.rsplit('.').next() == Some("Seed")
 }
 
 impl Summary {
     fn add(&mut self, row: &CaseRow) {
+        let values: Vec<(String, String)> = row.case.values.iter().map(|(k, v)| (k.clone(), v.attr_text())).collect();
+        self.add_parts(row.status == "ok", &values, &row.statistics);
+    }
+
+    /// A row of a JSON-lines file (`merge`).
+    fn add_json(&mut self, row: &serde_json::Value) {
+        let text = |v: &serde_json::Value| v.as_str().map_or_else(|| v.to_string(), String::from);
+        let values: Vec<(String, String)> = row["overrides"]
+            .as_object()
+            .map(|o| o.iter().map(|(k, v)| (k.clone(), text(v))).collect())
+            .unwrap_or_default();
+        let statistics: Vec<(String, Vec<(String, f64)>)> = row["statistics"]
+            .as_object()
+            .map(|o| {
+                o.iter()
+                    .map(|(col, s)| {
+                        let s = s
+                            .as_object()
+                            .map(|m| m.iter().map(|(k, v)| (k.clone(), v.as_f64().unwrap_or(f64::NAN))).collect());
+                        (col.clone(), s.unwrap_or_default())
+                    })
+                    .collect()
+            })
+            .unwrap_or_default();
+        self.add_parts(row["status"] == "ok", &values, &statistics);
+    }
+
+    fn add_parts(&mut self, ok: bool, values: &[(String, String)], statistics: &[(String, Vec<(String, f64)>)]) {
         self.ran += 1;
-        if row.status != "ok" {
+        if !ok {
             return;
         }
         self.ok += 1;
-        for (col, stats) in &row.statistics {
+        if values.iter().any(|(k, _)| is_seed(k)) {
+            let others: Vec<String> =
+                values.iter().filter(|(k, _)| !is_seed(k)).map(|(k, v)| format!("{k} = {v}")).collect();
+            let group = self.maxima.entry(others.join(", ")).or_default();
+            for (col, stats) in statistics {
+                if let Some((_, v)) = stats.iter().find(|(k, _)| k == "max") {
+                    group.entry(col.clone()).or_default().push(*v);
+                }
+            }
+        }
+        for (col, stats) in statistics {
             for (k, v) in stats {
                 let e = self.by.entry((col.clone(), k.clone())).or_insert((f64::INFINITY, 0.0, f64::NEG_INFINITY, 0));
                 *e = (e.0.min(*v), e.1 + v, e.2.max(*v), e.3 + 1);
@@ -221,6 +267,15 @@ impl Summary {
         for ((col, k), (lo, sum, hi, n)) in &self.by {
             let mean = sum / *n as f64;
             let _ = writeln!(s, "  {col} {k}: min {lo:.6e}  mean {mean:.6e}  max {hi:.6e}");
+        }
+        for (group, columns) in &self.maxima {
+            let label = if group.is_empty() { "all cases".to_string() } else { group.clone() };
+            for (col, maxima) in columns {
+                if let Some(g) = fhsim::ensemble::Gumbel::fit(maxima) {
+                    let (mpm, beta, n) = (g.most_probable_maximum(), g.scale, maxima.len());
+                    let _ = writeln!(s, "  Gumbel of {col} max over {n} seeds ({label}): most probable maximum {mpm:.6e}, scale {beta:.6e}");
+                }
+            }
         }
         s
     }
@@ -239,5 +294,10 @@ fn merge(parts: &[PathBuf], out: &Path) -> Result<(), Failure> {
     let mut text = rows.join("\n");
     text.push('\n');
     std::fs::write(out, text).with_context(|| format!("cannot write {}", out.display()))?;
+    let mut summary = Summary::default();
+    for row in &rows {
+        summary.add_json(&serde_json::from_str(row).expect("merge_rows parsed it"));
+    }
+    eprint!("{}", summary.text(rows.len()));
     Ok(())
 }

@@ -20,10 +20,12 @@
 //! only (the cases run on threads, their data files are read from disk).
 
 mod cases;
+pub mod gumbel;
 pub mod pool;
 mod run;
 pub mod stats;
 
 pub use cases::{CaseValue, Cases, CasesError, Combine, Target, Vary};
+pub use gumbel::Gumbel;
 pub use run::{merge_rows, shard_of, Case, CaseRow, Plan, PlanError};
 pub use stats::{Reducer, Statistic};
