@@ -102,6 +102,19 @@ const EXPECTED: &[(&str, &str, &str)] = &[
     ("checkpoint", "seed-two-masses", "checkpoint read and restored"),
     ("checkpoint", "seed-two-masses-body", "checkpoint restored"),
     ("checkpoint", "seed-truncated", "checkpoint refused: truncated"),
+    // cases: the example of docs/ensembles.md, a Latin hypercube zipped with a uniform sample,
+    // and a statistic that does not exist.
+    ("cases", "seed-grid", "cases 80"),
+    ("cases", "seed-lhs", "cases 20"),
+    ("cases", "seed-bad-statistic", "rejected 1:61 \"p100\" is not a statistic"),
+    // An empty file: serde_json's column 0 was passed on as the position.
+    ("cases", "empty", "rejected 1:1 EOF while parsing"),
+    // A range of 3·10³⁴ values: the count saturated on conversion and wrapped to no case.
+    (
+        "cases",
+        "range-of-1e34-values",
+        "rejected 1:11 \"Sea.Waves.Seed\": 3.3333333333333337e34 values, more than 1000000",
+    ),
 ];
 
 fn entry(target: &str) -> fn(&[u8]) -> Outcome {
@@ -113,6 +126,7 @@ fn entry(target: &str) -> fn(&[u8]) -> Outcome {
         "sweep" => fuzz_entry::sweep,
         "components" => fuzz_entry::components,
         "checkpoint" => fuzz_entry::checkpoint,
+        "cases" => fuzz_entry::cases,
         _ => panic!("no fuzz target '{target}'"),
     }
 }
@@ -131,6 +145,7 @@ fn matches(outcome: &Outcome, expected: &str) -> bool {
         ("planned", Outcome::Planned(n)) => number(rest) == Some(*n),
         ("components", Outcome::Components(n)) => number(rest) == Some(*n),
         ("checkpoint", Outcome::Checkpoint(what)) => what.starts_with(rest),
+        ("cases", Outcome::Cases(n)) => number(rest) == Some(*n),
         ("evaluated", Outcome::Evaluated { checked, skipped }) => {
             let (c, s) = rest.split_once(' ').unwrap_or((rest, ""));
             number(c) == Some(*checked) && number(s) == Some(*skipped)
@@ -173,7 +188,7 @@ fn every_stored_input_gives_its_recorded_outcome() {
 
 #[test]
 fn every_stored_input_has_an_entry_and_every_target_its_inputs() {
-    let targets = ["xml", "time_list", "expression", "run", "sweep", "components", "checkpoint"];
+    let targets = ["xml", "time_list", "expression", "run", "sweep", "components", "checkpoint", "cases"];
     let mut stored = Vec::new();
     for dir in std::fs::read_dir(regressions()).unwrap() {
         let dir = dir.unwrap();

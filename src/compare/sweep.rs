@@ -168,13 +168,7 @@ impl Sweep {
     /// Reads and checks a sweep file's text.
     pub fn parse(text: &str) -> Result<Sweep, SweepError> {
         let raw: SweepRaw = serde_json::from_str(text).map_err(|e| {
-            let message = e.to_string();
-            // serde_json appends " at line L column C"; the position is printed in front.
-            let message = match message.rfind(" at line ") {
-                Some(i) => message[..i].to_string(),
-                None => message,
-            };
-            let span = key_start(text, &message, e.line(), e.column());
+            let (span, message) = json_error(text, &e);
             SweepError { span, message }
         })?;
         let whole = |message: String| SweepError { span: Span::default(), message };
@@ -235,6 +229,18 @@ impl Sweep {
 }
 
 /// serde_json places an unknown key's error after the key: point at its opening quote.
+/// A serde_json error as a position in `text` (in characters, at least column 1; at an
+/// unknown key, the key's start) and its message without serde_json's own position.
+pub(crate) fn json_error(text: &str, e: &serde_json::Error) -> (Span, String) {
+    let message = e.to_string();
+    // serde_json appends " at line L column C"; the position is printed in front.
+    let message = match message.rfind(" at line ") {
+        Some(i) => message[..i].to_string(),
+        None => message,
+    };
+    (key_start(text, &message, e.line(), e.column()), message)
+}
+
 fn key_start(text: &str, message: &str, line: usize, col: usize) -> Span {
     // serde_json counts the column in bytes, a Span in characters: the characters that start
     // before the error's byte, that one included.

@@ -191,10 +191,11 @@ fn range(map: &Map<String, Value>) -> Result<Vec<CaseValue>, String> {
     if step <= 0.0 || to < from {
         return Err(format!("a range needs from ≤ to and step > 0 (from {from}, to {to}, step {step})"));
     }
-    let count = ((to - from) / step + 1e-9).floor() as usize + 1;
-    if count > MAX_CASES {
-        return Err(format!("{count} values, more than {MAX_CASES}"));
+    let steps = ((to - from) / step + 1e-9).floor();
+    if steps >= MAX_CASES as f64 {
+        return Err(format!("{steps:e} values, more than {MAX_CASES}"));
     }
+    let count = steps as usize + 1;
     let ints = [from, to, step].iter().all(|x| x.fract() == 0.0 && x.abs() < 9e15);
     Ok((0..count)
         .map(|k| {
@@ -268,9 +269,9 @@ fn only(map: &Map<String, Value>, keys: &[&str]) -> Result<(), String> {
 impl Cases {
     /// Parse and check `text` against a model whose objects are named `objects`.
     pub fn parse(text: &str, objects: &[String]) -> Result<Cases, CasesError> {
-        let root: Value = serde_json::from_str(text).map_err(|e| CasesError {
-            span: Span { line: e.line() as u32, col: e.column() as u32 },
-            message: e.to_string(),
+        let root: Value = serde_json::from_str(text).map_err(|e| {
+            let (span, message) = crate::compare::sweep::json_error(text, &e);
+            CasesError { span, message }
         })?;
         let at = |key: &str| locate(text, key, 0).0;
         let err = |key: &str, message: String| CasesError { span: at(key), message };
@@ -465,6 +466,8 @@ mod tests {
             ),
             ("{\"vary\": {\"Buoy.Mass\": {\"from\": 3, \"to\": 1}}, \"outputs\": [\"L.F\"]}", 1, 11, "from ≤ to"),
             ("{\"vary\": ", 1, 9, "EOF"),
+            ("", 1, 1, "EOF"),
+            ("{\"vary\": {\"Buoy.Mass\": [1]}, \"outputs\": [\"Line.F\"], \"é\": ]}", 1, 58, "expected value"),
         ];
         for (text, line, col, message) in cases {
             let e = Cases::parse(text, &objects()).unwrap_err();

@@ -29,3 +29,8 @@ pub use cases::{CaseValue, Cases, CasesError, Combine, Target, Vary};
 pub use gumbel::Gumbel;
 pub use run::{merge_rows, shard_of, Case, CaseRow, Plan, PlanError};
 pub use stats::{Reducer, Statistic};
+
+/// The most cases a cases file may give.
+pub fn cases_limit() -> usize {
+    cases::MAX_CASES
+}

@@ -77,6 +77,8 @@ pub enum Outcome {
     Components(usize),
     /// `checkpoint`: what became of the bytes (`read`, `restored`, or why not).
     Checkpoint(String),
+    /// `cases`: an ensemble's cases file read, with this many cases.
+    Cases(usize),
 }
 
 impl fmt::Display for Outcome {
@@ -94,6 +96,7 @@ impl fmt::Display for Outcome {
             Outcome::Planned(n) => write!(f, "planned, {n} points"),
             Outcome::Components(n) => write!(f, "{n} wave components"),
             Outcome::Checkpoint(what) => write!(f, "checkpoint {what}"),
+            Outcome::Cases(n) => write!(f, "{n} cases"),
         }
     }
 }
@@ -160,6 +163,31 @@ pub fn xml(data: &[u8]) -> Outcome {
         }
     }
     Outcome::Accepted
+}
+
+/// An ensemble's cases file, read against a model with the objects `Sea`, `Buoy` and
+/// `Line`: accepted, it has at least one case and its first and last cases give every
+/// varied key a value; rejected, the error's position lies inside the text (or is 0:0 when
+/// the key it is about is absent).
+pub fn cases(data: &[u8]) -> Outcome {
+    let Some(text) = text(data) else { return Outcome::Skipped(TOO_LONG) };
+    let objects = ["Sea".to_string(), "Buoy".to_string(), "Line".to_string()];
+    match crate::ensemble::Cases::parse(&text, &objects) {
+        Ok(c) => {
+            let n = c.len();
+            assert!(n >= 1 && n <= crate::ensemble::cases_limit(), "{n} cases");
+            for k in [0, n - 1] {
+                assert_eq!(c.case(k).len(), c.vary.len(), "case {k} misses a key");
+            }
+            Outcome::Cases(n)
+        }
+        Err(e) => {
+            if e.span != Span::default() {
+                check_span(&line_lengths(&text), e.span, "cases error", &e.message);
+            }
+            Outcome::Rejected { span: e.span, message: e.message }
+        }
+    }
 }
 
 /// The model a fuzzed checkpoint is restored into: two masses on springs under BDF.
