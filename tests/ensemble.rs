@@ -146,8 +146,9 @@ fn the_statistics_are_those_of_the_recorded_series() {
     let model_text = std::fs::read_to_string(root().join(MODEL)).unwrap();
     let model = dir.join("model.xml");
     std::fs::write(&model, &model_text).unwrap();
-    let out = dir.join("rows.jsonl");
-    ensemble(&[model.to_str().unwrap(), "--cases", cases.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]);
+    let (out, series) = (dir.join("rows.jsonl"), dir.join("series"));
+    let args = ["--out", out.to_str().unwrap(), "--series", series.to_str().unwrap(), "--quiet"];
+    ensemble(&[&[model.to_str().unwrap(), "--cases", cases.to_str().unwrap()][..], &args].concat());
     let row = rows(&out).remove(0);
     // The same case through `fhsim run`: the seed written into the file.
     assert!(model_text.contains(r#"Seed="3""#));
@@ -164,6 +165,17 @@ fn the_statistics_are_those_of_the_recorded_series() {
         let j = header.iter().position(|h| *h == name).unwrap_or_else(|| panic!("no column {name}"));
         data.iter().map(|r| r[j]).collect()
     };
+    // `--series`: the run's output columns, to the character.
+    let kept = ["Time", "Line.ForceB[0]", "Line.ForceB[1]", "Line.ForceB[2]", "Probe.Elevation[0]"];
+    let at: Vec<usize> = kept.iter().map(|k| header.iter().position(|h| h == k).unwrap()).collect();
+    let expected: String = csv
+        .lines()
+        .map(|l| {
+            let fields: Vec<&str> = l.split(',').collect();
+            at.iter().map(|&j| fields[j]).collect::<Vec<_>>().join(",") + "\n"
+        })
+        .collect();
+    assert_eq!(std::fs::read_to_string(series.join("case-0.csv")).unwrap(), expected);
     let f: Vec<Vec<f64>> = (0..3).map(|k| column(&format!("Line.ForceB[{k}]"))).collect();
     let norm: Vec<f64> =
         (0..times.len()).map(|i| (f[0][i].powi(2) + f[1][i].powi(2) + f[2][i].powi(2)).sqrt()).collect();
@@ -257,4 +269,35 @@ fn bad_cases_are_located_and_nothing_runs() {
         assert!(!out.exists(), "{text}: rows were written");
     }
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// A case that panics is a row with the panic's message, and the other cases complete.
+#[test]
+fn a_panicking_case_is_a_row_and_the_others_complete() {
+    use fhsim::ensemble::{pool, Cases, Plan};
+    let text = std::fs::read_to_string(root().join(MODEL)).unwrap();
+    let objects = Plan::object_names(&text).unwrap();
+    let cases =
+        Cases::parse(r#"{"vary": {"Sea.Waves.Seed": [1, 2, 3]}, "outputs": ["Line.ForceB"]}"#, &objects).unwrap();
+    let plan = Plan::new(&text, root().join(MODEL).parent(), cases, 2).unwrap();
+    // The series of case 1 cannot be opened in a way no error reports: a panic.
+    let series = |index: usize| -> Result<Box<dyn fhsim::observe::Observer>, String> {
+        if index == 1 {
+            panic!("the series of case 1 panicked");
+        }
+        Ok(Box::new(fhsim::observe::Recorder::new()))
+    };
+    let mut rows = Vec::new();
+    pool::run_cases(&plan, &[0, 1, 2], 2, None, Some(&series), |row| rows.push(row));
+    rows.sort_by_key(|r| r.case.index);
+    let status: Vec<&str> = rows.iter().map(|r| r.status).collect();
+    assert_eq!(status, ["ok", "panicked", "ok"]);
+    assert_eq!(rows[1].reason.as_deref(), Some("panicked: the series of case 1 panicked"));
+    assert!(rows[1].json_line().contains(r#""status":"panicked""#));
+    // Without the series the same cases give the same statistics.
+    let mut plain = Vec::new();
+    pool::run_cases(&plan, &[0, 2], 1, None, None, |row| plain.push(row));
+    plain.sort_by_key(|r| r.case.index);
+    assert_eq!(plain[0].statistics, rows[0].statistics);
+    assert_eq!(plain[1].statistics, rows[2].statistics);
 }

@@ -31,6 +31,10 @@ pub struct EnsembleArgs {
     /// The rows, one JSON line per case (default: stdout).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Also write each case's whole series of the outputs, as DIR/case-INDEX.csv (the CSV of
+    /// `fhsim run`, the output columns alone).
+    #[arg(long, value_name = "DIR")]
+    series: Option<PathBuf>,
     /// Skip the cases whose rows --out holds already, and append the others.
     #[arg(long)]
     resume: bool,
@@ -134,7 +138,18 @@ pub fn ensemble(args: &EnsembleArgs) -> Result<(), Failure> {
     let bar = progress(indices.len(), args.quiet);
     let mut summary = Summary::default();
     let mut write_error = None;
-    pool::run_cases(&plan, &indices, jobs, Some(&stop), |row| {
+    if let Some(dir) = &args.series {
+        std::fs::create_dir_all(dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    }
+    let open_series = |index: usize| -> Result<Box<dyn fhsim::observe::Observer>, String> {
+        let dir = args.series.as_ref().expect("only with --series");
+        let path = dir.join(format!("case-{index}.csv"));
+        let f = std::fs::File::create(&path).map_err(|e| format!("cannot create {}: {e}", path.display()))?;
+        let name = path.display().to_string();
+        Ok(Box::new(fhsim::observe::CsvObserver::new(name, std::io::BufWriter::new(f), None)))
+    };
+    let series: Option<pool::SeriesFor<'_>> = args.series.as_ref().map(|_| &open_series as pool::SeriesFor<'_>);
+    pool::run_cases(&plan, &indices, jobs, Some(&stop), series, |row| {
         // Each row reaches the file whole, at once.
         let line = format!("{}\n", row.json_line());
         if let Err(e) = out.write_all(line.as_bytes()).and_then(|()| out.flush()) {

@@ -4,9 +4,14 @@
 //! finish.
 
 use super::run::{CaseRow, Plan};
+use crate::observe::Observer;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::mpsc;
 use std::time::Instant;
+
+/// Where a case's whole series goes (`--series`): an observer for case `index`, or why it
+/// cannot be opened (the case is then a failed row).
+pub type SeriesFor<'a> = &'a (dyn Fn(usize) -> Result<Box<dyn Observer>, String> + Sync);
 
 /// Run the cases `indices` of `plan` on `jobs` threads, calling `on_row` on this thread with
 /// each row as it finishes (in the order they finish). Returns when every case taken has
@@ -16,6 +21,7 @@ pub fn run_cases(
     indices: &[usize],
     jobs: usize,
     stop: Option<&AtomicBool>,
+    series: Option<SeriesFor<'_>>,
     mut on_row: impl FnMut(CaseRow),
 ) {
     let next = AtomicUsize::new(0);
@@ -29,7 +35,16 @@ pub fn run_cases(
                 }
                 let Some(&index) = indices.get(next.fetch_add(1, Ordering::Relaxed)) else { break };
                 let started = Instant::now();
-                let row = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| plan.run_case(index)));
+                let row =
+                    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| match series.map(|open| open(index)) {
+                        None => plan.run_case(index),
+                        Some(Ok(mut observer)) => plan.run_case_observed(index, Some(&mut *observer)),
+                        Some(Err(reason)) => CaseRow {
+                            status: "failed",
+                            reason: Some(reason),
+                            ..CaseRow::panicked(plan.case(index), String::new())
+                        },
+                    }));
                 let mut row = row.unwrap_or_else(|p| {
                     let message = p
                         .downcast_ref::<&str>()

@@ -209,6 +209,12 @@ impl Plan {
     /// Run case `index` to its end, reducing its outputs; a failure is a row with its reason.
     /// `wall_s` is left 0 (the caller times it).
     pub fn run_case(&self, index: usize) -> CaseRow {
+        self.run_case_observed(index, None)
+    }
+
+    /// [`Plan::run_case`], handing `series` the whole series of the outputs too (their
+    /// columns alone, at every output time, `--series`).
+    pub fn run_case_observed(&self, index: usize, series: Option<&mut dyn Observer>) -> CaseRow {
         let case = self.case(index);
         let mut sim = match self.build(index) {
             Ok(sim) => sim,
@@ -220,14 +226,38 @@ impl Plan {
                 }
             }
         };
-        let mut reduce = Reduce::new(&self.cases.statistics, self.cases.after, sim.model().n_states());
-        let (status, reason, t, steps) = match sim.run(&mut reduce) {
+        let n = sim.model().n_states();
+        let mut reduce = Reduce::new(&self.cases.statistics, self.cases.after, n);
+        let result = match series {
+            Some(series) => sim.run(&mut (&mut reduce, OutputsOnly { n_states: n, inner: series })),
+            None => sim.run(&mut reduce),
+        };
+        let (status, reason, t, steps) = match result {
             Ok(out) => ("ok", None, out.t_final, out.stats.steps),
             Err(RunError::Integration(e)) => ("failed", Some(e.reason.to_string()), e.t, e.stats.steps),
             Err(e) => ("failed", Some(e.to_string()), sim.t(), sim.stats().steps),
         };
         let statistics = reduce.values(&self.cases.statistics);
         CaseRow { case, status, reason, t_reached: t, statistics, steps, wall_s: 0.0 }
+    }
+}
+
+/// An observer that sees the outputs' columns alone (the views hold the states first).
+struct OutputsOnly<'a> {
+    n_states: usize,
+    inner: &'a mut dyn Observer,
+}
+
+impl Observer for OutputsOnly<'_> {
+    fn start(&mut self, names: &[String]) -> Result<(), ObserveError> {
+        self.inner.start(&names[self.n_states.min(names.len())..])
+    }
+    fn observe(&mut self, t: f64, view: &StateView<'_>) -> Result<(), ObserveError> {
+        let n = self.n_states;
+        self.inner.observe(t, &StateView::new(&view.names()[n..], &view.values()[n..]))
+    }
+    fn finish(&mut self) -> Result<(), ObserveError> {
+        self.inner.finish()
     }
 }
 
