@@ -85,35 +85,8 @@ pub fn ensemble(args: &EnsembleArgs) -> Result<(), Failure> {
         eprintln!("error: --resume needs --out FILE (the rows to go on from)");
         return Err(Failure::Input);
     }
-    let text = std::fs::read_to_string(model).with_context(|| format!("cannot read {}", model.display()))?;
-    let cases_text =
-        std::fs::read_to_string(cases_path).with_context(|| format!("cannot read {}", cases_path.display()))?;
-    let objects = Plan::object_names(&text).map_err(|e| {
-        e.errors.iter().for_each(|e| input_error(model, e));
-        Failure::Input
-    })?;
-    let cases = Cases::parse(&cases_text, &objects).map_err(|e| {
-        eprintln!("error: {}:{}:{}: {}", cases_path.display(), e.span.line, e.span.col, e.message);
-        Failure::Input
-    })?;
     let jobs = args.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    let plan = Plan::new(&text, model.parent(), cases, jobs).map_err(|e| {
-        match e {
-            PlanError::Model(errors) => errors.errors.iter().for_each(|e| input_error(model, e)),
-            PlanError::Case { index, values, errors } => {
-                for e in &errors.errors {
-                    eprintln!(
-                        "error: case {index} ({values}): {}:{}:{}: {}",
-                        model.display(),
-                        e.span.line,
-                        e.span.col,
-                        e.message
-                    );
-                }
-            }
-        }
-        Failure::Input
-    })?;
+    let plan = load_plan(model, cases_path, jobs)?;
     let done = match (&args.out, args.resume) {
         (Some(out), true) => done_cases(out)?,
         _ => BTreeSet::new(),
@@ -172,6 +145,39 @@ pub fn ensemble(args: &EnsembleArgs) -> Result<(), Failure> {
         return Err(Failure::Interrupted);
     }
     Ok(())
+}
+
+/// The model and the cases read, and every case checked by building it (on `jobs` threads);
+/// every error printed with its file, line and column.
+fn load_plan(model: &Path, cases_path: &Path, jobs: usize) -> Result<Plan, Failure> {
+    let text = std::fs::read_to_string(model).with_context(|| format!("cannot read {}", model.display()))?;
+    let cases_text =
+        std::fs::read_to_string(cases_path).with_context(|| format!("cannot read {}", cases_path.display()))?;
+    let objects = Plan::object_names(&text).map_err(|e| {
+        e.errors.iter().for_each(|e| input_error(model, e));
+        Failure::Input
+    })?;
+    let cases = Cases::parse(&cases_text, &objects).map_err(|e| {
+        eprintln!("error: {}:{}:{}: {}", cases_path.display(), e.span.line, e.span.col, e.message);
+        Failure::Input
+    })?;
+    Plan::new(&text, model.parent(), cases, jobs).map_err(|e| {
+        match e {
+            PlanError::Model(errors) => errors.errors.iter().for_each(|e| input_error(model, e)),
+            PlanError::Case { index, values, errors } => {
+                for e in &errors.errors {
+                    eprintln!(
+                        "error: case {index} ({values}): {}:{}:{}: {}",
+                        model.display(),
+                        e.span.line,
+                        e.span.col,
+                        e.message
+                    );
+                }
+            }
+        }
+        Failure::Input
+    })
 }
 
 /// The cases whose rows `out` holds (for `--resume`); a file that does not exist holds none.

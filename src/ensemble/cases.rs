@@ -266,6 +266,40 @@ fn only(map: &Map<String, Value>, keys: &[&str]) -> Result<(), String> {
     }
 }
 
+/// `outputs`, `statistics` and `after`.
+fn reductions(
+    root: &Map<String, Value>,
+    err: &dyn Fn(&str, String) -> CasesError,
+) -> Result<(Vec<String>, Vec<Statistic>, f64), CasesError> {
+    let outputs = match root.get("outputs") {
+        Some(Value::Array(list))
+            if !list.is_empty() && list.iter().all(|o| o.as_str().is_some_and(|s| s.contains('.'))) =>
+        {
+            list.iter().map(|o| o.as_str().unwrap_or_default().trim().to_string()).collect()
+        }
+        _ => return Err(err("outputs", "\"outputs\" must be a non-empty list of Obj.Output names".into())),
+    };
+    let statistics = match root.get("statistics") {
+        None => vec![Statistic::Max, Statistic::Min, Statistic::Mean, Statistic::Std],
+        Some(Value::Array(list)) if !list.is_empty() => list
+            .iter()
+            .map(|s| {
+                s.as_str().and_then(Statistic::parse).ok_or_else(|| {
+                    err("statistics", format!("{s} is not a statistic (max, min, mean, std, p1…p99, t_max)"))
+                })
+            })
+            .collect::<Result<_, _>>()?,
+        _ => return Err(err("statistics", "\"statistics\" must be a non-empty list".into())),
+    };
+    let after = match root.get("after") {
+        None => f64::NEG_INFINITY,
+        Some(v) => {
+            v.as_f64().filter(|x| x.is_finite()).ok_or_else(|| err("after", "\"after\" must be a time".into()))?
+        }
+    };
+    Ok((outputs, statistics, after))
+}
+
 impl Cases {
     /// Parse and check `text` against a model whose objects are named `objects`.
     pub fn parse(text: &str, objects: &[String]) -> Result<Cases, CasesError> {
@@ -325,32 +359,7 @@ impl Cases {
                 });
             }
         }
-        let outputs = match root.get("outputs") {
-            Some(Value::Array(list))
-                if !list.is_empty() && list.iter().all(|o| o.as_str().is_some_and(|s| s.contains('.'))) =>
-            {
-                list.iter().map(|o| o.as_str().unwrap_or_default().trim().to_string()).collect()
-            }
-            _ => return Err(err("outputs", "\"outputs\" must be a non-empty list of Obj.Output names".into())),
-        };
-        let statistics = match root.get("statistics") {
-            None => vec![Statistic::Max, Statistic::Min, Statistic::Mean, Statistic::Std],
-            Some(Value::Array(list)) if !list.is_empty() => list
-                .iter()
-                .map(|s| {
-                    s.as_str().and_then(Statistic::parse).ok_or_else(|| {
-                        err("statistics", format!("{s} is not a statistic (max, min, mean, std, p1…p99, t_max)"))
-                    })
-                })
-                .collect::<Result<_, _>>()?,
-            _ => return Err(err("statistics", "\"statistics\" must be a non-empty list".into())),
-        };
-        let after = match root.get("after") {
-            None => f64::NEG_INFINITY,
-            Some(v) => {
-                v.as_f64().filter(|x| x.is_finite()).ok_or_else(|| err("after", "\"after\" must be a time".into()))?
-            }
-        };
+        let (outputs, statistics, after) = reductions(&root, &err)?;
         let cases = Cases { vary, combine, outputs, statistics, after };
         let n = cases.vary.iter().try_fold(1usize, |acc, v| acc.checked_mul(v.values.len()));
         if combine == Combine::Grid && n.is_none_or(|n| n > MAX_CASES) {
