@@ -13,6 +13,38 @@ use std::time::Instant;
 /// cannot be opened (the case is then a failed row).
 pub type SeriesFor<'a> = &'a (dyn Fn(usize) -> Result<Box<dyn Observer>, String> + Sync);
 
+/// `work` on each of `indices`, on `jobs` threads taking the next index as they finish,
+/// `on_result` called on this thread with each result as it comes (in the order they finish);
+/// with `stop` set, no index is taken after it.
+pub(crate) fn on_threads<T: Send>(
+    indices: &[usize],
+    jobs: usize,
+    stop: Option<&AtomicBool>,
+    work: impl Fn(usize) -> T + Sync,
+    mut on_result: impl FnMut(T),
+) {
+    let next = AtomicUsize::new(0);
+    let (tx, rx) = mpsc::channel();
+    std::thread::scope(|scope| {
+        for _ in 0..jobs.max(1) {
+            let (tx, next, work) = (tx.clone(), &next, &work);
+            scope.spawn(move || loop {
+                if stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
+                    break;
+                }
+                let Some(&index) = indices.get(next.fetch_add(1, Ordering::Relaxed)) else { break };
+                if tx.send(work(index)).is_err() {
+                    break;
+                }
+            });
+        }
+        drop(tx);
+        for result in rx {
+            on_result(result);
+        }
+    });
+}
+
 /// Run the cases `indices` of `plan` on `jobs` threads, calling `on_row` on this thread with
 /// each row as it finishes (in the order they finish). Returns when every case taken has
 /// given its row; with `stop` set, no case is taken after it.
@@ -22,46 +54,25 @@ pub fn run_cases(
     jobs: usize,
     stop: Option<&AtomicBool>,
     series: Option<SeriesFor<'_>>,
-    mut on_row: impl FnMut(CaseRow),
+    on_row: impl FnMut(CaseRow),
 ) {
-    let next = AtomicUsize::new(0);
-    let (tx, rx) = mpsc::channel();
-    std::thread::scope(|scope| {
-        for _ in 0..jobs.max(1) {
-            let (tx, next) = (tx.clone(), &next);
-            scope.spawn(move || loop {
-                if stop.is_some_and(|s| s.load(Ordering::Relaxed)) {
-                    break;
-                }
-                let Some(&index) = indices.get(next.fetch_add(1, Ordering::Relaxed)) else { break };
-                let started = Instant::now();
-                let row =
-                    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| match series.map(|open| open(index)) {
-                        None => plan.run_case(index),
-                        Some(Ok(mut observer)) => plan.run_case_observed(index, Some(&mut *observer)),
-                        Some(Err(reason)) => CaseRow {
-                            status: "failed",
-                            reason: Some(reason),
-                            ..CaseRow::panicked(plan.case(index), String::new())
-                        },
-                    }));
-                let mut row = row.unwrap_or_else(|p| {
-                    let message = p
-                        .downcast_ref::<&str>()
-                        .map(|s| s.to_string())
-                        .or_else(|| p.downcast_ref::<String>().cloned())
-                        .unwrap_or_else(|| "a panic without a message".into());
-                    CaseRow::panicked(plan.case(index), message)
-                });
-                row.wall_s = started.elapsed().as_secs_f64();
-                if tx.send(row).is_err() {
-                    break;
-                }
-            });
-        }
-        drop(tx);
-        for row in rx {
-            on_row(row);
-        }
-    });
+    let run = |index: usize| {
+        let started = Instant::now();
+        let row = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| match series.map(|open| open(index)) {
+            None => plan.run_case(index),
+            Some(Ok(mut observer)) => plan.run_case_observed(index, Some(&mut *observer)),
+            Some(Err(reason)) => CaseRow::failed(plan.case(index), reason),
+        }));
+        let mut row = row.unwrap_or_else(|p| {
+            let message = p
+                .downcast_ref::<&str>()
+                .map(|s| s.to_string())
+                .or_else(|| p.downcast_ref::<String>().cloned())
+                .unwrap_or_else(|| "a panic without a message".into());
+            CaseRow::panicked(plan.case(index), message)
+        });
+        row.wall_s = started.elapsed().as_secs_f64();
+        row
+    };
+    on_threads(indices, jobs, stop, run, on_row);
 }

@@ -40,6 +40,11 @@ pub struct CaseRow {
 }
 
 impl CaseRow {
+    /// A case that did not run to its end for `reason`, before it had a state to report.
+    pub fn failed(case: Case, reason: String) -> CaseRow {
+        CaseRow { status: "failed", reason: Some(reason), ..CaseRow::panicked(case, String::new()) }
+    }
+
     /// A case that panicked (its message as the reason).
     pub fn panicked(case: Case, message: String) -> CaseRow {
         let reason = Some(format!("panicked: {message}"));
@@ -106,27 +111,18 @@ impl Plan {
             Some(t) => t,
             None => crate::simulation::default_output_times(base.timing.t_start, base.timing.t_end),
         };
-        let next = std::sync::atomic::AtomicUsize::new(0);
-        let first_error = std::sync::Mutex::new(None::<PlanError>);
-        std::thread::scope(|scope| {
-            for _ in 0..jobs.max(1) {
-                scope.spawn(|| loop {
-                    let index = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                    if index >= plan.len() {
-                        break;
-                    }
-                    if let Err(e) = plan.build(index) {
-                        let mut first = first_error.lock().unwrap_or_else(|p| p.into_inner());
-                        let earlier = matches!(&*first, Some(PlanError::Case { index: i, .. }) if *i < index);
-                        if !earlier {
-                            *first = Some(e);
-                        }
-                    }
-                });
+        let indices: Vec<usize> = (0..plan.len()).collect();
+        let mut first: Option<(usize, PlanError)> = None;
+        let build = |index: usize| plan.build(index).err().map(|e| (index, e));
+        super::pool::on_threads(&indices, jobs, None, build, |failed| {
+            if let Some((index, e)) = failed {
+                if first.as_ref().is_none_or(|(i, _)| index < *i) {
+                    first = Some((index, e));
+                }
             }
         });
-        match first_error.into_inner().unwrap_or_else(|p| p.into_inner()) {
-            Some(e) => Err(e),
+        match first {
+            Some((_, e)) => Err(e),
             None => Ok(plan),
         }
     }
@@ -218,13 +214,7 @@ impl Plan {
         let case = self.case(index);
         let mut sim = match self.build(index) {
             Ok(sim) => sim,
-            Err(e) => {
-                return CaseRow {
-                    status: "failed",
-                    reason: Some(e.to_string()),
-                    ..CaseRow::panicked(case, String::new())
-                }
-            }
+            Err(e) => return CaseRow::failed(case, e.to_string()),
         };
         let n = sim.model().n_states();
         let mut reduce = Reduce::new(&self.cases.statistics, self.cases.after, n);
