@@ -301,3 +301,50 @@ fn a_panicking_case_is_a_row_and_the_others_complete() {
     assert_eq!(plain[0].statistics, rows[0].statistics);
     assert_eq!(plain[1].statistics, rows[2].statistics);
 }
+
+/// The bits of a state vector.
+fn bits(x: &[f64]) -> Vec<u64> {
+    x.iter().map(|v| v.to_bits()).collect()
+}
+
+#[test]
+fn cases_that_leave_the_lines_alone_share_their_relaxed_shapes_bit_for_bit() {
+    use fhsim::ensemble::{model_config, parse_overrides, Plan};
+    use fhsim::model::InitialStateCache;
+    use fhsim::objects::Registry;
+    use fhsim::observe::ObserverSet;
+    use fhsim::simulation::Simulation;
+    let path = root().join("fixtures/marine/moored_buoy.xml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let objects = Plan::object_names(&text).unwrap();
+    let config = |case: &str| model_config(&text, path.parent(), &parse_overrides(case, &objects).unwrap()).unwrap();
+    let cache = InitialStateCache::new();
+    let mut kept = 0;
+    for (k, case) in [r#"{"Buoy.Mass": 50000}"#, r#"{"Buoy.Mass": 65000}"#, r#"{"rtol": 1e-7}"#].iter().enumerate() {
+        let cfg = config(case);
+        let mut alone = Simulation::new(&cfg).unwrap();
+        let mut shared = Simulation::with_initial_states(&cfg, &Registry::builtin(), &cache).unwrap();
+        assert_eq!(bits(alone.model().initial_state()), bits(shared.model().initial_state()), "{case}");
+        if k == 0 {
+            // Three lines, each relaxed from its given ends and then from its connections.
+            kept = cache.len();
+            assert!(kept >= 3, "{kept} shapes kept");
+        } else {
+            assert_eq!(cache.len(), kept, "{case}: the lines' shapes are reused, none added");
+        }
+        for sim in [&mut alone, &mut shared] {
+            sim.set_output_times(Vec::new());
+            sim.run_to(&mut ObserverSet::new(), 5.0).unwrap();
+        }
+        assert_eq!(bits(alone.state().values()), bits(shared.state().values()), "{case}");
+        assert_eq!(alone.stats(), shared.stats(), "{case}");
+    }
+    // A case that changes a line computes that line's own shape.
+    let cfg = config(r#"{"BuoyLine0.Length": 205}"#);
+    let shared = Simulation::with_initial_states(&cfg, &Registry::builtin(), &cache).unwrap();
+    assert!(cache.len() > kept, "a longer line has a shape of its own");
+    let alone = Simulation::new(&cfg).unwrap();
+    assert_eq!(bits(alone.model().initial_state()), bits(shared.model().initial_state()));
+    let default = Simulation::new(&config("{}")).unwrap();
+    assert_ne!(bits(default.model().initial_state()), bits(shared.model().initial_state()));
+}

@@ -238,6 +238,7 @@ fn analytical_policy_names_objects_without_derivatives_and_fd_fills_them() {
         explicit: vec![false],
         policy,
         t_start: 0.0,
+        initial_states: None,
     };
     let err = Model::assemble(obj(), &spec_no_ic(JacobianPolicy::Analytical)).err().expect("analytical is refused");
     assert!(err[0].message.contains("'plain'") && err[0].message.contains("∂f/∂x"), "{}", err[0].message);

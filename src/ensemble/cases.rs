@@ -300,6 +300,28 @@ fn reductions(
     Ok((outputs, statistics, after))
 }
 
+/// Values set on one run (`fhsim.run`'s overrides, in the Python package): a JSON object of
+/// keys, as a cases file's `"vary"` names them, each with one number or string; checked as a
+/// cases file's keys are, every error located in `text`.
+pub fn parse_overrides(text: &str, objects: &[String]) -> Result<Vec<(String, Target, CaseValue)>, CasesError> {
+    let root: Value = serde_json::from_str(text).map_err(|e| {
+        let (span, message) = crate::compare::sweep::json_error(text, &e);
+        CasesError { span, message }
+    })?;
+    let Value::Object(map) = root else {
+        return Err(CasesError { span: Span { line: 1, col: 1 }, message: "the overrides are a JSON object".into() });
+    };
+    let mut out = Vec::new();
+    for (key, v) in &map {
+        let (span, _) = locate(text, key, 0);
+        let target = target(key, objects).map_err(|message| CasesError { span, message })?;
+        let value = value_of(v)
+            .ok_or_else(|| CasesError { span, message: format!("\"{key}\": {v} is not a number or a string") })?;
+        out.push((key.clone(), target, value));
+    }
+    Ok(out)
+}
+
 impl Cases {
     /// Parse and check `text` against a model whose objects are named `objects`.
     pub fn parse(text: &str, objects: &[String]) -> Result<Cases, CasesError> {

@@ -16,7 +16,9 @@
 //!
 //! Each case is the model file with its values applied through [`crate::config::Overrides`],
 //! read by the same path as `fhsim run`; [`Plan::new`] builds every case once before any
-//! runs, so that every error a run would give is given for its case first. Native targets
+//! runs, so that every error a run would give is given for its case first. The builds of a
+//! plan share what the varied values leave alone (a line's relaxed shape, through
+//! [`crate::model::InitialStateCache`]), bit for bit what each would compute. Native targets
 //! only (the cases run on threads, their data files are read from disk).
 
 mod cases;
@@ -25,9 +27,9 @@ pub mod pool;
 mod run;
 pub mod stats;
 
-pub use cases::{CaseValue, Cases, CasesError, Combine, Target, Vary};
+pub use cases::{parse_overrides, CaseValue, Cases, CasesError, Combine, Target, Vary};
 pub use gumbel::Gumbel;
-pub use run::{merge_rows, shard_of, Case, CaseRow, Plan, PlanError};
+pub use run::{merge_rows, model_config, shard_of, Case, CaseRow, Plan, PlanError};
 pub use stats::{Reducer, Statistic};
 
 /// The most cases a cases file may give.

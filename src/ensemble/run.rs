@@ -7,6 +7,8 @@ use super::stats::{Reducer, Statistic};
 use crate::config::{
     self, InputError, ObserverConfig, ObserverKind, Overrides, PortRef, SimConfig, Span, StateSelection,
 };
+use crate::model::InitialStateCache;
+use crate::objects::Registry;
 use crate::observe::{ObserveError, Observer, StateView};
 use crate::simulation::{InputErrors, RunError, Simulation};
 use serde_json::{Map, Value};
@@ -98,6 +100,10 @@ pub struct Plan {
     dir: Option<std::path::PathBuf>,
     cases: Cases,
     times: Vec<f64>,
+    /// The lines' relaxed shapes and the other costly default states, computed once for
+    /// the cases that share them (the check's build and the run's, and every case that
+    /// leaves a line and its ends alone).
+    initial_states: std::sync::Arc<InitialStateCache>,
 }
 
 impl Plan {
@@ -105,26 +111,44 @@ impl Plan {
     /// once here, on `jobs` threads, and the error of the first case (by index) that does not
     /// build is returned.
     pub fn new(text: &str, dir: Option<&std::path::Path>, cases: Cases, jobs: usize) -> Result<Plan, PlanError> {
-        let mut plan = Plan { text: text.to_string(), dir: dir.map(|d| d.to_path_buf()), cases, times: Vec::new() };
+        let plan = Plan::unchecked(text, dir, cases)?;
+        let indices: Vec<usize> = (0..plan.len()).collect();
+        plan.check(&indices, jobs)?;
+        Ok(plan)
+    }
+
+    /// [`Plan::new`] with the model read but no case built yet (a shard whose cases were
+    /// checked elsewhere checks its own with [`Plan::check`]); a case that does not build
+    /// is then a failed row when it runs.
+    pub fn unchecked(text: &str, dir: Option<&std::path::Path>, cases: Cases) -> Result<Plan, PlanError> {
+        let mut plan = Plan {
+            text: text.to_string(),
+            dir: dir.map(|d| d.to_path_buf()),
+            cases,
+            times: Vec::new(),
+            initial_states: Default::default(),
+        };
         let base = plan.read(&Overrides::new()).map_err(InputErrors::new)?;
         plan.times = match base.observers.first().and_then(|o| o.times.clone()) {
             Some(t) => t,
             None => crate::simulation::default_output_times(base.timing.t_start, base.timing.t_end),
         };
-        let indices: Vec<usize> = (0..plan.len()).collect();
+        Ok(plan)
+    }
+
+    /// Build the cases `indices` on `jobs` threads; the error of the first (by index) that
+    /// does not build.
+    pub fn check(&self, indices: &[usize], jobs: usize) -> Result<(), PlanError> {
         let mut first: Option<(usize, PlanError)> = None;
-        let build = |index: usize| plan.build(index).err().map(|e| (index, e));
-        super::pool::on_threads(&indices, jobs, None, build, |failed| {
+        let build = |index: usize| self.build(index).err().map(|e| (index, e));
+        super::pool::on_threads(indices, jobs, None, build, |failed| {
             if let Some((index, e)) = failed {
                 if first.as_ref().is_none_or(|(i, _)| index < *i) {
                     first = Some((index, e));
                 }
             }
         });
-        match first {
-            Some((_, e)) => Err(e),
-            None => Ok(plan),
-        }
+        first.map_or(Ok(()), |(_, e)| Err(e))
     }
 
     /// The names of the model's objects (what a cases file may vary).
@@ -155,27 +179,13 @@ impl Plan {
     }
 
     fn read(&self, overrides: &Overrides) -> Result<SimConfig, Vec<InputError>> {
-        let mut cfg = config::parse_str_with(&self.text, overrides)?;
-        if let Some(dir) = &self.dir {
-            config::load_data_files(&mut cfg, dir)?;
-        }
-        Ok(cfg)
+        read_model(&self.text, self.dir.as_deref(), overrides)
     }
 
     /// Case `index`'s configuration: the model with its values, observed by one observer of
     /// the chosen outputs at the model's first observer's times.
     fn config(&self, index: usize) -> Result<SimConfig, Vec<InputError>> {
-        let mut o = Overrides::new();
-        for (vary, value) in self.cases.case(index) {
-            match &vary.target {
-                Target::Object { object, path, param } => {
-                    let path: Vec<&str> = path.iter().map(String::as_str).collect();
-                    o.set_object(object, &path, param, value.attr_text())
-                }
-                Target::Integrator { element, attr } => o.set(element, attr, value.attr_text()),
-            };
-        }
-        let mut cfg = self.read(&o)?;
+        let mut cfg = self.read(&overrides(self.cases.case(index).into_iter().map(|(v, x)| (&v.target, x))))?;
         let outputs = self.cases.outputs.iter().map(|s| {
             let (object, port) = s.split_once('.').unwrap_or((s, ""));
             PortRef { object: object.trim().into(), port: port.trim().into(), span: Span::default() }
@@ -199,7 +209,7 @@ impl Plan {
             PlanError::Case { index, values: values.join(", "), errors }
         };
         let cfg = self.config(index).map_err(|e| fail(InputErrors::new(e)))?;
-        Simulation::new(&cfg).map_err(fail)
+        Simulation::with_initial_states(&cfg, &Registry::builtin(), &self.initial_states).map_err(fail)
     }
 
     /// Run case `index` to its end, reducing its outputs; a failure is a row with its reason.
@@ -230,6 +240,42 @@ impl Plan {
         let statistics = reduce.values(&self.cases.statistics);
         CaseRow { case, status, reason, t_reached: t, statistics, steps, wall_s: 0.0 }
     }
+}
+
+/// The model `text` (its data files relative to `dir`) read with `overrides`, by the path
+/// `fhsim run` reads a file.
+fn read_model(text: &str, dir: Option<&std::path::Path>, overrides: &Overrides) -> Result<SimConfig, Vec<InputError>> {
+    let mut cfg = config::parse_str_with(text, overrides)?;
+    if let Some(dir) = dir {
+        config::load_data_files(&mut cfg, dir)?;
+    }
+    Ok(cfg)
+}
+
+/// The overrides that set each target to its value.
+fn overrides<'a>(values: impl IntoIterator<Item = (&'a Target, &'a CaseValue)>) -> Overrides {
+    let mut o = Overrides::new();
+    for (target, value) in values {
+        match target {
+            Target::Object { object, path, param } => {
+                let path: Vec<&str> = path.iter().map(String::as_str).collect();
+                o.set_object(object, &path, param, value.attr_text())
+            }
+            Target::Integrator { element, attr } => o.set(element, attr, value.attr_text()),
+        };
+    }
+    o
+}
+
+/// The model `text` (its data files relative to `dir`) with `values` set (from
+/// [`super::parse_overrides`]), read as a case of an ensemble is: one run of the model with
+/// its own observers, as `fhsim run` would run it with those values written into the file.
+pub fn model_config(
+    text: &str,
+    dir: Option<&std::path::Path>,
+    values: &[(String, Target, CaseValue)],
+) -> Result<SimConfig, Vec<InputError>> {
+    read_model(text, dir, &overrides(values.iter().map(|(_, t, v)| (t, v))))
 }
 
 /// An observer that sees the outputs' columns alone (the views hold the states first).

@@ -52,7 +52,7 @@ pub struct ObjectRange {
 }
 
 /// What a solver may look at when it analyses the system: fixed for the whole run.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq, Eq)]
 pub struct SystemStructure {
     /// Pattern of J (square, N×N). The diagonal is always included, since `I − γJ` has it.
     pub pattern: CsrPattern,

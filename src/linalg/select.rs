@@ -101,8 +101,36 @@ pub fn rcm_bandwidth(pattern: &CsrPattern) -> usize {
     pattern.entries().map(|(i, j)| new_of[i].abs_diff(new_of[j])).max().unwrap_or(0)
 }
 
+/// The structures selected for last, with their selections: the cases of an ensemble (and
+/// a run's preconditioner and solver) select for the same structure again and again, and a
+/// selection is a function of the structure alone, so it is made once per structure. A few
+/// are kept, the oldest dropped first.
+static RECENT: std::sync::Mutex<Vec<Recent>> = std::sync::Mutex::new(Vec::new());
+const RECENT_KEPT: usize = 8;
+
+/// A structure and its selection.
+type Recent = (SystemStructure, Selection);
+
 /// The page's nine rules, then the cost model (rule 10) where rule 3, 5, 6, 8 or 9 applied.
 pub fn select(structure: &SystemStructure) -> Selection {
+    // A poisoned lock (a panic while it was held) only costs the reuse.
+    let found = RECENT.lock().ok().and_then(|r| r.iter().find(|(s, _)| s == structure).map(|(_, sel)| sel.clone()));
+    if let Some(sel) = found {
+        return sel;
+    }
+    let sel = select_for(structure);
+    if let Ok(mut recent) = RECENT.lock() {
+        if !recent.iter().any(|(s, _)| s == structure) {
+            if recent.len() == RECENT_KEPT {
+                recent.remove(0);
+            }
+            recent.push((structure.clone(), sel.clone()));
+        }
+    }
+    sel
+}
+
+fn select_for(structure: &SystemStructure) -> Selection {
     let page = page_rules(structure);
     match page.rule {
         1 | 2 | 7 => page,

@@ -104,7 +104,7 @@ impl Model {
             let mut start = range.start;
             for (g, group) in obj.states().iter().enumerate() {
                 if !given[g] {
-                    obj.default_initial_state(g, &mut self.x0[start..start + group.width]);
+                    default_initial_state(spec, &**obj, g, &mut self.x0[start..start + group.width]);
                 }
                 start += group.width;
             }
@@ -537,7 +537,7 @@ fn initial_state(
         let mut start = off;
         for (g, spec_g) in obj.states().iter().enumerate() {
             let w = spec_g.width;
-            if !given[o][g] && !obj.default_initial_state(g, &mut x0[start..start + w]) {
+            if !given[o][g] && !default_initial_state(spec, &**obj, g, &mut x0[start..start + w]) {
                 errors.push(InputError::new(
                     spec.object_spans[o],
                     format!(
@@ -554,4 +554,12 @@ fn initial_state(
         }
     }
     (x0, given)
+}
+
+/// [`SimObject::default_initial_state`], from the spec's cache when it has one.
+fn default_initial_state(spec: &ModelSpec<'_>, obj: &dyn SimObject, group: usize, x0: &mut [f64]) -> bool {
+    match spec.initial_states {
+        Some(cache) => cache.default_initial_state(obj, group, x0),
+        None => obj.default_initial_state(group, x0),
+    }
 }

@@ -14,6 +14,7 @@ mod eval;
 mod export;
 pub mod fd;
 mod graph;
+mod initial_states;
 pub mod jacobian;
 mod select;
 pub mod verify;
@@ -23,6 +24,8 @@ use crate::config::{ConnectionConfig, InitialConditionConfig, JacobianPolicy, Sp
 use crate::linalg::{CsrPattern, SystemStructure};
 use crate::objects::SimObject;
 use jacobian::JacobianPlan;
+
+pub use initial_states::InitialStateCache;
 
 /// Everything assembly needs besides the objects: the wiring and the initial conditions,
 /// from the input file or from a [`crate::simulation::ModelBuilder`].
@@ -42,6 +45,9 @@ pub struct ModelSpec<'a> {
     /// `TStart`: where objects read their inputs for their initial state
     /// ([`crate::objects::SimObject::initial_inputs`]).
     pub t_start: f64,
+    /// Default initial states computed by earlier builds (the cases of an ensemble), reused
+    /// where an object's key says they are the same; None computes every one.
+    pub initial_states: Option<&'a InitialStateCache>,
 }
 
 /// An assembled model: the SimObjects, their wiring and state layout, the initial state, and the

@@ -114,6 +114,11 @@ impl Environment {
         self
     }
 
+    /// The same water without its waves (what a still-water computation reads).
+    pub(crate) fn without_waves(&self) -> Environment {
+        Environment { waves: None, ..self.clone() }
+    }
+
     /// The sea's waves, if any.
     pub fn sea(&self) -> Option<&Sea> {
         self.waves.as_deref()

@@ -238,6 +238,16 @@ pub trait SimObject: Send {
         true
     }
 
+    /// A text that determines [`SimObject::default_initial_state`] of group `group`
+    /// entirely, for an object whose defaults are costly to compute (a line's relaxed
+    /// shape): builds that share a [`crate::model::InitialStateCache`] compute the state
+    /// once for each key. Two objects of one type with the same key must give the same
+    /// state, bit for bit. None (the default) computes the state at every build.
+    fn initial_state_key(&self, group: usize) -> Option<String> {
+        let _ = group;
+        None
+    }
+
     /// Read what the initial state depends on from the inputs at TStart (`e.u` holds the
     /// values the other objects' initial states give, `e.x` this object's defaults so far),
     /// before the model asks [`SimObject::default_initial_state`] again for every group no

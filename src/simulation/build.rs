@@ -11,7 +11,7 @@ use crate::config::{
 use crate::integrate::backward_euler::{BackwardEuler, BackwardEulerOptions};
 use crate::integrate::Integrator;
 use crate::linalg::factory::{build_engine_solver, BuildError, SolverChoice, SparseOrderingChoice};
-use crate::model::{Model, ModelSpec};
+use crate::model::{InitialStateCache, Model, ModelSpec};
 use crate::objects::environment::Environment;
 use crate::objects::registry::BASE;
 use crate::objects::{Registry, SimObject};
@@ -81,6 +81,7 @@ pub(crate) fn assemble_model(
     built: BuiltObjects,
     cfg: &SimConfig,
     policy: JacobianPolicy,
+    initial_states: Option<&InitialStateCache>,
 ) -> Result<Model, Vec<InputError>> {
     // Objects from the input file have been checked at their attributes already (a
     // constructor that did not check is caught here, at the object's `<Lib>`).
@@ -102,6 +103,7 @@ pub(crate) fn assemble_model(
         explicit: built.explicit,
         policy,
         t_start: cfg.timing.t_start,
+        initial_states,
     };
     Model::assemble(built.objects, &spec).map_err(|mut e| {
         e.sort_by_key(|e| e.span);
@@ -112,7 +114,7 @@ pub(crate) fn assemble_model(
 /// Build the model alone (objects + wiring + Jacobian plans), with the built-in objects.
 pub fn build_model(cfg: &SimConfig, policy: JacobianPolicy) -> Result<Model, Vec<InputError>> {
     let built = build_objects(cfg, &Registry::builtin())?;
-    assemble_model(built, cfg, policy)
+    assemble_model(built, cfg, policy, None)
 }
 
 /// Where the Jacobian comes from under `cfg`'s method. The Engine ignores `<Jacobian

@@ -577,7 +577,7 @@ impl SimulationBuilder {
             warnings: Vec::new(),
             data_files: Default::default(),
         };
-        let mut sim = Simulation::assemble(BuiltObjects { objects, spans, explicit }, config)?;
+        let mut sim = Simulation::assemble(BuiltObjects { objects, spans, explicit }, config, None)?;
         if let Some(times) = self.output_times {
             sim.set_output_times(times);
         }

@@ -182,7 +182,21 @@ impl Simulation {
     /// Build from a validated configuration, with the objects of `registry`.
     pub fn with_registry(cfg: &SimConfig, registry: &Registry) -> Result<Simulation, InputErrors> {
         let objects = build::build_objects(cfg, registry)?;
-        Simulation::assemble(objects, cfg.clone())
+        Simulation::assemble(objects, cfg.clone(), None)
+    }
+
+    /// [`Simulation::with_registry`], taking the objects' default initial states from
+    /// `initial_states` where earlier builds computed them (and keeping the new ones there):
+    /// the cases of an ensemble share one cache, so a line's relaxed shape is computed once
+    /// for all the cases that leave the line and its ends as they are. The simulation is the
+    /// one [`Simulation::with_registry`] builds, bit for bit.
+    pub fn with_initial_states(
+        cfg: &SimConfig,
+        registry: &Registry,
+        initial_states: &crate::model::InitialStateCache,
+    ) -> Result<Simulation, InputErrors> {
+        let objects = build::build_objects(cfg, registry)?;
+        Simulation::assemble(objects, cfg.clone(), Some(initial_states))
     }
 
     /// Parse, validate and build an FhSim XML input with the built-in objects.
@@ -217,9 +231,13 @@ impl Simulation {
 
     /// The one assembly path: objects (from the registry or from code) + the configuration's
     /// wiring, method, timing and observers.
-    pub(crate) fn assemble(objects: build::BuiltObjects, config: SimConfig) -> Result<Simulation, InputErrors> {
+    pub(crate) fn assemble(
+        objects: build::BuiltObjects,
+        config: SimConfig,
+        initial_states: Option<&crate::model::InitialStateCache>,
+    ) -> Result<Simulation, InputErrors> {
         let policy = build::jacobian_policy(&config);
-        let mut model = build::assemble_model(objects, &config, policy)?;
+        let mut model = build::assemble_model(objects, &config, policy, initial_states)?;
         let built = build::build_integrator(&config, &mut model)?;
         let (outputs, observed) = resolve_outputs(&config, &model)?;
         let events = event_config::build_events(&config.events, &model).map_err(InputErrors::new)?;

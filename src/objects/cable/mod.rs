@@ -610,6 +610,14 @@ impl SimObject for Cable {
         self.network.release(k, at, x)
     }
 
+    fn initial_state_key(&self, group: usize) -> Option<String> {
+        // The shape reads the parameters, the ends and the still water (the relaxation
+        // evaluates no waves: `accel` at no time); f64's Debug text is its shortest
+        // round-trip form, so equal texts are equal bits.
+        let p = CableParams { env: self.p.env.without_waves(), ..self.p.clone() };
+        (group == 0).then(|| format!("{p:?} {:?} {}", self.props, self.n_nodes))
+    }
+
     fn default_initial_state(&self, group: usize, x0: &mut [f64]) -> bool {
         x0.fill(0.0);
         if group > 0 {
