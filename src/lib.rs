@@ -96,6 +96,7 @@ pub mod config;
 pub mod ensemble;
 #[cfg(feature = "testing")]
 pub mod fuzz_entry;
+pub mod geometry;
 pub mod integrate;
 pub mod linalg;
 pub mod math;

@@ -2,11 +2,16 @@
 // runs the wasm simulator in a module worker, a uPlot chart, a statistics table and the
 // input errors at their lines.
 //
+// Beside the chart, the 3-D view (view3d.js) draws the model's geometry at one recorded
+// frame; the time slider, Play and the chart's cursor move that frame together.
+//
 // For tests the page exposes, after each run:
 //   window.fhsimLast = { times, names, states }     (plain arrays; states row-major)
 //   window.fhsimPlot = { x, series: { name: [...] } } (exactly the data handed to uPlot)
+//   window.fhsimView = { frame(), setFrame(k), projectedBounds(), frames }  (the 3-D view)
 //   document.body.dataset.status = 'running' | 'done' | 'error'  ('loading', 'idle' before)
 import uPlot from './node_modules/uplot/dist/uPlot.esm.js';
+import { View3D } from './view3d.js';
 
 const $ = (sel) => document.querySelector(sel);
 const fixtureSel = $('#fixture');
@@ -21,6 +26,10 @@ const plotEl = $('#plot');
 const statesEl = $('#states');
 const filterEl = $('#state-filter');
 const outputEl = $('#output');
+const playBtn = $('#play');
+const frameEl = $('#frame');
+const frameTimeEl = $('#frame-time');
+const view = new View3D($('#view'), $('#legend'));
 
 const DEFAULT_PLOTTED = 6; // how many states are plotted when nothing was chosen yet
 
@@ -193,6 +202,11 @@ function finishRun({ ok, result, error, elapsedMs }) {
     selected = new Set(keep.length ? keep : result.names.slice(0, DEFAULT_PLOTTED));
     renderStateList();
     drawPlot();
+    pause();
+    view.setModel(result);
+    frameEl.max = String(Math.max(0, rows - 1));
+    frameEl.disabled = playBtn.disabled = rows < 2;
+    showFrame(0);
     outputEl.classList.remove('stale');
     setStatus('done', `done in ${ms}: ${rows} output times × ${n} states`);
   } else {
@@ -368,6 +382,8 @@ function drawPlot() {
       })),
     ],
     legend: { live: true },
+    // The chart's cursor picks the view's frame.
+    hooks: { setCursor: [(u) => { if (!syncing && u.cursor.idx != null) showFrame(u.cursor.idx, 'chart'); }] },
   };
   plot = new uPlot(opts, [x, ...chosen.map(([name]) => series[name])], plotEl);
 }
@@ -380,6 +396,53 @@ new ResizeObserver(() => {
     plot.setSize(plotSize());
   }
 }).observe(plotEl);
+
+// ---------------------------------------------------------------- frames: slider, play, cursor
+
+let syncing = false; // set while the chart's cursor is moved from here
+let playing = 0; // the requestAnimationFrame handle while playing
+
+/** Show recorded frame `k` in the view, on the slider and (unless it came from there) on the chart. */
+function showFrame(k, from) {
+  if (!last) return;
+  const n = last.times.length;
+  const frame = Math.min(Math.max(k | 0, 0), n - 1);
+  view.setFrame(frame);
+  frameEl.value = String(frame);
+  frameTimeEl.textContent = `t = ${+last.times[frame].toPrecision(6)} s`;
+  if (plot && from !== 'chart') {
+    syncing = true;
+    plot.setCursor({ left: plot.valToPos(last.times[frame], 'x'), top: plot.over.clientHeight / 2 });
+    syncing = false;
+  }
+}
+
+function play() {
+  if (!last || last.times.length < 2) return;
+  playBtn.textContent = 'Pause';
+  const step = () => {
+    showFrame((view.frame + 1) % last.times.length);
+    playing = requestAnimationFrame(step);
+  };
+  playing = requestAnimationFrame(step);
+}
+
+function pause() {
+  cancelAnimationFrame(playing);
+  playing = 0;
+  playBtn.textContent = 'Play';
+}
+
+playBtn.addEventListener('click', () => (playing ? pause() : play()));
+frameEl.addEventListener('input', () => showFrame(Number(frameEl.value)));
+
+window.fhsimView = {
+  frame: () => view.frame,
+  setFrame: (k) => showFrame(k),
+  projectedBounds: () => view.projectedBounds(),
+  cursor: () => plot?.cursor.idx ?? null,
+  get frames() { return last?.times.length ?? 0; },
+};
 
 // ---------------------------------------------------------------- start
 

@@ -3,7 +3,8 @@
 //
 // Messages in:  { id, xml, options }
 // Messages out: { type: 'ready', version } once, then per run
-//               { id, ok: true, result: { times, names, states, stats, info }, elapsedMs }
+//               { id, ok: true, result: { times, names, states, stats, info, geometry,
+//                                         surface }, elapsedMs }
 //               { id, ok: false, error: { message, kind, errors, t, stats }, elapsedMs }
 import init, { simulate, version } from './pkg/fhsim_wasm.js';
 
@@ -61,12 +62,13 @@ self.onmessage = async ({ data: { id, xml, options } }) => {
       states: owned(r.states),
       stats: plain(r.stats),
       info: plain(r.info),
+      geometry: r.geometry ? plain(r.geometry) : null,
+      surface: r.surface ? owned(r.surface) : null,
     };
-    // Transfer the two big arrays instead of copying them.
-    self.postMessage({ id, ok: true, result, elapsedMs: performance.now() - t0 }, [
-      result.times.buffer,
-      result.states.buffer,
-    ]);
+    // Transfer the big arrays instead of copying them.
+    const transfer = [result.times.buffer, result.states.buffer];
+    if (result.surface) transfer.push(result.surface.buffer);
+    self.postMessage({ id, ok: true, result, elapsedMs: performance.now() - t0 }, transfer);
   } catch (e) {
     self.postMessage({ id, ok: false, error: errorRecord(e), elapsedMs: performance.now() - t0 });
   }

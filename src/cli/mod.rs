@@ -62,6 +62,10 @@ enum Command {
         /// Print the configuration as JSON (the configuration keys of `run --stats`).
         #[arg(long)]
         json: bool,
+        /// Print the model's geometry as JSON instead (`{"names", "geometry"}`: the shapes'
+        /// positions index `names`, the recorded columns), as the browser page draws it.
+        #[arg(long, conflicts_with = "json")]
+        geometry: bool,
     },
     /// Evaluate the Jacobian ∂f/∂x at the initial state (or at --time along the run) and
     /// write it in Matrix Market form, for looking at its sparsity in SciPy or MATLAB.
@@ -108,7 +112,7 @@ pub fn main() -> ExitCode {
             let restart = Restart { checkpoint, every: checkpoint_every, resume };
             run(&file, &paths, &restart, quiet)
         }
-        Command::Check { file, json } => check(&file, json),
+        Command::Check { file, json, geometry } => check(&file, json, geometry),
         Command::Jacobian { file, mtx, time } => jacobian(&file, &mtx, time),
         Command::Compare(args) => compare::compare(&args),
         Command::Ensemble(args) => ensemble::ensemble(&args),
@@ -198,8 +202,14 @@ fn print_diagnostics(sim: &Simulation, file: &Path) {
     }
 }
 
-fn check(file: &Path, json: bool) -> Result<(), Failure> {
-    let (mut sim, _) = load(file, json)?;
+fn check(file: &Path, json: bool, geometry: bool) -> Result<(), Failure> {
+    let (mut sim, _) = load(file, json || geometry)?;
+    if geometry {
+        let g = sim.geometry();
+        let out = serde_json::json!({ "names": sim.column_names(), "geometry": g });
+        println!("{}", serde_json::to_string_pretty(&out).context("serializing the geometry")?);
+        return Ok(());
+    }
     if sim.config().integrator.diagnostics.jacobian_verify.is_some() {
         let (t0, x0) = (sim.t_start(), sim.model().initial_state().to_vec());
         sim.model_mut().run_jacobian_diagnostics(t0, &x0);

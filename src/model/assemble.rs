@@ -67,6 +67,7 @@ impl Model {
             final_gather_ops,
             port_steps,
             output_buf: vec![0.0; ports.len],
+            input_sources: wiring.sources.clone(),
             plan,
             structure,
             state_names: states.names,

@@ -76,6 +76,8 @@ pub struct Model {
     /// Output ports to evaluate, in dependency order.
     port_steps: Vec<PortStep>,
     output_buf: Vec<f64>,
+    /// Per object and input port: where its value comes from (the geometry's end points).
+    input_sources: Vec<Vec<wiring::InputSource>>,
     plan: JacobianPlan,
     arena: Vec<f64>,
     fd: FdScratch,
@@ -190,6 +192,17 @@ impl Model {
     pub fn objects(&self) -> &[Box<dyn SimObject>] {
         &self.objects
     }
+    /// Where input port `port` of object `object` takes its value from: the sum of output
+    /// ports (object, port), or a constant.
+    pub fn input_source(&self, object: usize, port: usize) -> &wiring::InputSource {
+        &self.input_sources[object][port]
+    }
+
+    /// The range of object `object`'s states in the state vector (empty when it has none).
+    pub fn object_states(&self, object: usize) -> std::ops::Range<usize> {
+        self.state_range[object].clone()
+    }
+
     /// `Obj.State` or `Obj.State[i]` for every state, in state order.
     pub fn state_names(&self) -> &[String] {
         &self.state_names

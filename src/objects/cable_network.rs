@@ -513,7 +513,7 @@ impl SimObject for CableNetwork {
         self.network.release(k, at, x)
     }
 
-    ported_network_methods!();
+    ported_network_methods!(Line);
 }
 
 #[cfg(test)]

@@ -107,6 +107,12 @@ impl SimObject for Mass {
         group == 1
     }
 
+    fn shape(&self) -> Option<crate::geometry::ObjectShape> {
+        use crate::geometry::{Local, ObjectShape};
+        // A point mass has no size: a sphere of 0.1 m marks it.
+        Some(ObjectShape::Point { position: [0, 1, 2].map(Local::State), radius: 0.1 })
+    }
+
     fn ode(&self, e: &Eval<'_>, dxdt: &mut [f64]) {
         let force = e.u.port(0);
         dxdt[..3].copy_from_slice(&e.x[3..6]);

@@ -238,6 +238,13 @@ pub trait SimObject: Send {
         true
     }
 
+    /// What the object looks like, in its own terms (its states, its input ports, fixed
+    /// values): [`crate::Simulation::geometry`] resolves it into recorded columns for every
+    /// front end to draw. None (the default) for an object without a shape.
+    fn shape(&self) -> Option<crate::geometry::ObjectShape> {
+        None
+    }
+
     /// A text that determines [`SimObject::default_initial_state`] of group `group`
     /// entirely, for an object whose defaults are costly to compute (a line's relaxed
     /// shape): builds that share a [`crate::model::InitialStateCache`] compute the state

@@ -250,7 +250,7 @@ impl SimObject for NetCage {
         true
     }
 
-    ported_network_methods!();
+    ported_network_methods!(Net);
 }
 
 #[cfg(test)]

@@ -170,6 +170,11 @@ impl SimObject for NetPanel {
     fn jacobian_leaves_out(&self, row: &str, col: &str) -> bool {
         self.network.leaves_out(row, col)
     }
+    fn shape(&self) -> Option<crate::geometry::ObjectShape> {
+        use crate::geometry::{Local, MeshKind};
+        let corner = |k: usize, c: usize| Local::Fixed(self.corners[k][c]);
+        Some(self.network.mesh(MeshKind::Net, &corner))
+    }
     fn signature(&self) -> &Signature {
         &self.sig
     }

@@ -59,6 +59,15 @@ impl SimObject for WaveProbe {
 
     fn ode(&self, _: &Eval<'_>, _: &mut [f64]) {}
 
+    fn shape(&self) -> Option<crate::geometry::ObjectShape> {
+        use crate::geometry::{Local, ObjectShape};
+        let position = match self.position {
+            Some(p) => p.map(Local::Fixed),
+            None => [0, 1, 2].map(|component| Local::Input { port: 0, component }),
+        };
+        Some(ObjectShape::Point { position, radius: 0.25 })
+    }
+
     fn output(&self, port: usize, e: &Eval<'_>, y: &mut [f64]) {
         let p = self.position.unwrap_or_else(|| {
             let u = e.u.port(0);

@@ -34,6 +34,7 @@ pub mod driver;
 mod error;
 mod event_config;
 pub mod events;
+mod geometry;
 mod run_events;
 mod sundials;
 
@@ -159,6 +160,9 @@ pub struct Simulation {
     moved: bool,
     /// The hash of the resolved configuration (checkpoints name their model by it).
     model_hash: [u8; 32],
+    /// The water the geometry's seabed and sea surface are drawn from (read by
+    /// [`Simulation::geometry`]).
+    environment: Option<crate::objects::environment::Environment>,
 }
 
 impl std::fmt::Debug for Simulation {
@@ -265,6 +269,7 @@ impl Simulation {
             x,
             moved: false,
             model_hash,
+            environment: None,
         };
         for event in events {
             sim.watch(event);

@@ -8,7 +8,7 @@
 //!   → { times: Float64Array, names: string[], states: Float64Array (row-major,
 //!       times.length × names.length), stats: {...}, info: {...},
 //!       events: [{ name, t, sign, actions, values }], stoppedBy: string | null,
-//!       checkpoint?: Uint8Array }
+//!       checkpoint?: Uint8Array, geometry?: {...}, surface?: Float64Array }
 //! thrown: Error { message, kind: "input" | "options" | "checkpoint" | "solver" | "observer",
 //!                 errors?: [{ line, col, message }], t?, stats?, partial? }
 //! ```
@@ -18,12 +18,20 @@
 //! output times after it. The parts together give the rows, state and statistics of the
 //! run in one go, to the bit.
 //!
+//! `geometry` (without `options.states`) is the library's `Simulation::geometry`: every
+//! object's shape, each coordinate of a position either a number k (the column of `names`:
+//! entry k of a row of `states`) or `{ value }` (fixed), with the seabed's depth, the sea
+//! surface's grid and the bounds at the start; `surface` holds the sea's elevation η (m,
+//! positive up) on that grid at every output time (times × y × x, x fastest). The columns
+//! the shapes read (a line's ends on a body's points) are recorded too, after the states.
+//!
 //! The output times are the input's `<Observer TOutput>` times (their union), or 101 evenly
 //! spaced times when it has no observer; they never change the step sequence, so the
 //! numbers are the native `fhsim run`'s.
 
 use fhsim::checkpoint::Checkpoint;
 use fhsim::config::InputError;
+use fhsim::geometry::Geometry;
 use fhsim::integrate::{FailReason, IntegratorStats};
 use fhsim::observe::{ObserveError, Observer, Recorder, StateView};
 use fhsim::simulation::{Error, RunError, Simulation};
@@ -109,6 +117,16 @@ fn columns(sim: &Simulation, options: &JsValue) -> Result<Option<Vec<usize>>, Js
     Ok(Some(cols))
 }
 
+/// The geometry and, with waves, the sea surface's elevation at each recorded time
+/// (`surface`: times × y × x, x fastest), onto `out`.
+fn geometry_js(out: &Object, geometry: &Geometry, times: &[f64], sim: &Simulation) {
+    set(out, "geometry", &to_js(geometry));
+    if let Some(grid) = &geometry.surface {
+        let eta: Vec<f64> = times.iter().flat_map(|&t| sim.sea_surface(t, grid)).collect();
+        set(out, "surface", &Float64Array::from(eta.as_slice()).into());
+    }
+}
+
 fn result_js(rec: &Recorder, stats: &IntegratorStats, status: &str, sim: &Simulation) -> Object {
     let out = Object::new();
     set(&out, "times", &Float64Array::from(rec.times()).into());
@@ -177,7 +195,10 @@ fn until(sim: &Simulation, options: &JsValue) -> Result<Option<f64>, JsValue> {
 #[wasm_bindgen]
 pub fn simulate(xml: &str, options: JsValue) -> Result<JsValue, JsValue> {
     let mut sim = build(xml)?;
-    let mut rec = match columns(&sim, &options)? {
+    let columns = columns(&sim, &options)?;
+    // The geometry indexes the whole view: given only when every column is recorded.
+    let geometry = columns.is_none().then(|| sim.geometry());
+    let mut rec = match columns {
         Some(c) => Recorder::with_columns(c),
         None => Recorder::new(),
     };
@@ -190,6 +211,9 @@ pub fn simulate(xml: &str, options: JsValue) -> Result<JsValue, JsValue> {
     match result {
         Ok(out) => {
             let obj = result_js(&rec, &out.stats, "ok", &sim);
+            if let Some(g) = &geometry {
+                geometry_js(&obj, g, rec.times(), &sim);
+            }
             if until.is_some() {
                 let bytes = sim.checkpoint().to_bytes();
                 set(&obj, "checkpoint", &js_sys::Uint8Array::from(bytes.as_slice()).into());
@@ -208,9 +232,16 @@ struct Callback<'a> {
     f: &'a Function,
     columns: Option<Vec<usize>>,
     buf: Vec<f64>,
+    /// The view's column names (the states, then the observed outputs).
+    names: Vec<String>,
+    times: Vec<f64>,
 }
 
 impl Observer for Callback<'_> {
+    fn start(&mut self, names: &[String]) -> Result<(), ObserveError> {
+        self.names = names.to_vec();
+        Ok(())
+    }
     fn observe(&mut self, t: f64, view: &StateView<'_>) -> Result<(), ObserveError> {
         let x = view.values();
         self.buf.clear();
@@ -218,6 +249,7 @@ impl Observer for Callback<'_> {
             Some(c) => self.buf.extend(c.iter().map(|&i| x[i])),
             None => self.buf.extend_from_slice(x),
         }
+        self.times.push(t);
         let values = Float64Array::from(self.buf.as_slice());
         self.f.call2(&JsValue::NULL, &JsValue::from(t), &values).map(|_| ()).map_err(|e| ObserveError {
             name: "onOutput".into(),
@@ -232,14 +264,17 @@ impl Observer for Callback<'_> {
 pub fn simulate_streaming(xml: &str, options: JsValue, on_output: &Function) -> Result<JsValue, JsValue> {
     let mut sim = build(xml)?;
     let columns = columns(&sim, &options)?;
-    let all = sim.state().names().to_vec();
-    let names: Array = match &columns {
-        Some(c) => c.iter().map(|&i| JsValue::from_str(&all[i])).collect(),
-        None => all.iter().map(|n| JsValue::from_str(n)).collect(),
-    };
-    let mut cb = Callback { f: on_output, columns, buf: Vec::new() };
+    let geometry = columns.is_none().then(|| sim.geometry());
+    let mut cb = Callback { f: on_output, columns, buf: Vec::new(), names: Vec::new(), times: Vec::new() };
     let out = sim.run(&mut cb).map_err(|e| run_error(e, None))?;
+    let names: Array = match &cb.columns {
+        Some(c) => c.iter().map(|&i| JsValue::from_str(&cb.names[i])).collect(),
+        None => cb.names.iter().map(|n| JsValue::from_str(n)).collect(),
+    };
     let result = Object::new();
+    if let Some(g) = &geometry {
+        geometry_js(&result, g, &cb.times, &sim);
+    }
     set(&result, "names", &names);
     set(&result, "stats", &stats_js(&out.stats, "ok"));
     set(&result, "info", &to_js(sim.info()));

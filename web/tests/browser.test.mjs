@@ -39,6 +39,8 @@ before(async () => {
     args: [
       '--no-sandbox', '--disable-gpu', '--disable-background-networking', '--disable-component-update',
       '--disable-sync', '--no-first-run', '--disable-quic',
+      // WebGL (the 3-D view) on the CPU: no GPU here.
+      '--use-angle=swiftshader', '--enable-unsafe-swiftshader',
     ],
     timeout: TIMEOUT,
   });
@@ -144,3 +146,83 @@ test('a misspelt SimObject is shown at its line:col', { timeout: 3 * TIMEOUT }, 
   assert.equal(caret, offset, 'caret at the error');
   assertNoPageErrors();
 });
+
+/** Pixels of the 3-D canvas inside `box` [x0, y0, x1, y1] that differ from the background, and a
+ * checksum of the box's pixels (to tell two frames apart). */
+async function viewPixels(box) {
+  return page.evaluate(([x0, y0, x1, y1]) => {
+    const gl = document.querySelector('#view canvas');
+    const c = Object.assign(document.createElement('canvas'), { width: gl.width, height: gl.height });
+    const ctx = c.getContext('2d');
+    ctx.drawImage(gl, 0, 0);
+    const w = Math.max(1, x1 - x0);
+    const h = Math.max(1, y1 - y0);
+    const d = ctx.getImageData(x0, y0, w, h).data;
+    let differ = 0;
+    let sum = 0;
+    for (let i = 0; i < d.length; i += 4) {
+      // The background is #f4f6f8.
+      if (Math.abs(d[i] - 0xf4) + Math.abs(d[i + 1] - 0xf6) + Math.abs(d[i + 2] - 0xf8) > 24) differ++;
+      sum = (sum * 31 + d[i] + 7 * d[i + 1] + 13 * d[i + 2]) % 1000000007;
+    }
+    return { differ, area: w * h, sum };
+  }, box);
+}
+
+test('the moored buoy in 3-D: drawn, the slider moves the frame and the chart cursor', { timeout: 3 * TIMEOUT }, async () => {
+  await page.goto(`${baseUrl}web/index.html`);
+  const options = await page.$$eval('#fixture option', (o) => o.map((x) => x.value));
+  assert.equal(options[0], 'fixtures/marine/moored_buoy.xml', 'the marine fixtures come first');
+  assert.ok(options.includes('fixtures/marine/net_cage.xml') && options.includes('fixtures/quickstart.xml'));
+  await page.selectOption('#fixture', 'fixtures/marine/moored_buoy.xml');
+  assert.equal(await runAndWait(), 'done', `#errors: ${await page.textContent('#errors')}`);
+  const frames = await page.evaluate(() => window.fhsimView.frames);
+  assert.equal(frames, 121, 'TOutput 0:0.5:60');
+  const box = await page.evaluate(() => window.fhsimView.projectedBounds());
+  assert.ok(box[2] - box[0] > 20 && box[3] - box[1] > 20, `the model projects onto the canvas: ${box}`);
+  const first = await viewPixels(box);
+  assert.ok(first.differ > 0.01 * first.area, `drawn: ${first.differ} of ${first.area} pixels differ from the background`);
+  assert.ok(await page.isVisible('#legend'), 'the tension legend is shown');
+  assert.match(await page.textContent('#legend'), /N/, 'the legend is in newtons');
+
+  await page.locator('#frame').fill('100');
+  assert.equal(await page.evaluate(() => window.fhsimView.frame()), 100, 'the slider picks the frame');
+  assert.equal(await page.evaluate(() => window.fhsimView.cursor()), 100, 'the chart cursor follows');
+  assert.match(await page.textContent('#frame-time'), /t = 50 s/);
+  const later = await viewPixels(box);
+  assert.notEqual(later.sum, first.sum, 'frame 100 is drawn differently from frame 0');
+
+  await page.click('#play');
+  await page.waitForFunction(() => window.fhsimView.frame() !== 100, null, { timeout: TIMEOUT });
+  await page.click('#play');
+  assert.equal(await page.textContent('#play'), 'Play', 'paused again');
+  assertNoPageErrors();
+});
+
+for (const rel of ['fixtures/marine/mooring_line_1000.xml', 'fixtures/marine/net_cage.xml']) {
+  test(`${rel}: the 3-D view plays at 30 frames per second or more`, { timeout: 10 * TIMEOUT }, async () => {
+    await page.goto(`${baseUrl}web/index.html`);
+    await page.selectOption('#fixture', rel);
+    await page.click('#run');
+    await page.waitForFunction(() => ['done', 'error'].includes(document.body.dataset.status), null, {
+      timeout: 9 * TIMEOUT,
+    });
+    assert.equal(await page.evaluate(() => document.body.dataset.status), 'done', await page.textContent('#errors'));
+    // Each animation frame draws the next recorded frame, as Play does; timed over 3 s.
+    const fps = await page.evaluate(() => new Promise((resolve) => {
+      const view = window.fhsimView;
+      let k = 0;
+      let t0 = null;
+      const step = (t) => {
+        if (t0 === null) t0 = t;
+        view.setFrame(k++ % view.frames);
+        if (t - t0 < 3000) requestAnimationFrame(step);
+        else resolve((k - 1) / ((t - t0) / 1000));
+      };
+      requestAnimationFrame(step);
+    }));
+    console.log(`${rel}: ${fps.toFixed(1)} frames per second`);
+    assert.ok(fps >= 30, `${rel}: ${fps.toFixed(1)} frames per second, target 30`);
+    assertNoPageErrors();
+  });
+}

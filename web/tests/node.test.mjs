@@ -12,7 +12,7 @@ import { createRequire } from 'node:module';
 import { tmpdir } from 'node:os';
 import { join } from 'node:path';
 import {
-  NATIVE, PKG_NODE, badQuickstart, compareToCsv, fixture, requireFile, runNativeWithStats,
+  NATIVE, PKG_NODE, ROOT, badQuickstart, compareToCsv, fixture, requireFile, runNativeWithStats,
 } from './helpers.mjs';
 
 const FIXTURES = ['fixtures/quickstart.xml', 'fixtures/bdf/robertson.xml'];
@@ -203,4 +203,35 @@ test('a run in parts through a checkpoint is the run in one go, to the bit', () 
     (e) => e.kind === 'checkpoint' && /another model/.test(e.message),
   );
   assert.throws(() => wasm.simulate(xml, { until: 1e9 }), (e) => e.kind === 'options');
+});
+
+// Every marine fixture of the page's chooser: the geometry `simulate` returns is the native
+// library's (`fhsim check --geometry`), and so are the column names its positions index.
+const MARINE = JSON.parse(fixture('web/fixtures.json')).filter((p) => /^fixtures\/(marine|sea)\//.test(p));
+
+test('the geometry of every marine fixture is the native library\'s', () => {
+  assert.ok(MARINE.length >= 10, `${MARINE.length} marine fixtures in web/fixtures.json`);
+  for (const rel of MARINE) {
+    const native = JSON.parse(execFileSync(NATIVE, ['check', join(ROOT, rel), '--geometry'], { encoding: 'utf8' }));
+    const xml = fixture(rel);
+    const t0 = Number(/TStart="([^"]*)"/.exec(xml)?.[1] ?? 0);
+    const r = wasm.simulate(xml, { until: t0 });
+    assert.ok(r.geometry && r.geometry.shapes.length > 0, `${rel}: a geometry with shapes`);
+    assert.deepStrictEqual(r.geometry, native.geometry, `${rel}: the geometry`);
+    assert.deepStrictEqual(Array.from(r.names), native.names, `${rel}: the columns it indexes`);
+    // The first row holds what the positions index: finite numbers.
+    for (const shape of r.geometry.shapes) {
+      const points = shape.nodes ?? [shape.position];
+      for (const p of points) {
+        for (const c of p) {
+          const v = typeof c === 'number' ? r.states[c] : c.value;
+          assert.ok(Number.isFinite(v), `${rel}: ${shape.object} at ${JSON.stringify(c)}`);
+        }
+      }
+    }
+    if (r.geometry.surface) {
+      const n = r.geometry.surface.x.length * r.geometry.surface.y.length;
+      assert.equal(r.surface.length, r.times.length * n, `${rel}: one surface per output time`);
+    }
+  }
 });

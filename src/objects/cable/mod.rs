@@ -667,7 +667,7 @@ impl SimObject for Cable {
         true
     }
 
-    ported_network_methods!();
+    ported_network_methods!(Line);
 }
 #[cfg(test)]
 mod tests;

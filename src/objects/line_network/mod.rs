@@ -37,6 +37,7 @@ use super::Eval;
 use crate::linalg::CsrPattern;
 
 mod derivatives;
+mod shape;
 
 /// States per free node: [x, y, z, vx, vy, vz].
 pub(crate) const NODE: usize = 6;
@@ -710,9 +711,16 @@ pub(crate) fn port_ends<'a>(e: &'a Eval<'a>, n: usize) -> impl Fn(usize) -> (V3<
 /// ends on input ports as [`port_ends`] lays them out and the outputs `Force<End>`, the
 /// forces on the ends (which feed through from the inputs).
 macro_rules! ported_network_methods {
-    () => {
+    ($kind:ident) => {
         fn jacobian_leaves_out(&self, row: &str, col: &str) -> bool {
             self.network.leaves_out(row, col)
+        }
+
+        fn shape(&self) -> Option<$crate::geometry::ObjectShape> {
+            use $crate::geometry::{Local, MeshKind};
+            // End k is input port k (the ends' positions come first).
+            let end = |k: usize, component: usize| Local::Input { port: k, component };
+            Some(self.network.mesh(MeshKind::$kind, &end))
         }
 
         fn lightly_damped_modes(&self) -> bool {

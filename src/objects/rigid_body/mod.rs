@@ -633,6 +633,29 @@ impl SimObject for RigidBody {
         }
     }
 
+    fn shape(&self) -> Option<crate::geometry::ObjectShape> {
+        use crate::geometry::{Local, ObjectShape, Solid};
+        let p = &self.p;
+        // The buoyant prism of `Height` and `Volume` as an upright cylinder of its waterplane
+        // area V/H; a volume without a height as the sphere of that volume, centred at CoB; a
+        // body without a volume as a box of 1 m.
+        let (solid, centre) = match p.height {
+            Some(h) if p.volume > 0.0 => {
+                (Solid::Cylinder { radius: (p.volume / (std::f64::consts::PI * h)).sqrt(), height: h }, p.cob)
+            }
+            _ if p.volume > 0.0 => {
+                (Solid::Sphere { radius: (3.0 * p.volume / (4.0 * std::f64::consts::PI)).cbrt() }, p.cob)
+            }
+            _ => (Solid::Box { size: [1.0; 3] }, p.cog),
+        };
+        Some(ObjectShape::Body {
+            position: [0, 1, 2].map(|k| Local::State(POS + k)),
+            orientation: [0, 1, 2, 3].map(|k| Local::State(QUAT + k)),
+            solid,
+            centre,
+        })
+    }
+
     fn ode(&self, e: &Eval<'_>, dxdt: &mut [f64]) {
         let (f, m) = self.loads(e);
         let n = self.p.points.len();
