@@ -77,6 +77,24 @@ fn shards_cover_every_case_once_and_merge_back_to_the_unsharded_rows() {
             .collect();
         assert_eq!(order, (0..12).collect::<Vec<u64>>());
     }
+    // Merging the unsharded run's own rows, dealt into shards and each shard reversed,
+    // restores its file byte for byte: merge keeps every row's text and only orders them.
+    let text = std::fs::read_to_string(&all).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let mut parts = Vec::new();
+    for k in 0..5 {
+        let mut part: Vec<&str> = lines.iter().enumerate().filter(|(i, _)| i % 5 == k).map(|(_, l)| *l).collect();
+        part.reverse();
+        let path = dir.join(format!("dealt{k}.jsonl"));
+        std::fs::write(&path, part.join("\n") + "\n").unwrap();
+        parts.push(path);
+    }
+    let merged = dir.join("merged-dealt.jsonl");
+    let mut args: Vec<&str> = vec!["merge"];
+    args.extend(parts.iter().map(|p| p.to_str().unwrap()));
+    args.extend(["--out", merged.to_str().unwrap()]);
+    ensemble(&args);
+    assert_eq!(std::fs::read(&merged).unwrap(), text.as_bytes(), "the unsharded output, byte for byte");
     let _ = std::fs::remove_dir_all(&dir);
 }
 
