@@ -208,7 +208,7 @@ function finishRun({ ok, result, error, elapsedMs }) {
     frameEl.disabled = playBtn.disabled = rows < 2;
     showFrame(0);
     outputEl.classList.remove('stale');
-    setStatus('done', `done in ${ms}: ${rows} output times × ${n} states`);
+    setStatus('done', `done in ${ms}: ${rows} output times × ${n} columns (${result.info.n_states} states)`);
   } else {
     showErrors(errorItems(error));
     if (error.stats) showStats(error.stats, {}, elapsedMs);
