@@ -28,7 +28,7 @@ from typing import Any, Dict, List, Mapping, Optional, Tuple, Union
 from . import _fhsim
 from ._fhsim import InputError, RunResult, SolverError
 
-__all__ = ["run", "check", "ensemble", "InputError", "SolverError", "RunResult", "__version__"]
+__all__ = ["run", "check", "geometry", "ensemble", "InputError", "SolverError", "RunResult", "__version__"]
 
 __version__: str = _fhsim.version()
 
@@ -82,6 +82,17 @@ def check(model: Model) -> Dict[str, Any]:
     ``fhsim check --json`` prints them). Raises :class:`InputError` for a bad model."""
     text, is_path = _model(model)
     return _fhsim.check(text, is_path)
+
+
+def geometry(model: Model) -> Dict[str, Any]:
+    """What ``model`` looks like, as the browser page draws it (``fhsim check --geometry``):
+    ``{"names": [...], "geometry": {"shapes", "seabed", "surface", "bounds"}}``. Each shape
+    (a line's or a net's ``mesh`` of nodes and bars, a ``body`` with its solid, a ``point``)
+    gives every coordinate as a column index into ``names`` — the columns of
+    :func:`run`'s ``values`` — or as ``{"value": x}``; the z axis points down. Raises
+    :class:`InputError` for a bad model."""
+    text, is_path = _model(model)
+    return _fhsim.geometry(text, is_path)
 
 
 def ensemble(

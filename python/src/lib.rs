@@ -244,6 +244,20 @@ fn check<'py>(py: Python<'py>, model: &str, is_path: bool) -> PyResult<Bound<'py
     to_py(py, &info)
 }
 
+/// `model`'s geometry as `fhsim check --geometry` prints it: `{"names", "geometry"}`, the
+/// shapes' positions indexing `names` (the columns `run` records).
+#[pyfunction]
+fn geometry<'py>(py: Python<'py>, model: &str, is_path: bool) -> PyResult<Bound<'py, PyAny>> {
+    let model = Model::load(model, is_path)?;
+    let built = py.detach(|| {
+        build(&model, None).map(|mut sim| {
+            let g = sim.geometry();
+            serde_json::json!({ "names": sim.column_names(), "geometry": g })
+        })
+    });
+    to_py(py, &built.map_err(|e| build_error(py, &model, e))?)
+}
+
 fn plan_error(py: Python<'_>, model: &Model, e: PlanError) -> PyErr {
     match e {
         PlanError::Model(errors) => model_error(py, model, &errors.errors),
@@ -349,6 +363,7 @@ fn _fhsim(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<RunResult>()?;
     m.add_function(wrap_pyfunction!(run, m)?)?;
     m.add_function(wrap_pyfunction!(check, m)?)?;
+    m.add_function(wrap_pyfunction!(geometry, m)?)?;
     m.add_function(wrap_pyfunction!(run_ensemble, m)?)?;
     m.add_function(wrap_pyfunction!(check_cases, m)?)?;
     m.add_function(wrap_pyfunction!(merge_rows, m)?)?;

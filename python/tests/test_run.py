@@ -171,3 +171,20 @@ def test_version_and_exports():
     assert re.fullmatch(r"\d+\.\d+\.\d+.*", fhsim.__version__)
     assert issubclass(fhsim.InputError, ValueError)
     assert math.isfinite(fhsim.run(FIXTURES / "quickstart.xml").t_final)
+
+
+def test_geometry_is_the_cli_geometry_and_indexes_run_values(fhsim_bin):
+    import subprocess
+
+    model = FIXTURES / "marine/moored_buoy.xml"
+    cli = json.loads(subprocess.run([str(fhsim_bin), "check", str(model), "--geometry"], capture_output=True, check=True).stdout)
+    g = fhsim.geometry(model)
+    assert g == cli
+    names = g["names"]
+    line = next(s for s in g["geometry"]["shapes"] if s["object"] == "BuoyLine0")
+    # The free nodes are the line's states, the last node its end on the buoy's point.
+    assert [names[c] for c in line["nodes"][0]] == [f"BuoyLine0.Nodes[{k}]" for k in range(3)]
+    assert [names[c] for c in line["nodes"][-1]] == [f"Buoy.PointPos0[{k}]" for k in range(3)]
+    # The states come first in both, so a node's columns index `run`'s values too.
+    result = fhsim.run(model)
+    assert [result.names[c] for c in line["nodes"][0]] == [names[c] for c in line["nodes"][0]]
