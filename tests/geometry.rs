@@ -141,9 +141,17 @@ fn every_marine_fixture_draws_its_positions_from_the_states_and_ports_they_name(
         assert_eq!(geometry.seabed, environment.and_then(|o| attr(&cfg, &o.name, "Depth")), "{file}: seabed");
         let waves = cfg.objects.iter().any(|o| o.children.iter().any(|c| c.name == "Waves"));
         assert_eq!(geometry.surface.is_some(), waves, "{file}: the sea surface");
-        for k in 0..3 {
-            assert!(geometry.bounds[0][k] <= geometry.bounds[1][k], "{file}: bounds");
+        // The bounds are the smallest box around every position at the start.
+        let mut bounds = [[f64::INFINITY; 3], [f64::NEG_INFINITY; 3]];
+        for drawn in &geometry.shapes {
+            for p in Geometry::positions_at(&drawn.shape, &row) {
+                for k in 0..3 {
+                    bounds[0][k] = bounds[0][k].min(p[k]);
+                    bounds[1][k] = bounds[1][k].max(p[k]);
+                }
+            }
         }
+        assert_eq!(geometry.bounds, bounds, "{file}: bounds");
     }
 }
 

@@ -26,7 +26,8 @@ impl Simulation {
             shapes.push(DrawnShape { object, shape });
         }
         self.evaluate_observed();
-        let row = &self.observed.values;
+        // The view at the current time (the state alone when no output is observed).
+        let row = if self.observed.ports.is_empty() { &self.x } else { &self.observed.values };
         let mut bounds = [[f64::INFINITY; 3], [f64::NEG_INFINITY; 3]];
         for p in shapes.iter().flat_map(|s| Geometry::positions_at(&s.shape, row)) {
             for k in 0..3 {
