@@ -49,11 +49,9 @@ fn port_at_start(path: &std::path::Path, port: &str) -> Vec<f64> {
     } else {
         text.replace("</Contents>", &format!("{observer}</OBSERVERS></Contents>"))
     };
-    let dir = path.parent().unwrap().join(format!(".geometry-test-{}.xml", std::process::id()));
-    std::fs::write(&dir, &text).unwrap();
-    let sim = Simulation::from_xml_file(&dir);
-    let _ = std::fs::remove_file(&dir);
-    let mut sim = sim.unwrap();
+    let mut cfg = config::parse_str(&text).unwrap();
+    config::load_data_files(&mut cfg, path.parent().unwrap()).unwrap();
+    let mut sim = Simulation::new(&cfg).unwrap();
     let (names, row) = first_row(&mut sim);
     (0..).map_while(|k| names.iter().position(|n| *n == format!("{port}[{k}]")).map(|j| row[j])).collect()
 }

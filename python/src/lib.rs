@@ -277,10 +277,6 @@ fn parse_cases(py: Python<'_>, model: &Model, cases: &str, cases_file: Option<&s
     })
 }
 
-fn default_jobs(jobs: Option<usize>) -> usize {
-    jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())).max(1)
-}
-
 /// Check every case of `cases` (the cases file's JSON text, its errors reported under
 /// `cases_file`) by building it, on `jobs` threads; the number of cases.
 #[pyfunction]
@@ -295,7 +291,7 @@ fn check_cases(
 ) -> PyResult<usize> {
     let model = Model::load(model, is_path)?;
     let cases = parse_cases(py, &model, cases, cases_file)?;
-    let plan = py.detach(|| Plan::new(&model.text, model.dir.as_deref(), cases, default_jobs(jobs)));
+    let plan = py.detach(|| Plan::new(&model.text, model.dir.as_deref(), cases, pool::jobs_or_cores(jobs)));
     Ok(plan.map_err(|e| plan_error(py, &model, e))?.len())
 }
 
@@ -325,14 +321,13 @@ fn run_ensemble(
     if !["all", "none"].contains(&check) {
         return Err(PyValueError::new_err(format!("check={check:?}: \"all\" or \"none\"")));
     }
-    let jobs = default_jobs(jobs);
+    let jobs = pool::jobs_or_cores(jobs);
     let cases = parse_cases(py, &model, cases, cases_file)?;
     let rows = py.detach(|| -> Result<Vec<(usize, String)>, PlanError> {
         let plan = Plan::unchecked(&model.text, model.dir.as_deref(), cases)?;
-        let indices: Vec<usize> =
-            (0..plan.len()).filter(|&i| shard.is_none_or(|(k, n)| ensemble::shard_of(i, n) == k)).collect();
+        let indices = plan.shard_indices(shard);
         if check == "all" {
-            plan.check(&(0..plan.len()).collect::<Vec<_>>(), jobs)?;
+            plan.check(&plan.shard_indices(None), jobs)?;
         }
         let mut rows = Vec::with_capacity(indices.len());
         pool::run_cases(&plan, &indices, jobs, None, None, |row| rows.push((row.case.index, row.json_line())));

@@ -5,7 +5,7 @@
 
 use super::Failure;
 use anyhow::Context;
-use fhsim::ensemble::{merge_rows, pool, shard_of, CaseRow, Cases, Plan, PlanError};
+use fhsim::ensemble::{merge_rows, pool, CaseRow, Cases, Plan, PlanError};
 use std::collections::BTreeSet;
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
@@ -85,16 +85,14 @@ pub fn ensemble(args: &EnsembleArgs) -> Result<(), Failure> {
         eprintln!("error: --resume needs --out FILE (the rows to go on from)");
         return Err(Failure::Input);
     }
-    let jobs = args.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let jobs = pool::jobs_or_cores(args.jobs);
     let plan = load_plan(model, cases_path, jobs)?;
     let done = match (&args.out, args.resume) {
         (Some(out), true) => done_cases(out)?,
         _ => BTreeSet::new(),
     };
-    let indices: Vec<usize> = (0..plan.len())
-        .filter(|&i| shard.is_none_or(|(k, n)| shard_of(i, n) == k - 1))
-        .filter(|i| !done.contains(i))
-        .collect();
+    let mut indices = plan.shard_indices(shard.map(|(k, n)| (k - 1, n)));
+    indices.retain(|i| !done.contains(i));
     let mut out: Box<dyn Write> = match &args.out {
         Some(p) => {
             let f =

@@ -13,6 +13,11 @@ use std::time::Instant;
 /// cannot be opened (the case is then a failed row).
 pub type SeriesFor<'a> = &'a (dyn Fn(usize) -> Result<Box<dyn Observer>, String> + Sync);
 
+/// `jobs`, or the machine's cores when not given (at least one).
+pub fn jobs_or_cores(jobs: Option<usize>) -> usize {
+    jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get())).max(1)
+}
+
 /// `work` on each of `indices`, on `jobs` threads taking the next index as they finish,
 /// `on_result` called on this thread with each result as it comes (in the order they finish);
 /// with `stop` set, no index is taken after it.

@@ -167,6 +167,11 @@ impl Plan {
         self.cases.is_empty()
     }
 
+    /// The indices of the cases shard `shard` = (k, n) runs (0-based k), or of every case.
+    pub fn shard_indices(&self, shard: Option<(usize, usize)>) -> Vec<usize> {
+        (0..self.len()).filter(|&i| shard.is_none_or(|(k, n)| shard_of(i, n) == k)).collect()
+    }
+
     /// The cases file.
     pub fn cases(&self) -> &Cases {
         &self.cases

@@ -4,7 +4,7 @@ back to back, in one process on one thread (`fhsim.ensemble(jobs=1)`), and throu
 cluster started and warmed up (fhsim imported on the workers) before the timing. Target on
 the 2-core machine: Dask at least 1.6× faster than one thread.
 
-    python3 python/benches/dask_ensemble.py [--repeat 5]
+    python3 benches/dask_ensemble.py [--repeat 5]
 """
 
 import argparse
@@ -17,7 +17,7 @@ from dask.distributed import Client, LocalCluster
 import fhsim
 import fhsim.dask
 
-REPO = pathlib.Path(__file__).resolve().parents[2]
+REPO = pathlib.Path(__file__).resolve().parents[1]
 MODEL = REPO / "fixtures/marine/moored_buoy.xml"
 CASES = {
     "vary": {"Buoy.Mass": {"from": 50000, "to": 65000, "step": 1000}},
